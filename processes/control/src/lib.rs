@@ -1,0 +1,41 @@
+//! Three-step epipolar visual servoing for a nonholonomic robot (the paper in
+//! `shared/paper/`), and the scheme of its ref. [6] as a baseline.
+//!
+//! A pure library: no IPC, no clock. The control process feeds it measurements and
+//! calls [`Controller::tick`] with the elapsed time.
+//!
+//! - [`laws`]: the control laws of each step, one function per equation, with every
+//!   departure from the paper documented where it is made.
+//! - [`epipole_kinematics`]: eqs. (19)-(22) and the predictor used between frames.
+//! - [`Controller`]: the state machine and its fail-safe holds.
+//!
+//! ```
+//! use vs_control::{Controller, ControlConfig, Measurement, Phase};
+//! use vs_geometry::{epipoles, Pose2};
+//!
+//! let mut ctl = Controller::new(ControlConfig::default()).unwrap();
+//! let pose = Pose2::new(2.0, 1.0, 0.3 * std::f64::consts::PI);
+//! ctl.on_measurement(Measurement {
+//!     epipoles: epipoles::by_projection(&pose, 0.04).ok(),
+//!     ..Measurement::default()
+//! });
+//! let out = ctl.tick(0.005);
+//! assert_eq!(out.phase, Phase::OrientEpipolar);
+//! assert!(out.command.omega_rad_s > 0.0 && out.command.v_m_s == 0.0);
+//! ```
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod controller;
+pub mod epipole_kinematics;
+pub mod laws;
+pub mod limits;
+pub mod measurement;
+pub mod phase;
+pub mod twist;
+
+pub use config::{ConfigError, ControlConfig, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
+pub use controller::{ControlOutput, Controller};
+pub use measurement::{FeatureError, Measurement};
+pub use phase::{HoldReason, Phase};
+pub use twist::Twist;
