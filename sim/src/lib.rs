@@ -1,1 +1,31 @@
-//! placeholder
+//! Deterministic closed-loop simulator for the visual-servoing controller.
+//!
+//! A unicycle (eq. 2) integrated exactly at 1 kHz, an actuator with limits and a dead
+//! zone, a pinhole camera sampled at 30 Hz with latency and pixel noise, and the
+//! controller at its own rate. Seeded: the same scenario and seed give the same run.
+//!
+//! ```
+//! use vs_sim::{simulate, Scenario, TABLE1_STARTS};
+//! use vs_control::Strategy;
+//!
+//! let mut scenario = Scenario::paper(Strategy::ThreeStep).unwrap();
+//! scenario.sim.record = false;
+//! let run = simulate(&scenario, TABLE1_STARTS[1]).unwrap();
+//! assert!(run.summary.converged);
+//! ```
+#![warn(missing_docs)]
+
+pub mod actuator;
+pub mod estimator;
+pub mod record;
+pub mod run;
+pub mod scenario;
+pub mod sweep;
+pub mod unicycle;
+
+pub use actuator::{Actuator, ActuatorConfig};
+pub use estimator::{Estimator, Frame, GeometricEstimator, NoMeasurement};
+pub use record::{FrameRecord, Outcome, RunResult, RunSummary, Sample};
+pub use run::{simulate, simulate_with, SimError};
+pub use sweep::{sweep, SweepConfig, SweepReport, StrategyReport};
+pub use scenario::{default_camera, paper_scene, Scenario, SimConfig, PAPER_SCENE_REGION, PAPER_SCENE_SEED, TABLE1_STARTS};

@@ -109,6 +109,19 @@ pub struct Step2Config {
     /// with the sign of `e_du` (Remark 4(2)(ii): same signs keep `e_au` away from
     /// zero). Default `f tan(5 deg)` ~ `3.5e-3 m`.
     pub e_tilde_m: f64,
+    /// Deceleration budget of the braking limit on `v`, as a fraction of
+    /// `limits.accel_max_m_s2` (see [`crate::laws::braking_speed_limit_m_s`]). Default
+    /// 0.3: the remaining travel is computed with `d_hat`, which overestimates it by
+    /// `d_hat / d` when `d_hat > d` (Remark 4(3)); 0.3 leaves room for a factor of 3.
+    /// 0 disables the limit.
+    pub braking_fraction: f64,
+    /// How often step 2 may be re-entered when the `e_du` averaged over the pure
+    /// rotation shows a residual lateral offset (see the controller). Default 3; 0
+    /// disables the check.
+    pub max_reentries: u32,
+    /// Time constant of the low-pass filter on `e_au` that decides the end of step 2,
+    /// seconds (see the controller). Default 0.5 s (15 frames).
+    pub exit_filter_time_constant_s: f64,
 }
 
 impl Default for Step2Config {
@@ -122,9 +135,12 @@ impl Default for Step2Config {
             d_hat_min_m: 0.05,
             boundary_layer_m: 2e-5,
             e_du_tolerance_m: 2e-5,
-            e_au_tolerance_m: 1e-4,
+            e_au_tolerance_m: 2e-5,
             singular_e_au_m: 2e-3,
             e_tilde_m: 0.04 * 5f64.to_radians().tan(),
+            braking_fraction: 0.3,
+            max_reentries: 3,
+            exit_filter_time_constant_s: 0.5,
         }
     }
 }
@@ -137,19 +153,24 @@ pub struct Step3Config {
     pub g_t: f64,
     /// `g_i`, (m/s)/(m^2 s) (eq. 32). Paper: 10. The baseline uses 0.
     pub g_i: f64,
-    /// Convergence: `|D| / sum ||p_d||^2` below this. Default `1e-3`: for features at
-    /// depth `Z`, `D / sum ||p_d||^2 ~ 2 dy / Z`, about 3 mm at 6 m.
+    /// Convergence: `|D| / sum ||p_d||^2` below this. Default `5e-4`: for features at
+    /// depth `Z`, `D / sum ||p_d||^2 ~ 2 dy / Z`, about 4 mm at 17 m.
     pub relative_tolerance: f64,
-    /// ... held for this long, seconds. Default 0.3 s (9 vision frames).
+    /// ... held for this long, seconds. Default 0.5 s (15 vision frames).
     pub settle_time_s: f64,
+    /// How `D` is formed: `centred` (default) or the paper's `raw`; see
+    /// [`crate::measurement::FeatureNorm`]. Read by the measurement side.
+    pub feature_norm: crate::measurement::FeatureNorm,
     /// Time constant of the low-pass filter on `D` used for the convergence test only
-    /// (the law itself uses the raw `D`), seconds. Default 0.2 s.
+    /// (the law itself uses the raw `D`), seconds. Default 1 s: with 0.5 px of pixel
+    /// noise a single frame's `D` scatters by about 1% of `sum ||p_d||^2`, ten times
+    /// the tolerance.
     pub filter_time_constant_s: f64,
 }
 
 impl Default for Step3Config {
     fn default() -> Self {
-        Self { g_t: 1000.0, g_i: 10.0, relative_tolerance: 1e-3, settle_time_s: 0.3, filter_time_constant_s: 0.2 }
+        Self { g_t: 1000.0, g_i: 10.0, relative_tolerance: 5e-4, settle_time_s: 0.5, feature_norm: crate::measurement::FeatureNorm::Centred, filter_time_constant_s: 1.0 }
     }
 }
 
@@ -175,8 +196,8 @@ pub struct LimitsConfig {
 impl Default for LimitsConfig {
     fn default() -> Self {
         Self {
-            v_max_m_s: 0.5,
-            omega_max_rad_s: 1.5,
+            v_max_m_s: 1.0,
+            omega_max_rad_s: 2.0,
             accel_max_m_s2: 1.0,
             angular_accel_max_rad_s2: 3.0,
             dead_zone_v_m_s: 0.005,
@@ -208,6 +229,12 @@ pub struct ControlConfig {
     /// Predict the epipoles between vision frames with eqs. (19)-(20). Default on:
     /// see [`crate::epipole_kinematics::predict`].
     pub predict_epipoles: bool,
+    /// Weight of a new epipole measurement against the prediction, in `(0, 1]`:
+    /// `e <- e_pred + k (e_meas - e_pred)` (a fixed-gain filter on the eq. 19-20 model).
+    /// 1 takes each measurement as it is. Default 0.3: with 0.5 px of noise on each
+    /// epipole, the filtered noise is `sqrt(k / (2 - k))` ~ 0.4 of the raw, at the cost
+    /// of about three frames of lag where `d_hat` mispredicts the motion.
+    pub measurement_gain: f64,
 }
 
 impl Default for ControlConfig {
@@ -221,6 +248,7 @@ impl Default for ControlConfig {
             limits: LimitsConfig::default(),
             measurement_timeout_s: 0.2,
             predict_epipoles: true,
+            measurement_gain: 0.3,
         }
     }
 }
@@ -261,7 +289,9 @@ impl ControlConfig {
                 return Err(ConfigError { key, reason: format!("must be finite and positive, got {v}") });
             }
         }
-        let non_negative: [(&'static str, f64); 9] = [
+        let non_negative: [(&'static str, f64); 11] = [
+            ("step2.exit_filter_time_constant_s", self.step2.exit_filter_time_constant_s),
+            ("step2.braking_fraction", self.step2.braking_fraction),
             ("step1.advance_speed_m_s", self.step1.advance_speed_m_s),
             ("step2.boundary_layer_m", self.step2.boundary_layer_m),
             ("step2.singular_e_au_m", self.step2.singular_e_au_m),
@@ -281,6 +311,9 @@ impl ControlConfig {
             if !(v > 0.0) {
                 return Err(ConfigError { key, reason: format!("must be positive (use a large value for no limit), got {v}") });
             }
+        }
+        if !(self.measurement_gain > 0.0 && self.measurement_gain <= 1.0) {
+            return Err(ConfigError { key: "measurement_gain", reason: format!("must lie in (0, 1], got {}", self.measurement_gain) });
         }
         let exponent = self.step2.beta / self.step2.gamma;
         if !(exponent.is_finite() && exponent > 0.0 && exponent < 1.0) {

@@ -54,7 +54,16 @@ pub struct Controller {
     integral_d_m2_s: f64,
     filtered_d_m2: Option<f64>,
     settled_s: f64,
+    /// Sum and count of the `e_du` measured during [`Phase::AlignRotation`].
+    align_e_du_sum_m: f64,
+    align_frames: u32,
+    /// Low-passed `|e_au|` that decides the end of the pure rotation.
+    align_e_au_filtered_m: Option<f64>,
+    reentries: u32,
 }
+
+/// Frames of pure rotation needed before the averaged `e_du` is trusted.
+const MIN_ALIGN_FRAMES: u32 = 10;
 
 /// Maximum phase changes in one tick; each handover is immediate, so a measurement
 /// that satisfies several exit conditions at once does not cost a tick per step.
@@ -83,6 +92,10 @@ impl Controller {
             integral_d_m2_s: 0.0,
             filtered_d_m2: None,
             settled_s: 0.0,
+            align_e_du_sum_m: 0.0,
+            align_frames: 0,
+            align_e_au_filtered_m: None,
+            reentries: 0,
         })
     }
 
@@ -110,7 +123,19 @@ impl Controller {
             self.on_invalid_measurement();
             return;
         }
-        self.estimate = m.epipoles;
+        let k = self.cfg.measurement_gain;
+        self.estimate = match (self.estimate, m.epipoles) {
+            (Some(pred), Some(meas)) if self.cfg.predict_epipoles && pred.desired_centre_behind == meas.desired_centre_behind => Some(Epipoles {
+                e_au_m: pred.e_au_m + k * (meas.e_au_m - pred.e_au_m),
+                e_du_m: pred.e_du_m + k * (meas.e_du_m - pred.e_du_m),
+                desired_centre_behind: meas.desired_centre_behind,
+            }),
+            (_, meas) => meas,
+        };
+        if let (Phase::AlignRotation, Some(meas)) = (self.phase, m.epipoles) {
+            self.align_e_du_sum_m += meas.e_du_m;
+            self.align_frames += 1;
+        }
         self.latest = Some(m);
         self.age_s = 0.0;
     }
@@ -194,6 +219,34 @@ impl Controller {
         };
     }
 
+    /// The mean `e_du` measured during the pure rotation, if enough frames were seen
+    /// and it is off by more than twice the tolerance.
+    ///
+    /// A pure rotation does not move the camera centre, so the true `e_du` is
+    /// constant during [`Phase::AlignRotation`], and its mean over the phase is a far
+    /// better estimate than the single noisy frame that ended
+    /// [`Phase::ZeroEpipoles`]. Not in the paper, which has no noise model.
+    fn misaligned_e_du(&self) -> Option<f64> {
+        if self.align_frames < MIN_ALIGN_FRAMES || self.reentries >= self.cfg.step2.max_reentries {
+            return None;
+        }
+        let mean = self.align_e_du_sum_m / f64::from(self.align_frames);
+        (mean.abs() > 2.0 * self.cfg.step2.e_du_tolerance_m).then_some(mean)
+    }
+
+    /// Goes back to step 2 to remove a residual `e_du`: `e_au` is zero by now, the
+    /// singular case of Remark 3(i), so through the preliminary manoeuvre.
+    fn reenter_step2(&mut self, mean_e_du_m: f64) {
+        self.reentries += 1;
+        self.align_e_du_sum_m = 0.0;
+        self.align_frames = 0;
+        if let Some(e) = self.estimate.as_mut() {
+            e.e_du_m = mean_e_du_m;
+        }
+        self.e_tilde_m = self.cfg.step2.e_tilde_m.copysign(mean_e_du_m);
+        self.phase = Phase::Preliminary;
+    }
+
     fn enter_step3(&mut self) {
         self.phase = Phase::Approach;
         self.integral_d_m2_s = 0.0;
@@ -253,6 +306,9 @@ impl Controller {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;
                     if e.e_du_m.abs() < self.cfg.step2.e_du_tolerance_m {
                         self.phase = Phase::AlignRotation;
+                        self.align_e_du_sum_m = 0.0;
+                        self.align_frames = 0;
+                        self.align_e_au_filtered_m = None;
                         continue;
                     }
                     if e.e_au_m == 0.0 {
@@ -261,12 +317,29 @@ impl Controller {
                         self.phase = Phase::Preliminary;
                         continue;
                     }
-                    return Ok(laws::zero_epipoles(&e, self.d_hat_m, &self.gains, f));
+                    let law = laws::zero_epipoles(&e, self.d_hat_m, &self.gains, f);
+                    let braking = self.cfg.step2.braking_fraction * self.cfg.limits.accel_max_m_s2;
+                    if braking > 0.0 {
+                        return Ok(laws::scale_to_speed(law, laws::braking_speed_limit_m_s(&e, self.d_hat_m, braking, f)));
+                    }
+                    return Ok(law);
                 }
                 Phase::AlignRotation => {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;
-                    if e.e_au_m.abs() < self.cfg.step2.e_au_tolerance_m {
-                        self.enter_step3();
+                    // Decide the end on a low-passed e_au: e_au decays from one side, so
+                    // the first noisy frame below the tolerance comes early and leaves a
+                    // one-sided heading bias (0.1 degrees at 0.5 px of noise), which step
+                    // 3's straight drive turns into a lateral error. The filter's lag errs
+                    // on the safe side.
+                    let alpha = (dt_s / self.cfg.step2.exit_filter_time_constant_s.max(dt_s)).min(1.0);
+                    let filtered = self.align_e_au_filtered_m.map_or(e.e_au_m, |p| p + alpha * (e.e_au_m - p));
+                    self.align_e_au_filtered_m = Some(filtered);
+                    if filtered.abs() < self.cfg.step2.e_au_tolerance_m {
+                        if let Some(mean) = self.misaligned_e_du() {
+                            self.reenter_step2(mean);
+                        } else {
+                            self.enter_step3();
+                        }
                         continue;
                     }
                     return Ok(laws::align_rotation(&e, self.cfg.step2.g_1, f));

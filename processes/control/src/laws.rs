@@ -122,9 +122,36 @@ pub fn align_rotation(e: &Epipoles, g_1: f64, f_m: f64) -> Twist {
     preliminary_manoeuvre(e, 0.0, g_1, f_m)
 }
 
-/// Step 3, eq. (32): `v = -g_t D - g_i integral(D)`, `omega = 0`, with
-/// `D = sum_i ||p_a,i||^2 - ||p_d,i||^2` in m^2 (the paper's single-feature `D` summed
-/// over the stacked features).
+/// The largest `|v|`, m/s, from which the robot can still stop before `e_du` reaches
+/// zero with deceleration `decel_m_s2`: `sqrt(2 a s)`, where `s = |e_du| / |de_du/ds|`
+/// is the travel left, from eq. (20) with `d_hat` for `d`.
+///
+/// Not in the paper. The finite-time law of eq. (26) asks for `v ~ |e_du|^(4/9) / e_au`:
+/// it brakes from full speed to zero in the last tens of milliseconds, which an
+/// acceleration-limited base cannot follow, so the robot coasts through `e_du = 0`
+/// (measured: 4 cm of lateral overshoot from `(1, 1, 0.3 pi)`). Capping `|v|` by
+/// this braking curve (and scaling `omega` with it, see
+/// [`crate::limits::VelocityLimiter::apply`]) keeps the approach followable.
+/// Returns infinity where eq. (20) gives no rate (`e_au = 0`).
+pub fn braking_speed_limit_m_s(e: &Epipoles, d_hat_m: f64, decel_m_s2: f64, f_m: f64) -> f64 {
+    let rate_per_m = crate::epipole_kinematics::interaction_matrix(e, d_hat_m, f_m)[1][0].abs();
+    if rate_per_m == 0.0 {
+        return f64::INFINITY;
+    }
+    (2.0 * decel_m_s2 * e.e_du_m.abs() / rate_per_m).sqrt()
+}
+
+/// Scales a command uniformly so that `|v| <= v_limit_m_s`.
+pub fn scale_to_speed(cmd: Twist, v_limit_m_s: f64) -> Twist {
+    if cmd.v_m_s.abs() <= v_limit_m_s {
+        return cmd;
+    }
+    let k = v_limit_m_s / cmd.v_m_s.abs();
+    Twist::new(cmd.v_m_s * k, cmd.omega_rad_s * k)
+}
+
+/// Step 3, eq. (32): `v = -g_t D - g_i integral(D)`, `omega = 0`, with `D` in m^2 as
+/// [`crate::measurement::FeatureError::from_points`] defines it.
 pub fn approach(d_m2: f64, integral_d_m2_s: f64, g_t: f64, g_i: f64) -> Twist {
     Twist::new(-g_t * d_m2 - g_i * integral_d_m2_s, 0.0)
 }

@@ -36,6 +36,6 @@ pub mod twist;
 
 pub use config::{ConfigError, ControlConfig, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
 pub use controller::{ControlOutput, Controller};
-pub use measurement::{FeatureError, Measurement};
+pub use measurement::{FeatureError, FeatureNorm, Measurement};
 pub use phase::{HoldReason, Phase};
 pub use twist::Twist;

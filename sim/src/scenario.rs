@@ -1,0 +1,128 @@
+//! Everything a simulated run depends on: the scene, the camera, rates, noise, the
+//! actuator and the controller.
+
+use crate::actuator::ActuatorConfig;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use vs_control::{ControlConfig, Strategy};
+use vs_geometry::scene::Region;
+use vs_geometry::{PinholeCamera, Pose2, Scene, SceneError, DESIRED_POSE};
+
+/// The paper's Table 1 initial configurations.
+pub const TABLE1_STARTS: [Pose2; 3] = [
+    Pose2::new(2.0, 4.0, 0.7 * PI),
+    Pose2::new(2.0, 1.0, 0.3 * PI),
+    Pose2::new(1.0, 1.0, 0.3 * PI),
+];
+
+/// Seed of the default scene.
+pub const PAPER_SCENE_SEED: u64 = 4;
+
+/// The region the default scene is drawn from, metres: beyond every start, in front
+/// of the desired camera, around the camera's height.
+pub const PAPER_SCENE_REGION: Region = Region { min: [-4.0, 15.0, -4.0], max: [4.0, 19.0, 4.0] };
+
+/// The default scene: ten points drawn (seed [`PAPER_SCENE_SEED`]) from
+/// [`PAPER_SCENE_REGION`], kept only if they are at least 5 degrees inside a
+/// 120-degree view from the desired pose and from every Table 1 start.
+///
+/// The paper gives no scene ("ten feature points which are random"). Step 2 of the
+/// paper's law drives the robot away from the goal, to about twice its initial
+/// distance (10.5 m from `(2, 4, 0.7 pi)`), so the points lie 12-15 m out, and spread
+/// +-3 m sideways and vertically to give step 3 as much `dD/dy` as the field of view
+/// allows. Seed 16 is the first seed of this region for which every Table 1
+/// three-step run keeps all points at least 2 degrees inside the 120-degree view
+/// (found by `cargo run --release -p vs-sim --example scene_search -- -3 3`).
+pub fn paper_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
+    let mut views = vec![DESIRED_POSE];
+    views.extend_from_slice(&TABLE1_STARTS);
+    Scene::random_visible(PAPER_SCENE_SEED, 10, &PAPER_SCENE_REGION, camera, &views, 5.0)
+}
+
+/// Rates, noise and limits of a simulated run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics integration step, seconds. Default 1 ms (1 kHz).
+    pub physics_dt_s: f64,
+    /// Control period, seconds. Default 5 ms (200 Hz).
+    pub control_dt_s: f64,
+    /// Camera period, seconds. Default 1/30 s (the paper's Kinect).
+    pub camera_dt_s: f64,
+    /// Delay from capture to the controller receiving the measurement, seconds.
+    /// Default 0.
+    pub latency_s: f64,
+    /// Gaussian noise on every feature coordinate, pixels. Default 0.
+    pub feature_noise_px: f64,
+    /// Gaussian noise on each epipole, pixels. Default 0.
+    pub epipole_noise_px: f64,
+    /// The run ends at this time if not converged, seconds. Default 60 s.
+    pub max_time_s: f64,
+    /// The run ends when the controller has held the robot for this long (features
+    /// lost, for example), seconds. Default 2 s.
+    pub max_hold_s: f64,
+    /// Whether a feature outside the image bounds is lost (a real camera). Off, the
+    /// camera measures every feature in front of it and the run only records the
+    /// margin: how the paper's MATLAB simulation evidently ran (its Table 2 baseline
+    /// reaches 184 m, far beyond any field of view). Default on.
+    pub enforce_fov: bool,
+    /// Seed of the noise generator.
+    pub seed: u64,
+    /// Record the full trajectory (off for sweeps).
+    pub record: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            physics_dt_s: 1e-3,
+            control_dt_s: 5e-3,
+            camera_dt_s: 1.0 / 30.0,
+            latency_s: 0.0,
+            feature_noise_px: 0.0,
+            epipole_noise_px: 0.0,
+            max_time_s: 120.0,
+            max_hold_s: 2.0,
+            enforce_fov: true,
+            seed: 0,
+            record: true,
+        }
+    }
+}
+
+/// A complete scenario: the world and the robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// The camera model.
+    pub camera: PinholeCamera,
+    /// The observed points.
+    pub scene: Scene,
+    /// Rates and noise.
+    pub sim: SimConfig,
+    /// The drive.
+    pub actuator: ActuatorConfig,
+    /// The controller.
+    pub control: ControlConfig,
+}
+
+impl Scenario {
+    /// The default scenario: 640x480 camera with a 120-degree horizontal field of view
+    /// and `f = 0.04 m`, [`paper_scene`], default rates and limits, the given strategy.
+    pub fn paper(strategy: Strategy) -> Result<Self, SceneError> {
+        let camera = default_camera();
+        Ok(Self {
+            scene: paper_scene(&camera)?,
+            camera,
+            sim: SimConfig::default(),
+            actuator: ActuatorConfig::default(),
+            control: ControlConfig::for_strategy(strategy),
+        })
+    }
+}
+
+/// 640x480, 120-degree horizontal field of view (the paper's assumption, Section 3.2),
+/// `f = 0.04 m`.
+pub fn default_camera() -> PinholeCamera {
+    // The parameters are constants known to be valid.
+    PinholeCamera { fx_px: 320.0 / 3f64.sqrt(), fy_px: 320.0 / 3f64.sqrt(), cx_px: 319.5, cy_px: 239.5, width_px: 640, height_px: 480, focal_length_m: 0.04 }
+}
