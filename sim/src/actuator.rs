@@ -50,7 +50,7 @@ impl Actuator {
     }
 
     /// Moves one physics step of `dt_s` towards `command` and returns the velocity the
-    /// robot actually has. A non-finite command is treated as zero.
+    /// robot actually has. A command with any non-finite component is treated as zero.
     pub fn step(&mut self, command: Twist, dt_s: f64) -> Twist {
         let target = if command.is_finite() { command } else { Twist::ZERO };
         let ramp = |cur: f64, tgt: f64, rate: f64, max: f64| tgt.clamp(cur - rate * dt_s, cur + rate * dt_s).clamp(-max, max);
@@ -80,13 +80,14 @@ mod tests {
     #[test]
     fn acceleration_and_velocity_are_bounded_whatever_is_commanded() {
         let mut a = Actuator::new(ActuatorConfig { dead_zone_v_m_s: 0.0, dead_zone_omega_rad_s: 0.0, ..ActuatorConfig::default() });
-        let first = a.step(Twist::new(100.0, f64::NAN), 0.001);
+        // A NaN anywhere makes the whole command garbage: the drive holds still.
+        assert_eq!(a.step(Twist::new(100.0, f64::NAN), 0.001), Twist::ZERO);
+        let first = a.step(Twist::new(100.0, 0.0), 0.001);
         assert_abs_diff_eq!(first.v_m_s, 0.001, epsilon = 1e-12);
-        assert_eq!(first.omega_rad_s, 0.0);
         for _ in 0..2000 {
             a.step(Twist::new(100.0, -100.0), 0.001);
         }
         let out = a.step(Twist::new(100.0, -100.0), 0.001);
-        assert_eq!((out.v_m_s, out.omega_rad_s), (0.5, -1.5));
+        assert_eq!((out.v_m_s, out.omega_rad_s), (1.0, -2.0));
     }
 }

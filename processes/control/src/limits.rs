@@ -74,15 +74,15 @@ mod tests {
     #[test]
     fn saturation_keeps_the_velocity_ratio() {
         let mut l = VelocityLimiter::new(LimitsConfig { accel_max_m_s2: 1e9, angular_accel_max_rad_s2: 1e9, ..LimitsConfig::default() });
-        let out = l.apply(Twist::new(2.0, 1.0), 0.005);
-        assert_relative_eq!(out.v_m_s, 0.5);
-        assert_relative_eq!(out.omega_rad_s, 0.25);
+        let out = l.apply(Twist::new(4.0, 2.0), 0.005);
+        assert_relative_eq!(out.v_m_s, 1.0);
+        assert_relative_eq!(out.omega_rad_s, 0.5);
     }
 
     #[test]
     fn acceleration_is_limited_per_step_and_nan_gives_zero() {
         let mut l = VelocityLimiter::new(LimitsConfig::default());
-        let out = l.apply(Twist::new(0.5, 1.5), 0.01);
+        let out = l.apply(Twist::new(1.0, 2.0), 0.01);
         assert_relative_eq!(out.v_m_s, 0.01);
         assert_relative_eq!(out.omega_rad_s, 0.03);
         let out = l.apply(Twist::new(f64::NAN, 0.0), 0.01);
