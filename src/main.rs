@@ -1,1 +1,105 @@
-fn main() {}
+//! `vservo`: the command-line front end of the visual-servoing project.
+//!
+//! - `vservo repro --out DIR`: the paper's Tables 1-2 and Figs 6-15 from the simulator.
+//! - `vservo simulate --initial X,Y,THETA ...`: one closed-loop run.
+//! - `vservo sweep --runs N --seed S --json FILE`: success rates over random starts.
+
+mod args;
+mod plots;
+mod repro;
+mod sweep_cmd;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use vs_control::Strategy;
+
+#[derive(Parser)]
+#[command(name = "vservo", version, about = "Three-step epipolar visual servoing for a nonholonomic robot")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reproduce the paper's Tables 1-2 and figures: DIR/results.json, DIR/tables.md, DIR/*.png.
+    Repro {
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out/repro")]
+        out: PathBuf,
+    },
+    /// One closed-loop run; prints a summary and writes it as JSON.
+    Simulate {
+        /// Initial pose `X,Y,THETA` in metres and radians; THETA may end in `pi` (`0.3pi`).
+        #[arg(long, value_parser = args::parse_pose, allow_hyphen_values = true)]
+        initial: vs_geometry::Pose2,
+        /// Control scheme.
+        #[arg(long, value_enum, default_value_t = StrategyArg::ThreeStep)]
+        strategy: StrategyArg,
+        /// Gaussian noise on every feature coordinate and on each epipole, pixels.
+        #[arg(long, default_value_t = 0.0)]
+        noise_px: f64,
+        /// Noise seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where to write the run summary (a `table1` row plus step durations).
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Random initial poses: success rate per strategy, with the failures listed.
+    Sweep {
+        /// Runs per strategy.
+        #[arg(long, default_value_t = 1000)]
+        runs: usize,
+        /// Seed of the start generator (and, offset per run, of the noise).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Gaussian noise on features and epipoles, pixels.
+        #[arg(long, default_value_t = 0.5)]
+        noise_px: f64,
+        /// Where to write the report.
+        #[arg(long)]
+        json: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum StrategyArg {
+    ThreeStep,
+    Baseline,
+}
+
+impl From<StrategyArg> for Strategy {
+    fn from(s: StrategyArg) -> Self {
+        match s {
+            StrategyArg::ThreeStep => Strategy::ThreeStep,
+            StrategyArg::Baseline => Strategy::Baseline,
+        }
+    }
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    match Cli::parse().command {
+        Command::Repro { out } => repro::run(&out),
+        Command::Simulate { initial, strategy, noise_px, seed, json } => {
+            let mut scenario = vs_sim::Scenario::paper(strategy.into()).context("build the default scene")?;
+            scenario.sim.record = false;
+            scenario.sim.seed = seed;
+            scenario.sim.feature_noise_px = args::non_negative(noise_px, "--noise-px")?;
+            scenario.sim.epipole_noise_px = noise_px;
+            let run = vs_sim::simulate(&scenario, initial).context("simulate")?;
+            let text = serde_json::to_string_pretty(&run.summary)?;
+            println!("{text}");
+            if let Some(path) = json {
+                std::fs::write(&path, text + "\n").with_context(|| format!("write {}", path.display()))?;
+            }
+            Ok(())
+        }
+        Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
+    }
+}

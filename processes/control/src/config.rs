@@ -36,15 +36,29 @@ pub struct ConfigError {
     pub reason: String,
 }
 
+/// Where step 2 takes `sign(cos(theta - phi))` from (eq. 18).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CosSignSource {
+    /// From cheirality: the measurement's `desired_centre_behind` (correct).
+    #[default]
+    Cheirality,
+    /// Eq. (18) as printed, `sign(e_au e_du)`: wrong as soon as the epipoles have
+    /// opposite signs. Kept to reproduce the paper's baseline figures.
+    EpipoleProduct,
+}
+
 /// Step 1 (eq. 7) and its Remark 1 fallback.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Step1Config {
     /// `g_x`, rad/s per metre of epipole difference (eq. 7). Paper: 30.
     pub g_x: f64,
-    /// Step 1 ends when `|e_du - e_au|` is below this, metres. Default `2e-4 m`:
-    /// since `|e_du - e_au| >= f |theta - pi/2|`, a heading within 0.3 degrees
-    /// (`f = 0.04 m`); step 2 absorbs the residual.
+    /// Step 1 ends when `|e_du - e_au|` is below this, metres. Default `2e-5 m`:
+    /// since `|e_du - e_au| >= f |theta - pi/2|`, a heading within 0.03 degrees
+    /// (`f = 0.04 m`). Step 2's path depends on where it starts: `2e-4 m` (0.3
+    /// degrees, from either side) moved the SIC by 3% between starts that differ
+    /// only in heading (Table 2).
     pub tolerance_m: f64,
     /// Epipoles larger than this, metres, count as ill-conditioned (near infinity) and
     /// hand over to the homography rotation of Remark 1. Default `f tan(85 deg)`
@@ -65,7 +79,7 @@ impl Default for Step1Config {
     fn default() -> Self {
         Self {
             g_x: 30.0,
-            tolerance_m: 2e-4,
+            tolerance_m: 2e-5,
             max_epipole_m: 0.04 * 85f64.to_radians().tan(),
             g_r: 1.0,
             homography_tolerance_rad: 0.005,
@@ -122,6 +136,8 @@ pub struct Step2Config {
     /// Time constant of the low-pass filter on `e_au` that decides the end of step 2,
     /// seconds (see the controller). Default 0.5 s (15 frames).
     pub exit_filter_time_constant_s: f64,
+    /// Where eq. (18)'s sign comes from. Default `cheirality`.
+    pub cos_sign: CosSignSource,
 }
 
 impl Default for Step2Config {
@@ -141,6 +157,7 @@ impl Default for Step2Config {
             braking_fraction: 0.3,
             max_reentries: 3,
             exit_filter_time_constant_s: 0.5,
+            cos_sign: CosSignSource::Cheirality,
         }
     }
 }

@@ -10,7 +10,7 @@
 //!              Preliminary -> ZeroEpipoles -> AlignRotation -> Approach -> Done
 //! ```
 
-use crate::config::{ConfigError, ControlConfig, Strategy};
+use crate::config::{ConfigError, ControlConfig, CosSignSource, Strategy};
 use crate::epipole_kinematics::predict;
 use crate::laws::{self, ZeroEpipoleGains};
 use crate::limits::VelocityLimiter;
@@ -258,6 +258,11 @@ impl Controller {
     /// condition is met.
     fn law(&mut self, m: &Measurement, dt_s: f64) -> Result<Twist, HoldReason> {
         let f = self.cfg.focal_length_m;
+        if self.cfg.step2.cos_sign == CosSignSource::EpipoleProduct {
+            if let Some(e) = self.estimate.as_mut() {
+                e.desired_centre_behind = e.e_au_m * e.e_du_m >= 0.0;
+            }
+        }
         for _ in 0..MAX_HANDOVERS_PER_TICK {
             match self.phase {
                 Phase::Start => match self.cfg.strategy {

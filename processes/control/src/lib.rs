@@ -34,7 +34,7 @@ pub mod measurement;
 pub mod phase;
 pub mod twist;
 
-pub use config::{ConfigError, ControlConfig, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
+pub use config::{ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
 pub use controller::{ControlOutput, Controller};
 pub use measurement::{FeatureError, FeatureNorm, Measurement};
 pub use phase::{HoldReason, Phase};

@@ -1,0 +1,47 @@
+//! Parsing of command-line values.
+
+use anyhow::{bail, Result};
+use vs_geometry::Pose2;
+
+/// Parses `X,Y,THETA` (metres, metres, radians); THETA may carry a `pi` suffix.
+pub fn parse_pose(s: &str) -> Result<Pose2, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, y, theta] = parts.as_slice() else {
+        return Err(format!("expected X,Y,THETA, got `{s}`"));
+    };
+    let num = |name: &str, v: &str| -> Result<f64, String> {
+        let (body, scale) = match v.strip_suffix("pi") {
+            Some(b) if name == "THETA" => (if b.is_empty() { "1" } else { b }, std::f64::consts::PI),
+            _ => (v, 1.0),
+        };
+        let x: f64 = body.parse().map_err(|_| format!("{name} is not a number: `{v}`"))?;
+        if !x.is_finite() {
+            return Err(format!("{name} must be finite: `{v}`"));
+        }
+        Ok(x * scale)
+    };
+    Ok(Pose2::new(num("X", x)?, num("Y", y)?, num("THETA", theta)?))
+}
+
+/// Rejects a negative or non-finite value of the named option.
+pub fn non_negative(v: f64, name: &str) -> Result<f64> {
+    if !(v.is_finite() && v >= 0.0) {
+        bail!("{name} must be a finite, non-negative number, got {v}");
+    }
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poses_parse_with_and_without_pi() {
+        let p = parse_pose("2, 1, 0.3pi").unwrap();
+        assert!((p.theta_rad - 0.3 * std::f64::consts::PI).abs() < 1e-12);
+        assert_eq!(parse_pose("1,-2,0.5").unwrap(), Pose2::new(1.0, -2.0, 0.5));
+        assert!(parse_pose("1,2").unwrap_err().contains("X,Y,THETA"));
+        assert!(parse_pose("1,2pi,3").unwrap_err().contains("Y is not a number"));
+        assert!(parse_pose("1,2,nan").is_err());
+    }
+}
