@@ -1,1 +1,31 @@
-//! placeholder
+//! The single source of truth for every channel of the visual-servoing pipeline: the
+//! messages (one file each, `#[repr(C)]`, [`ZeroCopySend`](iceoryx2::prelude::ZeroCopySend),
+//! an explicit type name), the service names, and one `open_*` helper per service that
+//! both ends call, so publisher and subscriber can never disagree on the type or the
+//! quality-of-service settings.
+//!
+//! Data flow: camera -> [`ImageFrame`] -> vision -> [`EpipoleMeasurement`] -> control
+//! -> [`VelocityCommand`] -> drive -> [`DriveState`] (back to the simulated camera).
+//!
+//! ```
+//! use vs_ipc_types::{VelocityCommand, MessageHeader};
+//! let cmd = VelocityCommand { header: MessageHeader::new(7), v_m_s: 0.2, omega_rad_s: -0.1, step: 2, holding: false };
+//! let json = serde_json::to_string(&cmd).unwrap();
+//! assert_eq!(serde_json::from_str::<VelocityCommand>(&json).unwrap(), cmd);
+//! ```
+#![warn(missing_docs)]
+
+pub mod drive_state;
+pub mod epipole_measurement;
+pub mod header;
+pub mod image_frame;
+pub mod pose;
+pub mod services;
+pub mod velocity_command;
+
+pub use drive_state::{DriveFault, DriveState};
+pub use epipole_measurement::{EpipoleMeasurement, MeasurementStatus, MAX_FEATURES};
+pub use header::{MessageHeader, StageStamps};
+pub use image_frame::{ImageFrame, PixelFormat, IMAGE_BYTES, IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX};
+pub use pose::PoseMsg;
+pub use velocity_command::VelocityCommand;

@@ -1,0 +1,196 @@
+//! Camera -> vision: one 640x480 RGB image and the geometry to interpret it.
+
+use crate::header::MessageHeader;
+use iceoryx2::prelude::*;
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use serde::ser::{SerializeStruct, Serializer};
+use serde::{Deserialize, Serialize};
+
+/// Image width, pixels.
+pub const IMAGE_WIDTH_PX: u32 = 640;
+/// Image height, pixels.
+pub const IMAGE_HEIGHT_PX: u32 = 480;
+/// Bytes of one RGB8 image.
+pub const IMAGE_BYTES: usize = (IMAGE_WIDTH_PX * IMAGE_HEIGHT_PX * 3) as usize;
+
+/// Layout of `pixels`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("vs::PixelFormat")]
+#[repr(C)]
+pub enum PixelFormat {
+    /// 8-bit RGB, row-major, 3 bytes per pixel.
+    #[default]
+    Rgb8,
+    /// 8-bit gray in the first `width * height` bytes.
+    Gray8,
+}
+
+/// One camera frame. 921,600 bytes of pixels: never build one on the stack; use
+/// [`ImageFrame::new_boxed`], or loan it from shared memory and fill it in place.
+#[derive(Debug, Clone, ZeroCopySend)]
+#[type_name("vs::ImageFrame")]
+#[repr(C)]
+pub struct ImageFrame {
+    /// Sequence and capture stamp.
+    pub header: MessageHeader,
+    /// Width in use, pixels (at most [`IMAGE_WIDTH_PX`]).
+    pub width_px: u32,
+    /// Height in use, pixels (at most [`IMAGE_HEIGHT_PX`]).
+    pub height_px: u32,
+    /// Pixel layout.
+    pub format: PixelFormat,
+    /// Horizontal focal length, pixels.
+    pub fx_px: f64,
+    /// Vertical focal length, pixels.
+    pub fy_px: f64,
+    /// Principal point `u_0`, pixels.
+    pub cx_px: f64,
+    /// Principal point `v_0`, pixels.
+    pub cy_px: f64,
+    /// The pixels.
+    pub pixels: [u8; IMAGE_BYTES],
+}
+
+impl ImageFrame {
+    /// An all-black 640x480 RGB frame on the heap.
+    pub fn new_boxed() -> Box<Self> {
+        let zeroed = Box::<Self>::new_zeroed();
+        // SAFETY: every field is an integer, a float, an array of those, or an enum
+        // whose discriminant 0 is a valid variant (`PixelFormat::Rgb8`); all-zero
+        // bytes are a valid value of each.
+        let mut frame = unsafe { zeroed.assume_init() };
+        frame.width_px = IMAGE_WIDTH_PX;
+        frame.height_px = IMAGE_HEIGHT_PX;
+        frame
+    }
+
+    /// Initialises a frame in place (for example in a loaned shared-memory sample) to
+    /// all-black 640x480 RGB, without a 921,600-byte temporary.
+    pub fn init_in_place(slot: &mut std::mem::MaybeUninit<Self>) -> &mut Self {
+        // SAFETY: zeroing writes every byte of the slot; all-zero bytes are a valid
+        // `ImageFrame` (see `new_boxed`), so the slot is initialised afterwards.
+        let frame = unsafe {
+            std::ptr::write_bytes(slot.as_mut_ptr(), 0, 1);
+            slot.assume_init_mut()
+        };
+        frame.width_px = IMAGE_WIDTH_PX;
+        frame.height_px = IMAGE_HEIGHT_PX;
+        frame
+    }
+
+    /// Bytes of `pixels` in use for the declared size and format.
+    pub fn used_bytes(&self) -> usize {
+        let px = self.width_px as usize * self.height_px as usize;
+        match self.format {
+            PixelFormat::Rgb8 => px * 3,
+            PixelFormat::Gray8 => px,
+        }
+    }
+}
+
+const FIELDS: [&str; 9] = ["header", "width_px", "height_px", "format", "fx_px", "fy_px", "cx_px", "cy_px", "pixels"];
+
+impl Serialize for ImageFrame {
+    /// The pixels in use are written as a byte string.
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("ImageFrame", FIELDS.len())?;
+        st.serialize_field("header", &self.header)?;
+        st.serialize_field("width_px", &self.width_px)?;
+        st.serialize_field("height_px", &self.height_px)?;
+        st.serialize_field("format", &self.format)?;
+        st.serialize_field("fx_px", &self.fx_px)?;
+        st.serialize_field("fy_px", &self.fy_px)?;
+        st.serialize_field("cx_px", &self.cx_px)?;
+        st.serialize_field("cy_px", &self.cy_px)?;
+        let used = self.used_bytes().min(IMAGE_BYTES);
+        st.serialize_field("pixels", &Bytes(&self.pixels[..used]))?;
+        st.end()
+    }
+}
+
+struct Bytes<'a>(&'a [u8]);
+
+impl Serialize for Bytes<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0)
+    }
+}
+
+/// Deserialises into a box, so the 921,600-byte array is written in place on the
+/// heap and never passes through the stack.
+impl<'de> Deserialize<'de> for Box<ImageFrame> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_struct("ImageFrame", &FIELDS, FrameVisitor)
+    }
+}
+
+struct FrameVisitor;
+
+impl<'de> Visitor<'de> for FrameVisitor {
+    type Value = Box<ImageFrame>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("an ImageFrame")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        let mut frame = ImageFrame::new_boxed();
+        let mut pixels: Option<Vec<u8>> = None;
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "header" => frame.header = map.next_value()?,
+                "width_px" => frame.width_px = map.next_value()?,
+                "height_px" => frame.height_px = map.next_value()?,
+                "format" => frame.format = map.next_value()?,
+                "fx_px" => frame.fx_px = map.next_value()?,
+                "fy_px" => frame.fy_px = map.next_value()?,
+                "cx_px" => frame.cx_px = map.next_value()?,
+                "cy_px" => frame.cy_px = map.next_value()?,
+                "pixels" => pixels = Some(map.next_value::<ByteBuf>()?.0),
+                other => return Err(de::Error::unknown_field(other, &FIELDS)),
+            }
+        }
+        let pixels = pixels.ok_or_else(|| de::Error::missing_field("pixels"))?;
+        if frame.width_px > IMAGE_WIDTH_PX || frame.height_px > IMAGE_HEIGHT_PX || pixels.len() != frame.used_bytes() {
+            return Err(de::Error::custom(format!(
+                "{} pixel bytes do not match a {}x{} {:?} frame (at most {IMAGE_WIDTH_PX}x{IMAGE_HEIGHT_PX})",
+                pixels.len(),
+                frame.width_px,
+                frame.height_px,
+                frame.format
+            )));
+        }
+        frame.pixels[..pixels.len()].copy_from_slice(&pixels);
+        Ok(frame)
+    }
+}
+
+/// A byte buffer that accepts bytes or a sequence of integers (JSON writes bytes as
+/// an array).
+struct ByteBuf(Vec<u8>);
+
+impl<'de> Deserialize<'de> for ByteBuf {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ByteBuf;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("bytes")
+            }
+            fn visit_bytes<E: de::Error>(self, v: &[u8]) -> Result<ByteBuf, E> {
+                Ok(ByteBuf(v.to_vec()))
+            }
+            fn visit_byte_buf<E: de::Error>(self, v: Vec<u8>) -> Result<ByteBuf, E> {
+                Ok(ByteBuf(v))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<ByteBuf, A::Error> {
+                let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(IMAGE_BYTES));
+                while let Some(b) = seq.next_element::<u8>()? {
+                    out.push(b);
+                }
+                Ok(ByteBuf(out))
+            }
+        }
+        d.deserialize_bytes(V)
+    }
+}

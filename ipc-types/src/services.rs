@@ -1,0 +1,85 @@
+//! Service names and the `open_*` helpers that both ends of each channel call.
+
+use crate::{DriveState, EpipoleMeasurement, ImageFrame, VelocityCommand};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use thiserror::Error;
+
+/// Camera frames.
+pub const IMAGE_FRAMES: &str = "vs/camera/frames";
+/// Vision measurements.
+pub const EPIPOLE_MEASUREMENTS: &str = "vs/vision/epipoles";
+/// Velocity commands.
+pub const VELOCITY_COMMANDS: &str = "vs/control/velocity";
+/// Drive state.
+pub const DRIVE_STATE: &str = "vs/drive/state";
+
+/// Why a service could not be opened.
+#[derive(Debug, Error)]
+pub enum OpenServiceError {
+    /// The name is not a valid iceoryx2 service name.
+    #[error("invalid service name {name}: {reason}")]
+    Name {
+        /// The name.
+        name: &'static str,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The service exists with other settings, or shared memory failed.
+    #[error("open service {name}: {source:?}")]
+    Open {
+        /// The name.
+        name: &'static str,
+        /// iceoryx2's error.
+        source: PublishSubscribeOpenOrCreateError,
+    },
+}
+
+/// Quality of service of one channel.
+struct Qos {
+    /// Samples a subscriber queues; newer ones displace older (safe overflow).
+    buffer: usize,
+    /// Samples delivered to a late subscriber.
+    history: usize,
+    subscribers: usize,
+}
+
+fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+    qos: Qos,
+) -> Result<PortFactory<ipc::Service, T, ()>, OpenServiceError> {
+    let service_name = ServiceName::new(name).map_err(|e| OpenServiceError::Name { name, reason: format!("{e:?}") })?;
+    node.service_builder(&service_name)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(qos.buffer)
+        .history_size(qos.history)
+        .max_publishers(1)
+        .max_subscribers(qos.subscribers)
+        .open_or_create()
+        .map_err(|source| OpenServiceError::Open { name, source })
+}
+
+/// Camera frames: vision only ever wants the newest, so each subscriber queues 2 and a
+/// late subscriber gets none. Few subscribers keep the preallocated pool of
+/// 921,600-byte samples small.
+pub fn open_image_frames(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, ImageFrame, ()>, OpenServiceError> {
+    open(node, IMAGE_FRAMES, Qos { buffer: 2, history: 0, subscribers: 2 })
+}
+
+/// Vision measurements to control (and recorders).
+pub fn open_epipole_measurements(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, EpipoleMeasurement, ()>, OpenServiceError> {
+    open(node, EPIPOLE_MEASUREMENTS, Qos { buffer: 4, history: 1, subscribers: 4 })
+}
+
+/// Velocity commands to the drive (and recorders).
+pub fn open_velocity_commands(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, VelocityCommand, ()>, OpenServiceError> {
+    open(node, VELOCITY_COMMANDS, Qos { buffer: 4, history: 0, subscribers: 4 })
+}
+
+/// Drive state to the simulated camera, control and recorders.
+pub fn open_drive_state(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, DriveState, ()>, OpenServiceError> {
+    open(node, DRIVE_STATE, Qos { buffer: 4, history: 1, subscribers: 4 })
+}

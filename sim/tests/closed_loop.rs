@@ -1,0 +1,161 @@
+//! Closed-loop properties along simulated trajectories: the error dynamics the paper
+//! derives, the accuracy of Table 1, the shape of Table 2, and the singular cases.
+
+use std::f64::consts::PI;
+use vs_control::laws::signed_power;
+use vs_control::{Phase, Strategy};
+use vs_geometry::Pose2;
+use vs_sim::{simulate, RunResult, Scenario, TABLE1_STARTS};
+
+/// A scenario whose loop is as close to continuous time as the simulator gets: camera,
+/// control and physics at 1 kHz, no limits, no dead zone, no braking, no filtering,
+/// so that the paper's error equations can be checked along the trajectory.
+fn continuous(strategy: Strategy) -> Scenario {
+    let mut sc = Scenario::paper(strategy).unwrap();
+    sc.sim.camera_dt_s = 1e-3;
+    sc.sim.control_dt_s = 1e-3;
+    sc.sim.enforce_fov = false;
+    for l in [&mut sc.control.limits] {
+        l.v_max_m_s = 1e3;
+        l.omega_max_rad_s = 1e3;
+        l.accel_max_m_s2 = 1e9;
+        l.angular_accel_max_rad_s2 = 1e9;
+        l.dead_zone_v_m_s = 0.0;
+        l.dead_zone_omega_rad_s = 0.0;
+    }
+    sc.actuator.v_max_m_s = 1e3;
+    sc.actuator.omega_max_rad_s = 1e3;
+    sc.actuator.accel_max_m_s2 = 1e9;
+    sc.actuator.angular_accel_max_rad_s2 = 1e9;
+    sc.actuator.dead_zone_v_m_s = 0.0;
+    sc.actuator.dead_zone_omega_rad_s = 0.0;
+    sc.control.step2.braking_fraction = 0.0;
+    sc.control.measurement_gain = 1.0;
+    sc.control.predict_epipoles = false;
+    sc
+}
+
+fn paper_mode(strategy: Strategy) -> Scenario {
+    let mut sc = Scenario::paper(strategy).unwrap();
+    sc.sim.enforce_fov = false;
+    sc.sim.max_time_s = 300.0;
+    sc
+}
+
+/// Consecutive samples of one phase, with their true epipoles.
+fn pairs(run: &RunResult, phase: Phase) -> impl Iterator<Item = (&vs_sim::Sample, &vs_sim::Sample)> {
+    run.trajectory.windows(2).filter(move |w| w[0].phase == phase && w[1].phase == phase && w[0].hold.is_none()).map(|w| (&w[0], &w[1]))
+}
+
+#[test]
+fn step_one_error_decays_as_eq_10() {
+    let sc = continuous(Strategy::ThreeStep);
+    let f = sc.control.focal_length_m;
+    let g_x = sc.control.step1.g_x;
+    let run = simulate(&sc, TABLE1_STARTS[1]).unwrap();
+    let mut checked = 0;
+    for (a, b) in pairs(&run, Phase::OrientEpipolar) {
+        let (ea, eb) = (a.epipoles_true.unwrap(), b.epipoles_true.unwrap());
+        let err = ea.e_du_m - ea.e_au_m;
+        let rate = ((eb.e_du_m - eb.e_au_m) - err) / (b.t_s - a.t_s);
+        // Eq. (11): g = g_x f / cos^2(phi - theta) = g_x (e_au^2 + f^2) / f.
+        let g = g_x * (ea.e_au_m * ea.e_au_m + f * f) / f;
+        assert!((rate + g * err).abs() <= 0.02 * (g * err).abs() + 1e-9, "t = {}: rate {rate}, eq. 10 {}", a.t_s, -g * err);
+        checked += 1;
+    }
+    assert!(checked > 100, "only {checked} step-1 samples");
+}
+
+#[test]
+fn step_two_error_dynamics_follow_eqs_28_and_29() {
+    let sc = continuous(Strategy::ThreeStep);
+    let f = sc.control.focal_length_m;
+    let c = sc.control.step2;
+    let alpha = c.beta / c.gamma;
+    let run = simulate(&sc, TABLE1_STARTS[1]).unwrap();
+    let mut checked = 0;
+    for (a, b) in pairs(&run, Phase::ZeroEpipoles) {
+        let (ea, eb) = (a.epipoles_true.unwrap(), b.epipoles_true.unwrap());
+        let dt = b.t_s - a.t_s;
+        let r = a.d_hat_m / a.pose.distance_to_origin_m();
+        let sig = signed_power(ea.e_du_m, alpha, c.boundary_layer_m);
+        let eq29 = -r * c.g_2 * sig;
+        let eq28 = -c.g_1 * ea.e_au_m - (r - 1.0) * (ea.e_au_m.powi(2) + f * f) / (ea.e_du_m.powi(2) + f * f) * c.g_2 * sig;
+        let rate_du = (eb.e_du_m - ea.e_du_m) / dt;
+        let rate_au = (eb.e_au_m - ea.e_au_m) / dt;
+        assert!((rate_du - eq29).abs() <= 0.02 * eq29.abs() + 1e-6, "t = {}: de_du {rate_du}, eq. 29 {eq29}", a.t_s);
+        assert!((rate_au - eq28).abs() <= 0.02 * eq28.abs() + 1e-6, "t = {}: de_au {rate_au}, eq. 28 {eq28}", a.t_s);
+        checked += 1;
+    }
+    assert!(checked > 100, "only {checked} step-2 samples");
+}
+
+#[test]
+fn three_step_meets_the_table_1_accuracy_from_every_start_with_a_real_camera() {
+    for enforce_fov in [false, true] {
+        let mut sc = paper_mode(Strategy::ThreeStep);
+        sc.sim.record = false;
+        sc.sim.enforce_fov = enforce_fov;
+        for start in TABLE1_STARTS {
+            let r = simulate(&sc, start).unwrap().summary;
+            assert!(r.converged, "{start:?}: {r:?}");
+            assert!(r.position_error_m <= 0.01, "{start:?}: {} m", r.position_error_m);
+            assert!(r.heading_error_rad <= 0.3f64.to_radians(), "{start:?}: {} rad", r.heading_error_rad);
+            assert!(r.min_fov_margin_deg > 0.0, "{start:?}: margin {}", r.min_fov_margin_deg);
+        }
+    }
+}
+
+#[test]
+fn baseline_converges_only_from_the_start_facing_beyond_ninety_degrees() {
+    let mut sc = paper_mode(Strategy::Baseline);
+    sc.sim.record = false;
+    let runs: Vec<_> = TABLE1_STARTS.iter().map(|s| simulate(&sc, *s).unwrap().summary).collect();
+    assert!(runs[0].converged && runs[0].position_error_m < 0.02, "{:?}", runs[0]);
+    for r in &runs[1..] {
+        assert!(!r.converged && r.position_error_m > 1.0, "{r:?}");
+    }
+}
+
+#[test]
+fn halving_the_integration_step_changes_the_final_error_by_less_than_a_millimetre() {
+    let mut coarse = Scenario::paper(Strategy::ThreeStep).unwrap();
+    coarse.sim.record = false;
+    let mut fine = coarse.clone();
+    fine.sim.physics_dt_s = 0.5e-3;
+    for start in TABLE1_STARTS {
+        let a = simulate(&coarse, start).unwrap().summary;
+        let b = simulate(&fine, start).unwrap().summary;
+        let moved = ((a.r#final[0] - b.r#final[0]).powi(2) + (a.r#final[1] - b.r#final[1]).powi(2)).sqrt();
+        assert!(moved < 1e-3, "{start:?}: final poses {:?} and {:?} differ by {moved} m", a.r#final, b.r#final);
+    }
+}
+
+#[test]
+fn three_step_sic_distance_does_not_depend_on_the_initial_heading() {
+    let mut sc = paper_mode(Strategy::ThreeStep);
+    sc.sim.record = false;
+    let sic: Vec<f64> = (0..14)
+        .map(|i| simulate(&sc, Pose2::new(1.0, 4.0, (120.0 - 5.0 * f64::from(i)).to_radians())).unwrap().summary.sic_distance_m.unwrap())
+        .collect();
+    let (lo, hi) = sic.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+    assert!(hi / lo < 1.01, "SIC distances {sic:?}");
+    let mut base = paper_mode(Strategy::Baseline);
+    base.sim.record = false;
+    let at = |deg: f64| simulate(&base, Pose2::new(1.0, 4.0, deg.to_radians())).unwrap().summary.sic_distance_m.unwrap_or(f64::INFINITY);
+    assert!(at(85.0) > 1.2 * at(95.0), "baseline SIC should grow below 90 degrees");
+}
+
+#[test]
+fn runs_are_deterministic_for_a_seed() {
+    let mut sc = Scenario::paper(Strategy::ThreeStep).unwrap();
+    sc.sim.record = false;
+    sc.sim.feature_noise_px = 0.5;
+    sc.sim.epipole_noise_px = 0.5;
+    sc.sim.seed = 42;
+    let a = simulate(&sc, TABLE1_STARTS[0]).unwrap().summary;
+    let b = simulate(&sc, TABLE1_STARTS[0]).unwrap().summary;
+    assert_eq!(a, b);
+    sc.sim.seed = 43;
+    assert_ne!(a, simulate(&sc, TABLE1_STARTS[0]).unwrap().summary);
+}
