@@ -38,7 +38,7 @@ enum Command {
         #[arg(long, value_enum, default_value_t = StrategyArg::ThreeStep)]
         strategy: StrategyArg,
         /// Gaussian noise on every feature coordinate and on each epipole, pixels.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         noise_px: f64,
         /// Noise seed.
         #[arg(long, default_value_t = 0)]
@@ -56,7 +56,7 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Gaussian noise on features and epipoles, pixels.
-        #[arg(long, default_value_t = 0.5)]
+        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
         noise_px: f64,
         /// Where to write the report.
         #[arg(long)]

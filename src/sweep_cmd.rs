@@ -22,7 +22,7 @@ pub fn run(runs: usize, seed: u64, noise_px: f64, json: &Path) -> Result<()> {
     let started = std::time::Instant::now();
     let step = (runs * scenarios.len() / 20).max(1);
     let progress = |done: usize, total: usize| {
-        if done % step == 0 || done == total {
+        if done.is_multiple_of(step) || done == total {
             eprint!("\rsweep: {done}/{total} runs");
             let _ = std::io::stderr().flush();
         }

@@ -20,6 +20,8 @@
 //! assert!((e.e_du_m - 0.08).abs() < 1e-12); // eq. (3): f x / y
 //! ```
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod camera;
 pub mod epipoles;

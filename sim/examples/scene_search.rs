@@ -8,7 +8,7 @@ fn main() {
     let mut views = vec![DESIRED_POSE];
     views.extend_from_slice(&TABLE1_STARTS);
     let arg = |i: usize, d: f64| std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(d);
-    let region = vs_geometry::scene::Region { min: [arg(1, -4.0), 15.0, -4.0], max: [arg(2, 4.0), 19.0, 4.0] };
+    let region = vs_geometry::scene::Region { min: [arg(1, -2.0), 15.0, -4.0], max: [arg(2, 2.0), 19.0, 4.0] };
     for seed in 0..40u64 {
         let Ok(scene) = Scene::random_visible(seed, 10, &region, &sc.camera, &views, 5.0) else { continue };
         sc.scene = scene;

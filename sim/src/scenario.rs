@@ -16,11 +16,11 @@ pub const TABLE1_STARTS: [Pose2; 3] = [
 ];
 
 /// Seed of the default scene.
-pub const PAPER_SCENE_SEED: u64 = 4;
+pub const PAPER_SCENE_SEED: u64 = 2;
 
 /// The region the default scene is drawn from, metres: beyond every start, in front
 /// of the desired camera, around the camera's height.
-pub const PAPER_SCENE_REGION: Region = Region { min: [-4.0, 15.0, -4.0], max: [4.0, 19.0, 4.0] };
+pub const PAPER_SCENE_REGION: Region = Region { min: [-2.0, 15.0, -4.0], max: [2.0, 19.0, 4.0] };
 
 /// The default scene: ten points drawn (seed [`PAPER_SCENE_SEED`]) from
 /// [`PAPER_SCENE_REGION`], kept only if they are at least 5 degrees inside a
@@ -28,11 +28,13 @@ pub const PAPER_SCENE_REGION: Region = Region { min: [-4.0, 15.0, -4.0], max: [4
 ///
 /// The paper gives no scene ("ten feature points which are random"). Step 2 of the
 /// paper's law drives the robot away from the goal, to about twice its initial
-/// distance (10.5 m from `(2, 4, 0.7 pi)`), so the points lie 12-15 m out, and spread
-/// +-3 m sideways and vertically to give step 3 as much `dD/dy` as the field of view
-/// allows. Seed 16 is the first seed of this region for which every Table 1
+/// distance (10.5 m from `(2, 4, 0.7 pi)`, up to 11 m over the sweep region), so the
+/// points lie 15-19 m out. They spread +-4 m vertically to give step 3 as much
+/// `dD/dy` as the field of view allows, but only +-2 m sideways: step 2 swings the
+/// heading by up to 45 degrees, and wider points left the view from starts at
+/// `|x| > 2`. Seed 2 is the fastest of the first seeds for which every Table 1
 /// three-step run keeps all points at least 2 degrees inside the 120-degree view
-/// (found by `cargo run --release -p vs-sim --example scene_search -- -3 3`).
+/// (`cargo run --release -p vs-sim --example scene_search`).
 pub fn paper_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
     let mut views = vec![DESIRED_POSE];
     views.extend_from_slice(&TABLE1_STARTS);

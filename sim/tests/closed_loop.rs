@@ -1,7 +1,6 @@
 //! Closed-loop properties along simulated trajectories: the error dynamics the paper
 //! derives, the accuracy of Table 1, the shape of Table 2, and the singular cases.
 
-use std::f64::consts::PI;
 use vs_control::laws::signed_power;
 use vs_control::{Phase, Strategy};
 use vs_geometry::Pose2;
@@ -15,14 +14,13 @@ fn continuous(strategy: Strategy) -> Scenario {
     sc.sim.camera_dt_s = 1e-3;
     sc.sim.control_dt_s = 1e-3;
     sc.sim.enforce_fov = false;
-    for l in [&mut sc.control.limits] {
-        l.v_max_m_s = 1e3;
-        l.omega_max_rad_s = 1e3;
-        l.accel_max_m_s2 = 1e9;
-        l.angular_accel_max_rad_s2 = 1e9;
-        l.dead_zone_v_m_s = 0.0;
-        l.dead_zone_omega_rad_s = 0.0;
-    }
+    let l = &mut sc.control.limits;
+    l.v_max_m_s = 1e3;
+    l.omega_max_rad_s = 1e3;
+    l.accel_max_m_s2 = 1e9;
+    l.angular_accel_max_rad_s2 = 1e9;
+    l.dead_zone_v_m_s = 0.0;
+    l.dead_zone_omega_rad_s = 0.0;
     sc.actuator.v_max_m_s = 1e3;
     sc.actuator.omega_max_rad_s = 1e3;
     sc.actuator.accel_max_m_s2 = 1e9;

@@ -129,12 +129,10 @@ pub struct Step2Config {
     /// `d_hat / d` when `d_hat > d` (Remark 4(3)); 0.3 leaves room for a factor of 3.
     /// 0 disables the limit.
     pub braking_fraction: f64,
-    /// How often step 2 may be re-entered when the `e_du` averaged over the pure
-    /// rotation shows a residual lateral offset (see the controller). Default 3; 0
-    /// disables the check.
-    pub max_reentries: u32,
-    /// Time constant of the low-pass filter on `e_au` that decides the end of step 2,
-    /// seconds (see the controller). Default 0.5 s (15 frames).
+    /// Time constant of the low-pass filters that decide the ends of step 1
+    /// (`e_du - e_au`), of [`crate::Phase::ZeroEpipoles`] (`e_du`) and of step 2
+    /// (`e_au`), seconds (see the controller).
+    /// Default 0.5 s (15 frames).
     pub exit_filter_time_constant_s: f64,
     /// Where eq. (18)'s sign comes from. Default `cheirality`.
     pub cos_sign: CosSignSource,
@@ -155,7 +153,6 @@ impl Default for Step2Config {
             singular_e_au_m: 2e-3,
             e_tilde_m: 0.04 * 5f64.to_radians().tan(),
             braking_fraction: 0.3,
-            max_reentries: 3,
             exit_filter_time_constant_s: 0.5,
             cos_sign: CosSignSource::Cheirality,
         }
@@ -173,21 +170,34 @@ pub struct Step3Config {
     /// Convergence: `|D| / sum ||p_d||^2` below this. Default `5e-4`: for features at
     /// depth `Z`, `D / sum ||p_d||^2 ~ 2 dy / Z`, about 4 mm at 17 m.
     pub relative_tolerance: f64,
-    /// ... held for this long, seconds. Default 0.5 s (15 vision frames).
+    /// ... with the robot at rest, `|v|` below this, m/s. Default 0.01 m/s.
+    pub settle_speed_m_s: f64,
+    /// ... held for this long, seconds. Default 1 s (30 vision frames).
     pub settle_time_s: f64,
     /// How `D` is formed: `centred` (default) or the paper's `raw`; see
     /// [`crate::measurement::FeatureNorm`]. Read by the measurement side.
     pub feature_norm: crate::measurement::FeatureNorm,
+    /// Time constant of the low-pass filter on `D` that the law acts on, seconds.
+    /// Default 0.1 s (3 frames): the sign of the filtered `D` also decides when the
+    /// goal was crossed, so its lag becomes overshoot (1.5 cm at 5 cm/s with 0.3 s).
+    /// 0 gives the law as printed.
+    pub law_filter_time_constant_s: f64,
+    /// Anti-windup: `|g_i integral(D)|` is clamped to this, m/s. Default 0.03 m/s:
+    /// enough to carry the robot through the actuator dead zone (0.005 m/s) and to
+    /// speed up the slow tail of the approach, small enough that crossing the goal at
+    /// that speed overshoots by millimetres.
+    pub integral_limit_m_s: f64,
     /// Time constant of the low-pass filter on `D` used for the convergence test only
-    /// (the law itself uses the raw `D`), seconds. Default 1 s: with 0.5 px of pixel
-    /// noise a single frame's `D` scatters by about 1% of `sum ||p_d||^2`, ten times
-    /// the tolerance.
+    /// (the law has its own, shorter filter), seconds. Default 2 s: with 0.5 px of
+    /// pixel noise a single frame's `D` scatters by about 1% of `sum ||p_d||^2`, twenty
+    /// times the tolerance; with 1 s, noise dips ended 0.7% of the noisy sweep runs
+    /// 2 cm short of the goal (`cargo run --release -p vs-sim --example sweep_variants`).
     pub filter_time_constant_s: f64,
 }
 
 impl Default for Step3Config {
     fn default() -> Self {
-        Self { g_t: 1000.0, g_i: 10.0, relative_tolerance: 5e-4, settle_time_s: 0.5, feature_norm: crate::measurement::FeatureNorm::Centred, filter_time_constant_s: 1.0 }
+        Self { g_t: 1000.0, g_i: 10.0, relative_tolerance: 5e-4, settle_speed_m_s: 0.01, settle_time_s: 1.0, law_filter_time_constant_s: 0.1, integral_limit_m_s: 0.03, feature_norm: crate::measurement::FeatureNorm::Centred, filter_time_constant_s: 2.0 }
     }
 }
 
@@ -248,9 +258,10 @@ pub struct ControlConfig {
     pub predict_epipoles: bool,
     /// Weight of a new epipole measurement against the prediction, in `(0, 1]`:
     /// `e <- e_pred + k (e_meas - e_pred)` (a fixed-gain filter on the eq. 19-20 model).
-    /// 1 takes each measurement as it is. Default 0.3: with 0.5 px of noise on each
-    /// epipole, the filtered noise is `sqrt(k / (2 - k))` ~ 0.4 of the raw, at the cost
-    /// of about three frames of lag where `d_hat` mispredicts the motion.
+    /// 1 takes each measurement as it is. Default 1: the phase exits have their own
+    /// filters, and in the noisy sweep 0.3 (noise `sqrt(k / (2 - k))` ~ 0.4 of the raw,
+    /// lag about three frames) did no better: 99.3% against 99.6% without it
+    /// (`cargo run --release -p vs-sim --example sweep_variants`).
     pub measurement_gain: f64,
 }
 
@@ -265,7 +276,7 @@ impl Default for ControlConfig {
             limits: LimitsConfig::default(),
             measurement_timeout_s: 0.2,
             predict_epipoles: true,
-            measurement_gain: 0.3,
+            measurement_gain: 1.0,
         }
     }
 }
@@ -282,7 +293,7 @@ impl ControlConfig {
 
     /// Checks every field; the error names the first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&'static str, f64); 17] = [
+        let positive: [(&'static str, f64); 18] = [
             ("focal_length_m", self.focal_length_m),
             ("step1.g_x", self.step1.g_x),
             ("step1.tolerance_m", self.step1.tolerance_m),
@@ -297,6 +308,7 @@ impl ControlConfig {
             ("step2.e_au_tolerance_m", self.step2.e_au_tolerance_m),
             ("step3.g_t", self.step3.g_t),
             ("step3.relative_tolerance", self.step3.relative_tolerance),
+            ("step3.settle_speed_m_s", self.step3.settle_speed_m_s),
             ("limits.v_max_m_s", self.limits.v_max_m_s),
             ("limits.omega_max_rad_s", self.limits.omega_max_rad_s),
             ("measurement_timeout_s", self.measurement_timeout_s),
@@ -306,7 +318,9 @@ impl ControlConfig {
                 return Err(ConfigError { key, reason: format!("must be finite and positive, got {v}") });
             }
         }
-        let non_negative: [(&'static str, f64); 11] = [
+        let non_negative: [(&'static str, f64); 13] = [
+            ("step3.integral_limit_m_s", self.step3.integral_limit_m_s),
+            ("step3.law_filter_time_constant_s", self.step3.law_filter_time_constant_s),
             ("step2.exit_filter_time_constant_s", self.step2.exit_filter_time_constant_s),
             ("step2.braking_fraction", self.step2.braking_fraction),
             ("step1.advance_speed_m_s", self.step1.advance_speed_m_s),

@@ -54,16 +54,26 @@ pub struct Controller {
     integral_d_m2_s: f64,
     filtered_d_m2: Option<f64>,
     settled_s: f64,
-    /// Sum and count of the `e_du` measured during [`Phase::AlignRotation`].
-    align_e_du_sum_m: f64,
-    align_frames: u32,
-    /// Low-passed `|e_au|` that decides the end of the pure rotation.
+    /// Low-passed `e_au` that decides the end of the pure rotation.
     align_e_au_filtered_m: Option<f64>,
-    reentries: u32,
+    /// Low-passed `e_du` that decides the end of [`Phase::ZeroEpipoles`].
+    zero_e_du_filtered_m: Option<f64>,
+    /// Low-passed `D` that step 3's law acts on.
+    law_d_m2: Option<f64>,
+    /// Low-passed `e_du - e_au` that decides the end of step 1.
+    step1_diff_filtered_m: Option<f64>,
 }
 
-/// Frames of pure rotation needed before the averaged `e_du` is trusted.
-const MIN_ALIGN_FRAMES: u32 = 10;
+/// First-order low-pass with time constant `tau_s` (0: no filtering); starts at the
+/// first sample.
+fn low_pass(state: &mut Option<f64>, x: f64, dt_s: f64, tau_s: f64) -> f64 {
+    let alpha = if tau_s > 0.0 { (dt_s / tau_s).min(1.0) } else { 1.0 };
+    let y = state.map_or(x, |p| p + alpha * (x - p));
+    *state = Some(y);
+    y
+}
+
+
 
 /// Maximum phase changes in one tick; each handover is immediate, so a measurement
 /// that satisfies several exit conditions at once does not cost a tick per step.
@@ -92,10 +102,10 @@ impl Controller {
             integral_d_m2_s: 0.0,
             filtered_d_m2: None,
             settled_s: 0.0,
-            align_e_du_sum_m: 0.0,
-            align_frames: 0,
             align_e_au_filtered_m: None,
-            reentries: 0,
+            zero_e_du_filtered_m: None,
+            law_d_m2: None,
+            step1_diff_filtered_m: None,
         })
     }
 
@@ -132,10 +142,6 @@ impl Controller {
             }),
             (_, meas) => meas,
         };
-        if let (Phase::AlignRotation, Some(meas)) = (self.phase, m.epipoles) {
-            self.align_e_du_sum_m += meas.e_du_m;
-            self.align_frames += 1;
-        }
         self.latest = Some(m);
         self.age_s = 0.0;
     }
@@ -208,6 +214,7 @@ impl Controller {
     }
 
     fn enter_step2(&mut self, e: &Epipoles) {
+        self.zero_e_du_filtered_m = None;
         let c = &self.cfg.step2;
         self.phase = if e.e_du_m.abs() < c.e_du_tolerance_m {
             Phase::AlignRotation
@@ -219,38 +226,11 @@ impl Controller {
         };
     }
 
-    /// The mean `e_du` measured during the pure rotation, if enough frames were seen
-    /// and it is off by more than twice the tolerance.
-    ///
-    /// A pure rotation does not move the camera centre, so the true `e_du` is
-    /// constant during [`Phase::AlignRotation`], and its mean over the phase is a far
-    /// better estimate than the single noisy frame that ended
-    /// [`Phase::ZeroEpipoles`]. Not in the paper, which has no noise model.
-    fn misaligned_e_du(&self) -> Option<f64> {
-        if self.align_frames < MIN_ALIGN_FRAMES || self.reentries >= self.cfg.step2.max_reentries {
-            return None;
-        }
-        let mean = self.align_e_du_sum_m / f64::from(self.align_frames);
-        (mean.abs() > 2.0 * self.cfg.step2.e_du_tolerance_m).then_some(mean)
-    }
-
-    /// Goes back to step 2 to remove a residual `e_du`: `e_au` is zero by now, the
-    /// singular case of Remark 3(i), so through the preliminary manoeuvre.
-    fn reenter_step2(&mut self, mean_e_du_m: f64) {
-        self.reentries += 1;
-        self.align_e_du_sum_m = 0.0;
-        self.align_frames = 0;
-        if let Some(e) = self.estimate.as_mut() {
-            e.e_du_m = mean_e_du_m;
-        }
-        self.e_tilde_m = self.cfg.step2.e_tilde_m.copysign(mean_e_du_m);
-        self.phase = Phase::Preliminary;
-    }
-
     fn enter_step3(&mut self) {
         self.phase = Phase::Approach;
         self.integral_d_m2_s = 0.0;
         self.filtered_d_m2 = None;
+        self.law_d_m2 = None;
         self.settled_s = 0.0;
     }
 
@@ -275,8 +255,16 @@ impl Controller {
                 Phase::OrientEpipolar => match self.usable_epipoles() {
                     None if m.heading_error_rad.is_some() => self.phase = Phase::OrientHomography,
                     None => return Err(HoldReason::MissingEpipoles),
-                    Some(e) if (e.e_du_m - e.e_au_m).abs() < self.cfg.step1.tolerance_m => self.enter_step2(&e),
-                    Some(e) => return Ok(laws::step_one_orientation(&e, self.cfg.step1.g_x)),
+                    Some(e) => {
+                        // The exit is decided on a low-passed difference, as in step 2:
+                        // with 0.5 px of noise a single frame rarely falls inside 2e-5 m.
+                        let diff = low_pass(&mut self.step1_diff_filtered_m, e.e_du_m - e.e_au_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
+                        if diff.abs() < self.cfg.step1.tolerance_m {
+                            self.enter_step2(&e);
+                        } else {
+                            return Ok(laws::step_one_orientation(&e, self.cfg.step1.g_x));
+                        }
+                    }
                 },
                 Phase::OrientHomography => {
                     if self.usable_epipoles().is_some() {
@@ -309,10 +297,12 @@ impl Controller {
                 }
                 Phase::ZeroEpipoles => {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;
-                    if e.e_du_m.abs() < self.cfg.step2.e_du_tolerance_m {
+                    // As for the end of the pure rotation: one noisy frame below the
+                    // tolerance must not end the phase (measured: 1.8 cm of lateral
+                    // offset left at 0.5 px of noise).
+                    let filtered = low_pass(&mut self.zero_e_du_filtered_m, e.e_du_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
+                    if filtered.abs() < self.cfg.step2.e_du_tolerance_m {
                         self.phase = Phase::AlignRotation;
-                        self.align_e_du_sum_m = 0.0;
-                        self.align_frames = 0;
                         self.align_e_au_filtered_m = None;
                         continue;
                     }
@@ -336,15 +326,9 @@ impl Controller {
                     // one-sided heading bias (0.1 degrees at 0.5 px of noise), which step
                     // 3's straight drive turns into a lateral error. The filter's lag errs
                     // on the safe side.
-                    let alpha = (dt_s / self.cfg.step2.exit_filter_time_constant_s.max(dt_s)).min(1.0);
-                    let filtered = self.align_e_au_filtered_m.map_or(e.e_au_m, |p| p + alpha * (e.e_au_m - p));
-                    self.align_e_au_filtered_m = Some(filtered);
+                    let filtered = low_pass(&mut self.align_e_au_filtered_m, e.e_au_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
                     if filtered.abs() < self.cfg.step2.e_au_tolerance_m {
-                        if let Some(mean) = self.misaligned_e_du() {
-                            self.reenter_step2(mean);
-                        } else {
-                            self.enter_step3();
-                        }
+                        self.enter_step3();
                         continue;
                     }
                     return Ok(laws::align_rotation(&e, self.cfg.step2.g_1, f));
@@ -357,25 +341,37 @@ impl Controller {
     }
 
     /// Step 3 with anti-windup: the integral restarts when `D` changes sign (the goal
-    /// was crossed) and is frozen while the command saturates. Without it the paper's
+    /// was crossed), is frozen while the command saturates, and its contribution
+    /// `g_i integral(D)` is clamped to `integral_limit_m_s`. Without these the paper's
     /// `g_i / g_t = 0.01` leaves a slow pole at `-g_i/g_t` s^-1 whose overshoot
-    /// (about `g_i / (g_t^2 dD/dy)` of the travel) decays over ~100 s: the 2-4 cm final
-    /// errors of the paper's Table 1.
+    /// (about `g_i / (g_t^2 dD/dy)` of the travel) decays over ~100 s, the likely
+    /// source of the 2-4 cm final errors in the paper's Table 1; unclamped, the
+    /// integral built up over a 40 s approach carried the robot 2.5 cm past the goal.
+    ///
+    /// The law acts on `D` low-passed over `law_filter_time_constant_s`: near the goal
+    /// the command is a few mm/s, and frame-to-frame noise on `D` flips its sign,
+    /// which the actuator dead zone turns into lost motion (measured: runs stalled
+    /// 2 cm short at 0.5 px of noise) and which resets the integral every frame.
     fn approach(&mut self, m: &Measurement, dt_s: f64) -> Result<Twist, HoldReason> {
         let fe = m.features.ok_or(HoldReason::MissingFeatures)?;
-        let c = &self.cfg.step3;
-        let d = fe.d_m2;
+        let c = self.cfg.step3;
+        let previous_law_d = self.law_d_m2;
+        let d = low_pass(&mut self.law_d_m2, fe.d_m2, dt_s, c.law_filter_time_constant_s);
         let last_v = self.limiter.last().v_m_s;
-        let previous = self.filtered_d_m2.unwrap_or(d);
-        if d.signum() != previous.signum() {
+        if previous_law_d.is_some_and(|p| p.signum() != d.signum()) {
             self.integral_d_m2_s = 0.0;
         } else if last_v.abs() < 0.999 * self.cfg.limits.v_max_m_s {
             self.integral_d_m2_s += d * dt_s;
         }
-        let alpha = if c.filter_time_constant_s > 0.0 { (dt_s / c.filter_time_constant_s).min(1.0) } else { 1.0 };
-        let filtered = previous + alpha * (d - previous);
-        self.filtered_d_m2 = Some(filtered);
-        if filtered.abs() < c.relative_tolerance * fe.desired_norm_sq_m2 {
+        if c.g_i > 0.0 {
+            let bound = c.integral_limit_m_s / c.g_i;
+            self.integral_d_m2_s = self.integral_d_m2_s.clamp(-bound, bound);
+        }
+        let filtered = low_pass(&mut self.filtered_d_m2, fe.d_m2, dt_s, c.filter_time_constant_s);
+        // At rest as well as close: with pixel noise the filtered D can dip below the
+        // tolerance for a moment while the robot still rolls in at the integral's
+        // clamped speed (measured: stops 2 cm short in 0.8% of noisy sweep runs).
+        if filtered.abs() < c.relative_tolerance * fe.desired_norm_sq_m2 && last_v.abs() < c.settle_speed_m_s {
             self.settled_s += dt_s;
             if self.settled_s >= c.settle_time_s {
                 self.phase = Phase::Done;

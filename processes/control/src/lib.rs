@@ -24,6 +24,8 @@
 //! assert!(out.command.omega_rad_s > 0.0 && out.command.v_m_s == 0.0);
 //! ```
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod config;
 pub mod controller;

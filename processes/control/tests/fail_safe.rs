@@ -108,7 +108,6 @@ fn commands_respect_the_limits_even_when_a_law_asks_for_more() {
 
 #[test]
 fn an_invalid_config_is_rejected_with_the_key() {
-    let mut cfg = ControlConfig::default();
-    cfg.measurement_gain = 0.0;
+    let cfg = ControlConfig { measurement_gain: 0.0, ..ControlConfig::default() };
     assert_eq!(Controller::new(cfg).unwrap_err().key, "measurement_gain");
 }
