@@ -226,6 +226,16 @@ impl Controller {
         };
     }
 
+    /// The epipoles as eq. (30) sees them: with the cheirality bit, or, to reproduce
+    /// the paper's baseline, with eq. (18)'s `sign(e_au e_du)` in its place. Only the
+    /// law takes the printed sign; the phase logic and the predictor keep the true one.
+    fn law_sign(&self, e: Epipoles) -> Epipoles {
+        match self.cfg.step2.cos_sign {
+            CosSignSource::Cheirality => e,
+            CosSignSource::EpipoleProduct => Epipoles { desired_centre_behind: e.e_au_m * e.e_du_m >= 0.0, ..e },
+        }
+    }
+
     fn enter_step3(&mut self) {
         self.phase = Phase::Approach;
         self.integral_d_m2_s = 0.0;
@@ -238,11 +248,6 @@ impl Controller {
     /// condition is met.
     fn law(&mut self, m: &Measurement, dt_s: f64) -> Result<Twist, HoldReason> {
         let f = self.cfg.focal_length_m;
-        if self.cfg.step2.cos_sign == CosSignSource::EpipoleProduct {
-            if let Some(e) = self.estimate.as_mut() {
-                e.desired_centre_behind = e.e_au_m * e.e_du_m >= 0.0;
-            }
-        }
         for _ in 0..MAX_HANDOVERS_PER_TICK {
             match self.phase {
                 Phase::Start => match self.cfg.strategy {
@@ -312,7 +317,7 @@ impl Controller {
                         self.phase = Phase::Preliminary;
                         continue;
                     }
-                    let law = laws::zero_epipoles(&e, self.d_hat_m, &self.gains, f);
+                    let law = laws::zero_epipoles(&self.law_sign(e), self.d_hat_m, &self.gains, f);
                     let braking = self.cfg.step2.braking_fraction * self.cfg.limits.accel_max_m_s2;
                     if braking > 0.0 {
                         return Ok(laws::scale_to_speed(law, laws::braking_speed_limit_m_s(&e, self.d_hat_m, braking, f)));
