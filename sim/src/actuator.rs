@@ -1,40 +1,12 @@
 //! The drive's response to commands: acceleration and velocity limits, then a dead
 //! zone.
 
-use serde::{Deserialize, Serialize};
-use vs_control::Twist;
+use vs_control::{LimitsConfig, Twist};
 
-/// Actuator model parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ActuatorConfig {
-    /// Hard `|v|` limit, m/s. Default 0.5 m/s, the controller's default limit.
-    pub v_max_m_s: f64,
-    /// Hard `|omega|` limit, rad/s. Default 1.5 rad/s.
-    pub omega_max_rad_s: f64,
-    /// `|dv/dt|` limit, m/s^2. Default 1.0.
-    pub accel_max_m_s2: f64,
-    /// `|domega/dt|` limit, rad/s^2. Default 3.0.
-    pub angular_accel_max_rad_s2: f64,
-    /// Commands with `|v|` below this do not move the wheels, and larger ones lose
-    /// this much, m/s. Default 0.005 m/s (static friction of a small base).
-    pub dead_zone_v_m_s: f64,
-    /// Angular dead zone, rad/s. Default 0.01 rad/s.
-    pub dead_zone_omega_rad_s: f64,
-}
-
-impl Default for ActuatorConfig {
-    fn default() -> Self {
-        Self {
-            v_max_m_s: 1.0,
-            omega_max_rad_s: 2.0,
-            accel_max_m_s2: 1.0,
-            angular_accel_max_rad_s2: 3.0,
-            dead_zone_v_m_s: 0.005,
-            dead_zone_omega_rad_s: 0.01,
-        }
-    }
-}
+/// The actuator's limits and dead zone: the same description of the robot that the
+/// controller is configured with ([`LimitsConfig`]). A scenario may give the plant and
+/// the controller different values, e.g. to test a mis-calibrated dead zone.
+pub type ActuatorConfig = LimitsConfig;
 
 /// The actuator's state: the velocity it currently delivers before the dead zone.
 #[derive(Debug, Clone)]

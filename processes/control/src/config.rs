@@ -201,7 +201,9 @@ impl Default for Step3Config {
     }
 }
 
-/// Velocity and acceleration limits of the robot, and its actuator dead zone.
+/// Velocity and acceleration limits of the robot, and its actuator dead zone. The
+/// controller shapes its commands with these; the simulator's actuator
+/// (`vs_sim::ActuatorConfig`) is the same type, so by default plant and controller agree.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LimitsConfig {
@@ -214,7 +216,7 @@ pub struct LimitsConfig {
     /// `|domega/dt|` limit, rad/s^2. Default 3.0 rad/s^2.
     pub angular_accel_max_rad_s2: f64,
     /// Linear dead zone of the actuators to pre-compensate, m/s: a non-zero command
-    /// is raised by this much. Default 0.005 m/s, matching the simulator's default.
+    /// is raised by this much. Default 0.005 m/s.
     pub dead_zone_v_m_s: f64,
     /// Angular dead zone to pre-compensate, rad/s. Default 0.01 rad/s.
     pub dead_zone_omega_rad_s: f64,
