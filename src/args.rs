@@ -23,6 +23,13 @@ pub fn parse_pose(s: &str) -> Result<Pose2, String> {
     Ok(Pose2::new(num("X", x)?, num("Y", y)?, num("THETA", theta)?))
 }
 
+/// Parses a chessboard inner-corner count `COLUMNSxROWS`, e.g. `9x6`.
+pub fn parse_board(s: &str) -> Result<vs_vision::chessboard::BoardSize, String> {
+    let (c, r) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected COLUMNSxROWS such as 9x6, got `{s}`"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (2..=64).contains(n)).ok_or_else(|| format!("board dimension `{v}` must be a whole number from 2 to 64"));
+    Ok(vs_vision::chessboard::BoardSize { columns: parse(c)?, rows: parse(r)? })
+}
+
 /// Rejects a negative or non-finite value of the named option.
 pub fn non_negative(v: f64, name: &str) -> Result<f64> {
     if !(v.is_finite() && v >= 0.0) {
@@ -43,5 +50,7 @@ mod tests {
         assert!(parse_pose("1,2").unwrap_err().contains("X,Y,THETA"));
         assert!(parse_pose("1,2pi,3").unwrap_err().contains("Y is not a number"));
         assert!(parse_pose("1,2,nan").is_err());
+        assert_eq!(parse_board("9x6").unwrap(), vs_vision::chessboard::BoardSize { columns: 9, rows: 6 });
+        assert!(parse_board("9-6").is_err() && parse_board("1x6").is_err());
     }
 }

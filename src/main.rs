@@ -8,6 +8,7 @@ mod args;
 mod plots;
 mod repro;
 mod sweep_cmd;
+mod two_view_cmd;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -46,6 +47,24 @@ enum Command {
         /// Where to write the run summary (a `table1` row plus step durations).
         #[arg(long)]
         json: Option<PathBuf>,
+    },
+    /// Relative pose and epipoles of two images of a chessboard (a calibrated stereo pair).
+    TwoView {
+        /// Left image.
+        #[arg(long)]
+        left: PathBuf,
+        /// Right image.
+        #[arg(long)]
+        right: PathBuf,
+        /// OpenCV FileStorage calibration with `M1 D1 M2 D2`.
+        #[arg(long)]
+        calib: PathBuf,
+        /// Inner-corner count `COLUMNSxROWS`.
+        #[arg(long, default_value = "9x6", value_parser = args::parse_board)]
+        board: vs_vision::chessboard::BoardSize,
+        /// Where to write the result.
+        #[arg(long)]
+        json: PathBuf,
     },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
@@ -100,6 +119,7 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::TwoView { left, right, calib, board, json } => two_view_cmd::run(&left, &right, &calib, board, &json),
         Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
     }
 }

@@ -72,3 +72,34 @@ fn bad_input_is_rejected_with_a_message_that_names_it() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--noise-px"));
 }
+
+#[test]
+fn two_view_writes_the_pose_of_a_real_stereo_pair() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/stereo-chessboard");
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("pair.json");
+    let out = vservo()
+        .args(["two-view", "--left"])
+        .arg(data.join("left24.jpg"))
+        .arg("--right")
+        .arg(data.join("right24.jpg"))
+        .arg("--calib")
+        .arg(data.join("intrinsics.yml"))
+        .args(["--board", "9x6", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!((v["detected"].as_bool(), v["method"].as_str()), (Some(true), Some("homography")));
+    let t: Vec<f64> = v["translation_dir"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    // The rig's calibrated direction is (91.2, -2.6, 12.2) normalised.
+    assert!(t[0] > 0.98 && t[2] > 0.0, "{t:?}");
+    assert_eq!(v["rotation"].as_array().unwrap().len(), 3);
+    for key in ["epipole_left_px", "epipole_right_px", "inliers"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let bad = vservo().args(["two-view", "--left", "/nonexistent.png", "--right", "/nonexistent.png", "--calib"]).arg(data.join("intrinsics.yml")).args(["--json"]).arg(&json).output().unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("cannot read image"));
+}

@@ -1,0 +1,110 @@
+//! Camera calibration read from OpenCV FileStorage files.
+
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{FileStorage, FileStorage_Mode, Mat, MatTraitConst};
+use opencv::prelude::*;
+use std::path::Path;
+use thiserror::Error;
+
+/// Why a calibration could not be read.
+#[derive(Debug, Error)]
+pub enum CalibrationError {
+    /// The file could not be opened or parsed by OpenCV.
+    #[error("cannot read calibration {path}: {reason}")]
+    Open {
+        /// The file.
+        path: String,
+        /// OpenCV's reason.
+        reason: String,
+    },
+    /// A required matrix is missing or has the wrong shape.
+    #[error("calibration {path}: `{key}` {reason}")]
+    Key {
+        /// The file.
+        path: String,
+        /// The matrix name.
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Intrinsics and distortion of one camera, in OpenCV's model.
+#[derive(Debug, Clone)]
+pub struct CameraCalibration {
+    /// The camera matrix `K`.
+    pub k: Matrix3<f64>,
+    /// Distortion coefficients, as OpenCV lists them (4 to 14).
+    pub distortion: Vec<f64>,
+}
+
+impl CameraCalibration {
+    /// `K` as an OpenCV matrix.
+    pub fn k_mat(&self) -> opencv::Result<Mat> {
+        Mat::from_slice_2d(&[
+            [self.k[(0, 0)], self.k[(0, 1)], self.k[(0, 2)]],
+            [self.k[(1, 0)], self.k[(1, 1)], self.k[(1, 2)]],
+            [self.k[(2, 0)], self.k[(2, 1)], self.k[(2, 2)]],
+        ])
+    }
+
+    /// The distortion coefficients as an OpenCV row vector.
+    pub fn distortion_mat(&self) -> opencv::Result<Mat> {
+        Mat::from_slice(&self.distortion)?.try_clone()
+    }
+}
+
+fn read_matrix(fs: &FileStorage, path: &str, key: &str) -> Result<(Vec<f64>, i32, i32), CalibrationError> {
+    let err = |reason: String| CalibrationError::Key { path: path.into(), key: key.into(), reason };
+    let node = fs.get(key).map_err(|e| err(e.to_string()))?;
+    if node.empty().unwrap_or(true) {
+        return Err(err("is missing".into()));
+    }
+    let m = node.mat().map_err(|e| err(e.to_string()))?;
+    let (rows, cols) = (m.rows(), m.cols());
+    let mut f = Mat::default();
+    m.convert_to(&mut f, opencv::core::CV_64F, 1.0, 0.0).map_err(|e| err(e.to_string()))?;
+    let data = f.data_typed::<f64>().map_err(|e| err(e.to_string()))?.to_vec();
+    Ok((data, rows, cols))
+}
+
+fn open(path: &Path) -> Result<(FileStorage, String), CalibrationError> {
+    let p = path.display().to_string();
+    let fs = FileStorage::new(&p, FileStorage_Mode::READ as i32, "").map_err(|e| CalibrationError::Open { path: p.clone(), reason: e.to_string() })?;
+    if !fs.is_opened().unwrap_or(false) {
+        return Err(CalibrationError::Open { path: p, reason: "not found or not FileStorage".into() });
+    }
+    Ok((fs, p))
+}
+
+fn matrix3(data: &[f64], rows: i32, cols: i32, path: &str, key: &str) -> Result<Matrix3<f64>, CalibrationError> {
+    if (rows, cols) != (3, 3) || data.len() != 9 || data.iter().any(|x| !x.is_finite()) {
+        return Err(CalibrationError::Key { path: path.into(), key: key.into(), reason: format!("must be a finite 3x3 matrix, is {rows}x{cols}") });
+    }
+    Ok(Matrix3::from_row_slice(data))
+}
+
+/// Reads camera `index` (1 or 2: `M1`/`D1` or `M2`/`D2`) of a stereo intrinsics file.
+pub fn read_intrinsics(path: &Path, index: u8) -> Result<CameraCalibration, CalibrationError> {
+    let (fs, p) = open(path)?;
+    let (mk, dk) = (format!("M{index}"), format!("D{index}"));
+    let (m, r, c) = read_matrix(&fs, &p, &mk)?;
+    let k = matrix3(&m, r, c, &p, &mk)?;
+    let (distortion, _, _) = read_matrix(&fs, &p, &dk)?;
+    if ![4, 5, 8, 12, 14].contains(&distortion.len()) {
+        return Err(CalibrationError::Key { path: p, key: dk, reason: format!("has {} coefficients; OpenCV takes 4, 5, 8, 12 or 14", distortion.len()) });
+    }
+    Ok(CameraCalibration { k, distortion })
+}
+
+/// Reads `R`, `T` of a stereo extrinsics file (`x_right = R x_left + T`).
+pub fn read_extrinsics(path: &Path) -> Result<(Matrix3<f64>, Vector3<f64>), CalibrationError> {
+    let (fs, p) = open(path)?;
+    let (r, rr, rc) = read_matrix(&fs, &p, "R")?;
+    let r = matrix3(&r, rr, rc, &p, "R")?;
+    let (t, _, _) = read_matrix(&fs, &p, "T")?;
+    if t.len() != 3 {
+        return Err(CalibrationError::Key { path: p, key: "T".into(), reason: "must have 3 entries".into() });
+    }
+    Ok((r, Vector3::new(t[0], t[1], t[2])))
+}

@@ -1,0 +1,113 @@
+//! Chessboard corners with OpenCV: detection, sub-pixel refinement, a consistent order,
+//! and undistortion.
+
+use crate::calibration::CameraCalibration;
+use nalgebra::Point2;
+use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
+use opencv::prelude::*;
+use opencv::{calib3d, imgproc};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why no board was found.
+#[derive(Debug, Error, PartialEq, Eq, Clone, Copy, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoardError {
+    /// The image is empty, of an unsupported type, or too small for the board.
+    #[error("bad image: {0}")]
+    BadImage(&'static str),
+    /// OpenCV did not find the board.
+    #[error("chessboard not found")]
+    NotFound,
+    /// OpenCV failed.
+    #[error("OpenCV error")]
+    OpenCv,
+}
+
+/// Inner-corner counts of a chessboard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BoardSize {
+    /// Corners per row.
+    pub columns: u32,
+    /// Corners per column.
+    pub rows: u32,
+}
+
+impl BoardSize {
+    /// Number of inner corners.
+    pub fn corners(&self) -> usize {
+        (self.columns * self.rows) as usize
+    }
+}
+
+/// Detection attempts, in order: OpenCV's default flags (adaptive threshold and
+/// normalisation), then adaptive threshold alone. With OpenCV 4.6 the default misses
+/// `left10.jpg` of the stereo data set, which adaptive threshold alone finds.
+const DETECTION_FLAGS: [i32; 2] = [calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE, calib3d::CALIB_CB_ADAPTIVE_THRESH];
+
+/// Finds the board's inner corners in a gray or BGR image, refined to sub-pixel with
+/// `cornerSubPix`, in a canonical order: row by row, starting from the corner whose
+/// row runs left to right and whose columns run top to bottom in the image. OpenCV's
+/// own order can start at either end of the board; for a board viewed from the front
+/// the canonical order is the same in every view, which matching needs.
+pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, BoardError> {
+    if image.empty() {
+        return Err(BoardError::BadImage("empty"));
+    }
+    let gray = to_gray(image)?;
+    let size = Size::new(board.columns as i32, board.rows as i32);
+    let mut corners = Vector::<Point2f>::new();
+    let mut found = false;
+    for flags in DETECTION_FLAGS {
+        found = calib3d::find_chessboard_corners(&gray, size, &mut corners, flags).map_err(|_| BoardError::OpenCv)?;
+        if found && corners.len() == board.corners() {
+            break;
+        }
+    }
+    if !found || corners.len() != board.corners() {
+        return Err(BoardError::NotFound);
+    }
+    let criteria = TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 30, 0.01).map_err(|_| BoardError::OpenCv)?;
+    imgproc::corner_sub_pix(&gray, &mut corners, Size::new(11, 11), Size::new(-1, -1), criteria).map_err(|_| BoardError::OpenCv)?;
+    let mut pts: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect();
+    canonical_order(&mut pts, board);
+    Ok(pts)
+}
+
+/// Reverses the corner list if it runs from the bottom-right end of the board (the
+/// 180-degree ambiguity of a board with an even/odd corner count).
+pub fn canonical_order(pts: &mut [Point2<f64>], board: BoardSize) {
+    let n = pts.len();
+    if n < 2 || board.columns < 2 {
+        return;
+    }
+    let first = pts[0];
+    let last = pts[n - 1];
+    // Row direction of the first row; the board diagonal from first to last corner.
+    let diagonal = last - first;
+    if diagonal.x + diagonal.y < 0.0 {
+        pts.reverse();
+    }
+}
+
+fn to_gray(image: &Mat) -> Result<Mat, BoardError> {
+    match image.channels() {
+        1 => Ok(image.clone()),
+        3 => {
+            let mut gray = Mat::default();
+            imgproc::cvt_color(image, &mut gray, imgproc::COLOR_BGR2GRAY, 0).map_err(|_| BoardError::OpenCv)?;
+            Ok(gray)
+        }
+        _ => Err(BoardError::BadImage("expected 1 or 3 channels")),
+    }
+}
+
+/// Removes lens distortion from pixel points, returning undistorted pixels in the same
+/// camera matrix (OpenCV `undistortPoints` with `P = K`).
+pub fn undistort(points: &[Point2<f64>], cal: &CameraCalibration) -> opencv::Result<Vec<Point2<f64>>> {
+    let src: Vector<Point2f> = points.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect();
+    let mut dst = Vector::<Point2f>::new();
+    let k = cal.k_mat()?;
+    calib3d::undistort_points(&src, &mut dst, &k, &cal.distortion_mat()?, &opencv::core::no_array(), &k)?;
+    Ok(dst.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect())
+}

@@ -1,0 +1,18 @@
+//! Vision for visual servoing: target features with OpenCV, and two-view geometry in
+//! Rust (fundamental matrix, homography, epipoles).
+//!
+//! The estimators take pixel correspondences; nalgebra serves the fixed sizes and faer
+//! the dynamic ones (the design-matrix rank test for planar scenes).
+#![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod calibration;
+pub mod chessboard;
+pub mod fundamental;
+pub mod homography;
+pub mod linear;
+pub mod normalize;
+pub mod robust;
+pub mod test_scenes;
+pub mod two_view;

@@ -1,0 +1,27 @@
+//! `vservo two-view`.
+
+use anyhow::{bail, Context, Result};
+use opencv::core::MatTraitConst;
+use std::path::Path;
+use vs_vision::calibration::read_intrinsics;
+use vs_vision::chessboard::BoardSize;
+use vs_vision::two_view::chessboard_pair;
+
+/// Reads the pair and the calibration, estimates, prints and writes the result.
+pub fn run(left: &Path, right: &Path, calib: &Path, board: BoardSize, json: &Path) -> Result<()> {
+    let read = |p: &Path| -> Result<opencv::core::Mat> {
+        let img = opencv::imgcodecs::imread(p.display().to_string(), opencv::imgcodecs::IMREAD_COLOR).with_context(|| format!("read {}", p.display()))?;
+        if img.empty() {
+            bail!("cannot read image {}: missing or not an image", p.display());
+        }
+        Ok(img)
+    };
+    let (l, r) = (read(left)?, read(right)?);
+    let cal_l = read_intrinsics(calib, 1)?;
+    let cal_r = read_intrinsics(calib, 2)?;
+    let result = chessboard_pair(&l, &r, &cal_l, &cal_r, board);
+    let text = serde_json::to_string_pretty(&result)?;
+    println!("{text}");
+    std::fs::write(json, text + "\n").with_context(|| format!("write {}", json.display()))?;
+    Ok(())
+}
