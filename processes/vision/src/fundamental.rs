@@ -1,7 +1,7 @@
 //! The fundamental matrix: Hartley's normalised 8-point algorithm, rank-2
 //! enforcement, the Sampson distance, and the epipoles.
 
-use crate::linear::null_vector_9;
+use crate::linear::{null_vector_8x9, null_vector_9};
 use crate::normalize::{apply, hartley};
 use nalgebra::{Matrix3, Point2, Vector3};
 
@@ -14,15 +14,30 @@ pub fn design_row(a: &Point2<f64>, b: &Point2<f64>) -> [f64; 9] {
 /// with rank 2 enforced by zeroing the smallest singular value. `F` is scaled to unit
 /// Frobenius norm. `None` if the points are degenerate or fewer than 8.
 pub fn eight_point(x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<Matrix3<f64>> {
+    eight_point_with(x1, x2, true)
+}
+
+/// [`eight_point`], optionally without the rank-2 step: robust estimators score
+/// minimal samples with the unconstrained fit (the Sampson distance is defined for
+/// any `F`) and enforce rank 2 on the final refit, saving a 3x3 SVD per sample.
+pub fn eight_point_with(x1: &[Point2<f64>], x2: &[Point2<f64>], rank_2: bool) -> Option<Matrix3<f64>> {
     if x1.len() < 8 || x1.len() != x2.len() {
         return None;
     }
     let (t1, t2) = (hartley(x1)?, hartley(x2)?);
     let rows = x1.iter().zip(x2).map(|(a, b)| design_row(&apply(&t1, a), &apply(&t2, b)));
-    let (f, _) = null_vector_9(rows)?;
+    let f = if x1.len() == 8 {
+        let mut minimal = [[0.0; 9]; 8];
+        for (dst, r) in minimal.iter_mut().zip(rows) {
+            *dst = r;
+        }
+        null_vector_8x9(&minimal)?
+    } else {
+        null_vector_9(rows)?.0
+    };
     let fn_ = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
-    let rank2 = enforce_rank_2(&fn_)?;
-    let f = t2.transpose() * rank2 * t1;
+    let constrained = if rank_2 { enforce_rank_2(&fn_)? } else { fn_ };
+    let f = t2.transpose() * constrained * t1;
     let norm = f.norm();
     (norm > 0.0 && norm.is_finite()).then(|| f / norm)
 }
@@ -79,6 +94,12 @@ impl crate::robust::Solver for FundamentalSolver<'_> {
     }
 
     fn fit(&self, idx: &[usize]) -> Option<Matrix3<f64>> {
+        if let Ok(minimal) = <[usize; 8]>::try_from(idx) {
+            // No allocation on the per-sample path.
+            let a = minimal.map(|i| self.x1[i]);
+            let b = minimal.map(|i| self.x2[i]);
+            return eight_point_with(&a, &b, false);
+        }
         let a: Vec<_> = idx.iter().map(|&i| self.x1[i]).collect();
         let b: Vec<_> = idx.iter().map(|&i| self.x2[i]).collect();
         eight_point(&a, &b)

@@ -24,8 +24,9 @@ pub trait Solver {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
-    /// RANSAC: keep the sample with the most residuals below `threshold_px`; stop when
-    /// `confidence` that an outlier-free sample was drawn is reached.
+    /// RANSAC (MSAC scoring): keep the sample with the least truncated squared
+    /// residual, truncated at `threshold_px`; stop when `confidence` that an
+    /// outlier-free sample was drawn is reached.
     Ransac {
         /// Inlier threshold on the residual, pixels.
         threshold_px: f64,
@@ -83,6 +84,8 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut residuals = vec![0.0; n];
+    let mut scratch = vec![0.0; n];
+    let mut idx = vec![0usize; S::SAMPLE];
     let mut best: Option<(S::Model, f64)> = None; // model, score (lower is better)
     let mut iterations = 0;
     let mut limit = match method {
@@ -91,19 +94,40 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
     };
     while iterations < limit {
         iterations += 1;
-        let idx = sample(&mut rng, n, S::SAMPLE).into_vec();
+        for (slot, i) in idx.iter_mut().zip(sample(&mut rng, n, S::SAMPLE)) {
+            *slot = i;
+        }
         let Some(model) = solver.fit(&idx) else { continue };
         for (i, r) in residuals.iter_mut().enumerate() {
             *r = solver.residual_sq(&model, i);
         }
+        let mut inlier_count = 0usize;
         let score = match method {
-            Method::Ransac { threshold_px, .. } => -(residuals.iter().filter(|&&r| r <= threshold_px * threshold_px).count() as f64),
-            Method::Lmeds { .. } => median(&mut residuals.clone()),
+            // MSAC (Torr and Zisserman): the truncated quadratic cost, not the inlier
+            // count, so that among samples with equal support the tighter fit wins.
+            Method::Ransac { threshold_px, .. } => {
+                let t2 = threshold_px * threshold_px;
+                residuals
+                    .iter()
+                    .map(|&r| {
+                        if r <= t2 {
+                            inlier_count += 1;
+                            r
+                        } else {
+                            t2
+                        }
+                    })
+                    .sum::<f64>()
+            }
+            Method::Lmeds { .. } => {
+                scratch.copy_from_slice(&residuals);
+                median(&mut scratch)
+            }
         };
         if best.as_ref().is_none_or(|(_, s)| score < *s) {
             best = Some((model, score));
             if let Method::Ransac { confidence, max_iterations, .. } = method {
-                limit = limit.min(adaptive_iterations(confidence, -score / n as f64, S::SAMPLE, max_iterations));
+                limit = limit.min(adaptive_iterations(confidence, inlier_count as f64 / n as f64, S::SAMPLE, max_iterations));
             }
         }
     }
@@ -126,35 +150,37 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
 /// residuals (floor 0.3 px), as locally optimised RANSAC does: with the sampling
 /// threshold alone, maximum consensus let one outlier in whose leverage on the
 /// algebraic refit turned the epipole by 16 degrees (seed 3 of the synthetic test).
-fn refine<S: Solver>(solver: &S, mut model: S::Model, threshold_sq: f64, iterations: usize) -> Option<Robust<S::Model>> {
+fn refine<S: Solver>(solver: &S, sample_model: S::Model, threshold_sq: f64, iterations: usize) -> Option<Robust<S::Model>> {
     let n = solver.count();
+    let inliers_of = |m: &S::Model, t: f64| -> Vec<bool> { (0..n).map(|i| solver.residual_sq(m, i) <= t).collect() };
+    let refit = |inl: &[bool]| -> Option<S::Model> {
+        let idx: Vec<usize> = (0..n).filter(|&i| inl[i]).collect();
+        (idx.len() >= S::SAMPLE).then(|| solver.fit(&idx)).flatten()
+    };
+    // 1. Refit on the sample's consensus set at the sampling threshold.
+    let mut inliers = inliers_of(&sample_model, threshold_sq);
+    let mut model = refit(&inliers).unwrap_or(sample_model);
+    // 2. Tighten the threshold to 2.5 robust standard deviations of that fit's residuals.
     let mut within: Vec<f64> = (0..n).map(|i| solver.residual_sq(&model, i)).filter(|&r| r <= threshold_sq).map(f64::sqrt).collect();
-    let threshold_sq = if within.len() > S::SAMPLE {
+    let tight_sq = if within.len() > S::SAMPLE {
         let sigma = 1.4826 * median(&mut within);
         threshold_sq.min((2.5 * sigma).powi(2)).max(0.09f64.min(threshold_sq))
     } else {
         threshold_sq
     };
-    let mut inliers: Vec<bool> = (0..n).map(|i| solver.residual_sq(&model, i) <= threshold_sq).collect();
+    // 3. Iterate refits at the tightened threshold until the set settles.
     for _ in 0..3 {
-        let idx: Vec<usize> = (0..n).filter(|&i| inliers[i]).collect();
-        if idx.len() < S::SAMPLE {
+        let next = inliers_of(&model, tight_sq);
+        if next == inliers {
             break;
         }
-        let Some(refit) = solver.fit(&idx) else { break };
-        let next: Vec<bool> = (0..n).map(|i| solver.residual_sq(&refit, i) <= threshold_sq).collect();
-        let grew = next.iter().filter(|&&b| b).count() >= idx.len();
-        if grew {
-            model = refit;
-        }
-        let same = next == inliers;
-        if grew {
-            inliers = next;
-        }
-        if same || !grew {
-            break;
+        inliers = next;
+        match refit(&inliers) {
+            Some(m) => model = m,
+            None => break,
         }
     }
+    inliers = inliers_of(&model, tight_sq);
     let idx: Vec<usize> = (0..n).filter(|&i| inliers[i]).collect();
     let inlier_count = idx.len();
     if inlier_count == 0 {

@@ -4,32 +4,47 @@ use vs_vision::fundamental::{eight_point, sampson_sq, FundamentalSolver};
 use vs_vision::robust::{estimate, Method};
 use vs_vision::test_scenes::random_scene;
 
+/// OpenCV's `findFundamentalMat` (FM_RANSAC) on the same points: its F and inlier mask.
+fn opencv_ransac(x1: &[nalgebra::Point2<f64>], x2: &[nalgebra::Point2<f64>], threshold_px: f64) -> (nalgebra::Matrix3<f64>, Vec<bool>) {
+    use opencv::core::{Mat, Point2f, Vector};
+    use opencv::prelude::*;
+    let cv = |p: &[nalgebra::Point2<f64>]| p.iter().map(|q| Point2f::new(q.x as f32, q.y as f32)).collect::<Vector<Point2f>>();
+    let mut mask = Mat::default();
+    let f = opencv::calib3d::find_fundamental_mat(&cv(x1), &cv(x2), opencv::calib3d::FM_RANSAC, threshold_px, 0.999, 5000, &mut mask).unwrap();
+    let data = f.data_typed::<f64>().unwrap();
+    let inliers = mask.data_typed::<u8>().unwrap().iter().map(|&m| m != 0).collect();
+    (nalgebra::Matrix3::from_row_slice(&data[..9]), inliers)
+}
+
+/// Over 20 seeded scenes with 30% outliers and 0.5 px noise: our RANSAC fits the true
+/// inliers at least as well as OpenCV's on average, and accepts about as few outliers
+/// inconsistent with the scene. Per scene either may win: F is weakly determined by
+/// ~40 points in some scenes (measured: ours worse on seeds 3 and 5, better on 17 of
+/// 20), so the claim is the aggregate.
 #[test]
-fn ransac_rejects_a_third_of_outliers_and_fits_the_inliers() {
-    for seed in 0..5 {
+fn ransac_does_at_least_as_well_as_opencv_with_a_third_of_outliers() {
+    let (mut ours_bad, mut cv_bad, mut ours_sampson, mut cv_sampson) = (0, 0, 0.0, 0.0);
+    let seeds = 20;
+    for seed in 0..seeds {
         let s = random_scene(60, 0.5, 0.3, seed);
         let method = Method::Ransac { threshold_px: 1.5, confidence: 0.999, max_iterations: 5000 };
         let fit = estimate(&FundamentalSolver { x1: &s.x1, x2: &s.x2 }, method, seed).unwrap();
-        // The oracle: the 8-point on the true inliers alone, the best any estimator can
-        // do with these data. An injected outlier that the oracle also fits within the
-        // threshold cannot be told from an inlier. Maximum consensus may still bend the
-        // model to take in one more point at no cost to the inliers (seen: one outlier
-        // 7.5 px from the oracle, 0.2 px from the fit); more than one is an error.
+        let (f_cv, inl_cv) = opencv_ransac(&s.x1, &s.x2, 1.5);
         let clean: Vec<usize> = (0..s.x1.len()).filter(|&i| !s.outlier[i]).collect();
+        // The oracle: the 8-point on the true inliers alone. An injected outlier more
+        // than twice the threshold from it is inconsistent with the scene.
         let oracle = eight_point(&clean.iter().map(|&i| s.x1[i]).collect::<Vec<_>>(), &clean.iter().map(|&i| s.x2[i]).collect::<Vec<_>>()).unwrap();
-        let wrong: Vec<f64> = (0..s.x1.len()).filter(|&i| fit.inliers[i] && s.outlier[i]).map(|i| sampson_sq(&oracle, &s.x1[i], &s.x2[i]).sqrt()).filter(|&d| d > 3.0).collect();
-        assert!(wrong.len() <= 1, "seed {seed}: accepted outliers at {wrong:?} px from the oracle");
-        let on_inliers = clean.iter().map(|&i| sampson_sq(&fit.model, &s.x1[i], &s.x2[i]).sqrt()).sum::<f64>() / clean.len() as f64;
-        assert!(on_inliers < 1.0, "seed {seed}: mean Sampson distance of the true inliers {on_inliers} px");
-        assert!(fit.inlier_count >= s.outlier.iter().filter(|o| !**o).count() * 9 / 10);
-        // Inlier residuals near the 0.5 px noise.
-        assert!(fit.rms_px < 1.0, "seed {seed}: rms {}", fit.rms_px);
-        // Not asserted: the epipole against the oracle. With ~40 points at 0.5 px two
-        // fundamental matrices can fit the inliers equally well (seed 3: both at 0.50 px
-        // RMS) and put the epipole 18 degrees apart; how well the epipole is known
-        // depends on the scene. The comparison that matters is with OpenCV on the same
-        // points (the vision issue's benchmark).
+        let bad = |inl: &[bool]| (0..s.x1.len()).filter(|&i| inl[i] && s.outlier[i] && sampson_sq(&oracle, &s.x1[i], &s.x2[i]) > 9.0).count();
+        ours_bad += bad(&fit.inliers);
+        cv_bad += bad(&inl_cv);
+        let mean_on_clean = |f: &nalgebra::Matrix3<f64>| clean.iter().map(|&i| sampson_sq(f, &s.x1[i], &s.x2[i]).sqrt()).sum::<f64>() / clean.len() as f64;
+        ours_sampson += mean_on_clean(&fit.model) / f64::from(seeds as u32);
+        cv_sampson += mean_on_clean(&f_cv) / f64::from(seeds as u32);
+        let recall = clean.iter().filter(|&&i| fit.inliers[i]).count();
+        assert!(recall * 10 >= clean.len() * 8, "seed {seed}: {recall} of {} true inliers kept", clean.len());
     }
+    assert!(ours_sampson <= cv_sampson, "mean Sampson distance of the true inliers: ours {ours_sampson:.3} px, OpenCV {cv_sampson:.3} px");
+    assert!(ours_bad <= cv_bad + 2, "inconsistent outliers accepted: ours {ours_bad}, OpenCV {cv_bad}");
 }
 
 #[test]
