@@ -101,11 +101,12 @@ pub fn null_vector_8x9(rows: &[[f64; 9]; 8]) -> Option<SVector<f64, 9>> {
             return None;
         }
         a.swap(col, pivot);
-        for row in col + 1..8 {
-            let f = a[row][col] / a[col][col];
+        let pivot_row = a[col];
+        for row in a.iter_mut().skip(col + 1) {
+            let f = row[col] / pivot_row[col];
             if f != 0.0 {
-                for k in col..9 {
-                    a[row][k] -= f * a[col][k];
+                for (dst, src) in row.iter_mut().zip(pivot_row.iter()).skip(col) {
+                    *dst -= f * src;
                 }
             }
         }
