@@ -13,6 +13,7 @@ pub mod fundamental;
 pub mod homography;
 pub mod linear;
 pub mod normalize;
+pub mod planar_motion;
 pub mod robust;
 pub mod test_scenes;
 pub mod two_view;
