@@ -137,8 +137,11 @@ mod tests {
     use approx::assert_relative_eq;
     use rand::{Rng, SeedableRng};
 
-    /// Two views of random points under planar motion, centred pixels.
-    fn planar_scene(seed: u64, noise_px: f64) -> (Vec<Point2<f64>>, Vec<Point2<f64>>, Matrix3<f64>, Vector3<f64>) {
+    /// Points in both views (centred pixels), rotation and unit translation.
+    type PlanarScene = (Vec<Point2<f64>>, Vec<Point2<f64>>, Matrix3<f64>, Vector3<f64>);
+
+    /// Two views of random points under planar motion.
+    fn planar_scene(seed: u64, noise_px: f64) -> PlanarScene {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let a: f64 = rng.random_range(-0.4..0.4);
         let r = Matrix3::new(a.cos(), 0.0, a.sin(), 0.0, 1.0, 0.0, -a.sin(), 0.0, a.cos());
