@@ -100,8 +100,7 @@ impl crate::robust::Solver for FundamentalSolver<'_> {
             let b = minimal.map(|i| self.x2[i]);
             return eight_point_with(&a, &b, false);
         }
-        let a: Vec<_> = idx.iter().map(|&i| self.x1[i]).collect();
-        let b: Vec<_> = idx.iter().map(|&i| self.x2[i]).collect();
+        let (a, b) = crate::robust::gather(self.x1, self.x2, idx);
         eight_point(&a, &b)
     }
 

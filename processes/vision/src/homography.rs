@@ -157,8 +157,7 @@ impl crate::robust::Solver for HomographySolver<'_> {
     }
 
     fn fit(&self, idx: &[usize]) -> Option<HomographyModel> {
-        let a: Vec<_> = idx.iter().map(|&i| self.x1[i]).collect();
-        let b: Vec<_> = idx.iter().map(|&i| self.x2[i]).collect();
+        let (a, b) = crate::robust::gather(self.x1, self.x2, idx);
         let h = dlt(&a, &b)?;
         Some(HomographyModel { h, h_inv: h.try_inverse()? })
     }

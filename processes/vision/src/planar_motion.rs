@@ -121,8 +121,7 @@ impl crate::robust::Solver for PlanarMotionSolver<'_> {
     }
 
     fn fit(&self, idx: &[usize]) -> Option<Matrix3<f64>> {
-        let a: Vec<_> = idx.iter().map(|&i| self.x1[i]).collect();
-        let b: Vec<_> = idx.iter().map(|&i| self.x2[i]).collect();
+        let (a, b) = crate::robust::gather(self.x1, self.x2, idx);
         planar_fundamental(&a, &b)
     }
 

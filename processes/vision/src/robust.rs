@@ -20,6 +20,11 @@ pub trait Solver {
     fn residual_sq(&self, model: &Self::Model, i: usize) -> f64;
 }
 
+/// The correspondences at `idx`, from both images: what a solver fits a sample on.
+pub fn gather(x1: &[nalgebra::Point2<f64>], x2: &[nalgebra::Point2<f64>], idx: &[usize]) -> (Vec<nalgebra::Point2<f64>>, Vec<nalgebra::Point2<f64>>) {
+    (idx.iter().map(|&i| x1[i]).collect(), idx.iter().map(|&i| x2[i]).collect())
+}
+
 /// Which robust method, with its parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
