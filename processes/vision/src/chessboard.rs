@@ -40,6 +40,9 @@ impl BoardSize {
     }
 }
 
+/// Smallest image side the detector accepts, pixels.
+const MIN_SIDE_PX: i32 = 32;
+
 /// Detection attempts, in order: OpenCV's default flags (adaptive threshold and
 /// normalisation), then adaptive threshold alone. With OpenCV 4.6 the default misses
 /// `left10.jpg` of the stereo data set, which adaptive threshold alone finds.
@@ -53,6 +56,10 @@ const DETECTION_FLAGS: [i32; 2] = [calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::
 pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, BoardError> {
     if image.empty() {
         return Err(BoardError::BadImage("empty"));
+    }
+    // OpenCV's detector throws on images smaller than its smallest search window.
+    if image.cols() < MIN_SIDE_PX || image.rows() < MIN_SIDE_PX {
+        return Err(BoardError::BadImage("smaller than 32x32 pixels"));
     }
     let gray = to_gray(image)?;
     let size = Size::new(board.columns as i32, board.rows as i32);

@@ -9,6 +9,7 @@
 
 pub mod calibration;
 pub mod chessboard;
+pub mod degeneracy;
 pub mod fundamental;
 pub mod homography;
 pub mod linear;
