@@ -10,6 +10,7 @@
 pub mod calibration;
 pub mod chessboard;
 pub mod degeneracy;
+pub mod frame;
 pub mod fundamental;
 pub mod homography;
 pub mod linear;

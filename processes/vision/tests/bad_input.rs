@@ -67,7 +67,7 @@ fn frames_without_a_board_give_a_typed_reason() {
 #[test]
 fn a_board_half_out_of_view_is_not_found_rather_than_misordered() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard/left01.jpg");
-    let img = opencv::imgcodecs::imread(&path.display().to_string(), opencv::imgcodecs::IMREAD_COLOR).unwrap();
+    let img = opencv::imgcodecs::imread(path.display().to_string(), opencv::imgcodecs::IMREAD_COLOR).unwrap();
     assert!(find_corners(&img, BOARD).is_ok(), "the whole board is found in {}", path.display());
     let corners = find_corners(&img, BOARD).unwrap();
     // Keep the left half of the image, cutting through the board.

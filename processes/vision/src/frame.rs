@@ -1,0 +1,241 @@
+//! The per-frame API: one camera image in; the controller's epipoles, rotation and
+//! features, or a typed reason why there are none.
+//!
+//! Chessboard target, homography path (the board is planar): the desired image is
+//! processed once; each frame's corners are matched to it by their canonical order.
+
+use crate::calibration::CameraCalibration;
+use crate::chessboard::{canonical_order, find_corners, undistort, BoardError, BoardSize};
+use crate::homography::{decompose, dlt, plane_normal_from_model, refine, HomographySolver};
+use crate::robust::{estimate, Method};
+use crate::two_view::choose_by_normal;
+use nalgebra::{Matrix3, Point2, Vector3};
+use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
+use opencv::prelude::*;
+use opencv::{calib3d, imgproc};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a frame gives no measurement.
+#[derive(Debug, Clone, PartialEq, Eq, Error, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoMeasurement {
+    /// The buffer or image is malformed.
+    #[error("bad frame: {0}")]
+    BadFrame(String),
+    /// The target is not (entirely) in view.
+    #[error("target not found")]
+    NoTarget,
+    /// The correspondences are degenerate for the estimator.
+    #[error("degenerate geometry: {0}")]
+    Degenerate(String),
+}
+
+/// One frame's measurement, in the controller's units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameMeasurement {
+    /// Undistorted corner pixels, in the order of the desired image.
+    pub corners_px: Vec<[f64; 2]>,
+    /// `e_au`, metres on the metric image plane; `None` at infinity or without baseline.
+    pub e_au_m: Option<f64>,
+    /// `e_du`, metres.
+    pub e_du_m: Option<f64>,
+    /// Cheirality: the desired camera centre lies behind the current camera.
+    pub desired_centre_behind: bool,
+    /// Rotation from the desired to the current camera frame, row-major.
+    pub rotation: [[f64; 3]; 3],
+    /// Yaw of the current camera relative to the desired one about its vertical axis,
+    /// radians: the heading error `theta - pi/2` that Remark 1 needs.
+    pub heading_error_rad: f64,
+    /// Correspondences consistent with the homography.
+    pub inliers: usize,
+    /// RMS transfer error over the inliers, pixels.
+    pub rms_px: f64,
+    /// Whether the corners were tracked from the previous frame (no full detection).
+    pub tracked: bool,
+}
+
+/// Tuning of the per-frame pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrameConfig {
+    /// Metric focal distance of the controller's image plane, metres. Default 0.04.
+    pub focal_length_m: f64,
+    /// Detect on an image downscaled by this factor, then refine at full resolution.
+    /// Default 2: a quarter of the pixels; the refined corners match a full-resolution
+    /// detection to well within 0.1 px (test `downscaled_detection_refines_to_full_resolution`).
+    pub detection_downscale: u32,
+    /// Track corners from the previous frame while the homography to the desired image
+    /// explains them to within this RMS, pixels. 0 disables tracking. Default 1.
+    pub tracking_rms_px: f64,
+}
+
+impl Default for FrameConfig {
+    fn default() -> Self {
+        Self { focal_length_m: 0.04, detection_downscale: 2, tracking_rms_px: 1.0 }
+    }
+}
+
+/// Turns frames into measurements against a fixed desired image.
+pub struct FrameProcessor {
+    cal: CameraCalibration,
+    board: BoardSize,
+    cfg: FrameConfig,
+    desired: Vec<Point2<f64>>,
+    normal_prior: Vector3<f64>,
+    previous_raw: Option<Vec<Point2<f64>>>,
+}
+
+fn criteria() -> opencv::Result<TermCriteria> {
+    TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 30, 0.01)
+}
+
+fn to_gray(image: &Mat) -> Result<Mat, NoMeasurement> {
+    let bad = |e: opencv::Error| NoMeasurement::BadFrame(e.to_string());
+    match image.channels() {
+        1 => Ok(image.clone()),
+        3 => {
+            let mut gray = Mat::default();
+            imgproc::cvt_color(image, &mut gray, imgproc::COLOR_BGR2GRAY, 0).map_err(bad)?;
+            Ok(gray)
+        }
+        n => Err(NoMeasurement::BadFrame(format!("{n} channels; expected 1 or 3"))),
+    }
+}
+
+/// Refines approximate corners at full resolution with `cornerSubPix`.
+fn refine_corners(gray: &Mat, approx: &[Point2<f64>], window: i32) -> Result<Vec<Point2<f64>>, NoMeasurement> {
+    let mut c: Vector<Point2f> = approx.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect();
+    let crit = criteria().map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    imgproc::corner_sub_pix(gray, &mut c, Size::new(window, window), Size::new(-1, -1), crit).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    Ok(c.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect())
+}
+
+impl FrameProcessor {
+    /// Processes the desired image once. Its board must be found.
+    pub fn new(cal: CameraCalibration, board: BoardSize, desired_image: &Mat, cfg: FrameConfig) -> Result<Self, NoMeasurement> {
+        let raw = find_corners(desired_image, board).map_err(|e| match e {
+            BoardError::NotFound => NoMeasurement::NoTarget,
+            other => NoMeasurement::BadFrame(other.to_string()),
+        })?;
+        let desired = undistort(&raw, &cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        let model: Vec<Point2<f64>> = (0..board.rows).flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r)))).collect();
+        let normal_prior = dlt(&model, &desired).and_then(|h| plane_normal_from_model(&h, &cal.k)).ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
+        Ok(Self { cal, board, cfg, desired, normal_prior, previous_raw: None })
+    }
+
+    /// Detects the board on the downscaled image with adaptive threshold only, and refines
+    /// the corners at full resolution.
+    ///
+    /// Measured on the 25 real left images (640x512) and a uniform-noise frame:
+    /// - half size, adaptive threshold: 25/25 boards, 0.6 s on noise;
+    /// - half size with OpenCV's fast check: 2-3/25, 11-22 ms on noise;
+    /// - full size with fast check: 24/25, 0.16 s;
+    /// - full size, adaptive threshold: 25/25, 7.9 s.
+    ///
+    /// So OpenCV's detector alone cannot reject a board-less frame within a 30 Hz
+    /// budget. Tracking covers the steady state; a cheap presence test is still to do.
+    fn detect(&self, gray: &Mat) -> Result<Vec<Point2<f64>>, NoMeasurement> {
+        let s = self.cfg.detection_downscale.max(1);
+        let size = Size::new(self.board.columns as i32, self.board.rows as i32);
+        if s > 1 {
+            let mut small = Mat::default();
+            let dsize = Size::new(gray.cols() / s as i32, gray.rows() / s as i32);
+            imgproc::resize(gray, &mut small, dsize, 0.0, 0.0, imgproc::INTER_AREA).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+            let mut corners = Vector::<Point2f>::new();
+            let flags = calib3d::CALIB_CB_ADAPTIVE_THRESH;
+            let found = calib3d::find_chessboard_corners(&small, size, &mut corners, flags).unwrap_or(false);
+            if !found || corners.len() != self.board.corners() {
+                return Err(NoMeasurement::NoTarget);
+            }
+            let scaled: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new((f64::from(p.x) + 0.5) * f64::from(s) - 0.5, (f64::from(p.y) + 0.5) * f64::from(s) - 0.5)).collect();
+            let mut refined = refine_corners(gray, &scaled, 5 + 2 * s as i32)?;
+            refined = refine_corners(gray, &refined, 11)?;
+            canonical_order(&mut refined, self.board);
+            return Ok(refined);
+        }
+        find_corners(gray, self.board).map_err(|e| match e {
+            BoardError::NotFound => NoMeasurement::NoTarget,
+            other => NoMeasurement::BadFrame(other.to_string()),
+        })
+    }
+
+    /// Processes one frame (BGR or gray).
+    pub fn process(&mut self, image: &Mat) -> Result<FrameMeasurement, NoMeasurement> {
+        if image.empty() {
+            return Err(NoMeasurement::BadFrame("empty image".into()));
+        }
+        if image.cols() < 32 || image.rows() < 32 {
+            return Err(NoMeasurement::BadFrame(format!("{}x{} is smaller than 32x32", image.cols(), image.rows())));
+        }
+        let gray = to_gray(image)?;
+        // Track: refine the previous corners in this frame and accept them if one
+        // homography still explains them against the desired image.
+        if let (Some(prev), true) = (self.previous_raw.clone(), self.cfg.tracking_rms_px > 0.0) {
+            if let Ok(raw) = refine_corners(&gray, &prev, 11) {
+                if let Ok(m) = self.measure(raw, true) {
+                    // 90% of the corners: on the real rig 2 of 54 corners near the image
+                    // border exceed 1 px of transfer error even when detected afresh.
+                    if m.rms_px <= self.cfg.tracking_rms_px && m.inliers * 10 >= self.board.corners() * 9 {
+                        return Ok(m);
+                    }
+                }
+            }
+        }
+        self.previous_raw = None;
+        let raw = self.detect(&gray)?;
+        self.measure(raw, false)
+    }
+
+    fn measure(&mut self, raw: Vec<Point2<f64>>, tracked: bool) -> Result<FrameMeasurement, NoMeasurement> {
+        let current = undistort(&raw, &self.cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        if current.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(NoMeasurement::BadFrame("non-finite corner".into()));
+        }
+        let method = Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations: 500 };
+        let fit = estimate(&HomographySolver { x1: &self.desired, x2: &current }, method, 1).ok_or_else(|| NoMeasurement::Degenerate("no homography".into()))?;
+        let inl: Vec<usize> = (0..current.len()).filter(|&i| fit.inliers[i]).collect();
+        let (d_in, c_in): (Vec<_>, Vec<_>) = inl.iter().map(|&i| (self.desired[i], current[i])).unzip();
+        let h = refine(&fit.model.h, &d_in, &c_in);
+        let candidates = decompose(&h, &self.cal.k, &self.cal.k, &d_in);
+        let best = choose_by_normal(&candidates, &self.normal_prior).ok_or_else(|| NoMeasurement::Degenerate("no physically valid decomposition".into()))?;
+        let r: Matrix3<f64> = best.r;
+        let t = best.t_over_d;
+        let f = self.cfg.focal_length_m;
+        let project = |v: &Vector3<f64>| (t.norm() > 1e-9 && v.z.abs() > 1e-9 * v.norm()).then(|| f * v.x / v.z);
+        let current_in_desired = -(r.transpose() * t);
+        self.previous_raw = Some(raw);
+        Ok(FrameMeasurement {
+            corners_px: current.iter().map(|p| [p.x, p.y]).collect(),
+            e_au_m: project(&t),
+            e_du_m: project(&current_in_desired),
+            desired_centre_behind: t.z < 0.0,
+            rotation: [[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]],
+            heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
+            inliers: fit.inlier_count,
+            rms_px: fit.rms_px,
+            tracked,
+        })
+    }
+
+    /// Processes a raw RGB8 or gray buffer, validating its size first.
+    pub fn process_buffer(&mut self, bytes: &[u8], width: usize, height: usize, channels: usize) -> Result<FrameMeasurement, NoMeasurement> {
+        if !(channels == 1 || channels == 3) {
+            return Err(NoMeasurement::BadFrame(format!("{channels} channels; expected 1 or 3")));
+        }
+        let expected = width.checked_mul(height).and_then(|p| p.checked_mul(channels)).ok_or_else(|| NoMeasurement::BadFrame("size overflows".into()))?;
+        if bytes.len() != expected {
+            return Err(NoMeasurement::BadFrame(format!("{} bytes for a {width}x{height}x{channels} frame of {expected}", bytes.len())));
+        }
+        let flat = Mat::from_slice(bytes).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        let img = flat.reshape(channels as i32, height as i32).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?.try_clone().map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        let bgr = if channels == 3 {
+            let mut out = Mat::default();
+            imgproc::cvt_color(&img, &mut out, imgproc::COLOR_RGB2BGR, 0).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+            out
+        } else {
+            img
+        };
+        self.process(&bgr)
+    }
+}
