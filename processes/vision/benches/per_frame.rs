@@ -5,7 +5,6 @@
 //! `cargo bench -p vs-vision --bench per_frame`
 
 use opencv::core::{Mat, Point2f, Scalar, Size, Vector, CV_8UC3};
-use opencv::prelude::*;
 use opencv::{calib3d, imgcodecs, imgproc};
 use std::time::Instant;
 use vs_vision::calibration::read_intrinsics;
@@ -47,20 +46,20 @@ fn main() {
     let mut rows = vec![];
     // Detection on every frame (no tracking), ours and OpenCV's.
     let mut p = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig { tracking_rms_px: 0.0, ..FrameConfig::default() }).expect("processor");
-    let ours: Vec<f64> = frames.iter().map(|f| time(&mut || drop(p.process(f)))).collect();
-    let cv: Vec<f64> = frames.iter().map(|f| time(&mut || drop(opencv_default(f)))).collect();
+    let ours: Vec<f64> = frames.iter().map(|f| time(&mut || { let _ = std::hint::black_box(p.process(f)); })).collect();
+    let cv: Vec<f64> = frames.iter().map(|f| time(&mut || { std::hint::black_box(opencv_default(f)); })).collect();
     rows.push(("25 real frames, detected", stats(ours), stats(cv)));
     // Tracking: each frame processed twice, the second time tracked.
     let mut t = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default()).expect("processor");
     let tracked: Vec<f64> = frames.iter().map(|f| {
         let _ = t.process(f);
-        time(&mut || drop(t.process(f)))
+        time(&mut || { let _ = std::hint::black_box(t.process(f)); })
     }).collect();
     rows.push(("25 real frames, tracked", stats(tracked), (f64::NAN, f64::NAN)));
     for (name, frame) in [("black frame (5 runs)", &black), ("uniform noise frame (5 runs)", &noise)] {
         let mut q = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default()).expect("processor");
-        let ours: Vec<f64> = (0..5).map(|_| time(&mut || drop(q.process(frame)))).collect();
-        let cv: Vec<f64> = (0..5).map(|_| time(&mut || drop(opencv_default(frame)))).collect();
+        let ours: Vec<f64> = (0..5).map(|_| time(&mut || { let _ = std::hint::black_box(q.process(frame)); })).collect();
+        let cv: Vec<f64> = (0..5).map(|_| time(&mut || { std::hint::black_box(opencv_default(frame)); })).collect();
         rows.push((name, stats(ours), stats(cv)));
     }
     println!("| frames | ours median / p99 (ms) | OpenCV default median / p99 (ms) |\n|---|---|---|");
