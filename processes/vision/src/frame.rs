@@ -124,17 +124,16 @@ impl FrameProcessor {
         Ok(Self { cal, board, cfg, desired, normal_prior, previous_raw: None })
     }
 
-    /// Detects the board on the downscaled image with adaptive threshold only, and refines
-    /// the corners at full resolution.
+    /// Detects the board on the downscaled image with OpenCV's sector-based detector
+    /// (`findChessboardCornersSB`), and refines the corners at full resolution.
     ///
-    /// Measured on the 25 real left images (640x512) and a uniform-noise frame:
-    /// - half size, adaptive threshold: 25/25 boards, 0.6 s on noise;
-    /// - half size with OpenCV's fast check: 2-3/25, 11-22 ms on noise;
-    /// - full size with fast check: 24/25, 0.16 s;
-    /// - full size, adaptive threshold: 25/25, 7.9 s.
-    ///
-    /// So OpenCV's detector alone cannot reject a board-less frame within a 30 Hz
-    /// budget. Tracking covers the steady state; a cheap presence test is still to do.
+    /// Measured on the 25 real left images (640x512), a uniform-noise and a black
+    /// frame, single-threaded:
+    /// - half size, sector-based: 25/25 boards, 12.4 ms median (26.6 max), 9 ms on
+    ///   noise, 6 ms on black;
+    /// - half size, classic detector with adaptive threshold: 25/25, 0.6 s on noise;
+    /// - half size with the classic fast check: 2-3/25;
+    /// - full size, classic with adaptive threshold: 25/25, 7.9 s on noise.
     fn detect(&self, gray: &Mat) -> Result<Vec<Point2<f64>>, NoMeasurement> {
         let s = self.cfg.detection_downscale.max(1);
         let size = Size::new(self.board.columns as i32, self.board.rows as i32);
@@ -143,8 +142,7 @@ impl FrameProcessor {
             let dsize = Size::new(gray.cols() / s as i32, gray.rows() / s as i32);
             imgproc::resize(gray, &mut small, dsize, 0.0, 0.0, imgproc::INTER_AREA).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
             let mut corners = Vector::<Point2f>::new();
-            let flags = calib3d::CALIB_CB_ADAPTIVE_THRESH;
-            let found = calib3d::find_chessboard_corners(&small, size, &mut corners, flags).unwrap_or(false);
+            let found = calib3d::find_chessboard_corners_sb(&small, size, &mut corners, 0).unwrap_or(false);
             if !found || corners.len() != self.board.corners() {
                 return Err(NoMeasurement::NoTarget);
             }
