@@ -14,6 +14,7 @@ pub mod frame;
 pub mod fundamental;
 pub mod homography;
 pub mod linear;
+pub mod marker_target;
 pub mod normalize;
 pub mod planar_motion;
 pub mod robust;
