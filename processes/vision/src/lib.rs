@@ -15,6 +15,7 @@ pub mod fundamental;
 pub mod homography;
 pub mod linear;
 pub mod marker_target;
+pub mod natural_scene;
 pub mod normalize;
 pub mod planar_motion;
 pub mod robust;

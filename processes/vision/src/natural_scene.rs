@@ -1,0 +1,66 @@
+//! A natural scene as the target: ORB features of the current image matched against
+//! the desired image's, with Lowe's ratio test and a mutual-best check; the robust
+//! estimators then reject the remaining outliers.
+
+use nalgebra::Point2;
+use opencv::core::{DMatch, KeyPoint, Mat, Ptr, Vector, NORM_HAMMING};
+use opencv::features2d::{BFMatcher, ORB};
+use opencv::prelude::*;
+
+/// Matches frames against one desired image.
+pub struct OrbMatcher {
+    orb: Ptr<ORB>,
+    desired_keypoints: Vector<KeyPoint>,
+    desired_descriptors: Mat,
+    /// Lowe's ratio: a match is kept when its distance is below this fraction of the
+    /// second-best. Default 0.8.
+    pub ratio: f32,
+}
+
+impl OrbMatcher {
+    /// Extracts up to `features` ORB features from the desired image.
+    pub fn new(desired: &Mat, features: i32) -> opencv::Result<Self> {
+        let mut orb = ORB::create(features, 1.2, 8, 31, 0, 2, opencv::features2d::ORB_ScoreType::HARRIS_SCORE, 31, 20)?;
+        let mut desired_keypoints = Vector::new();
+        let mut desired_descriptors = Mat::default();
+        orb.detect_and_compute(desired, &Mat::default(), &mut desired_keypoints, &mut desired_descriptors, false)?;
+        Ok(Self { orb, desired_keypoints, desired_descriptors, ratio: 0.8 })
+    }
+
+    /// Features of the desired image.
+    pub fn desired_features(&self) -> usize {
+        self.desired_keypoints.len()
+    }
+
+    /// Putative correspondences `(desired, current)` in pixels.
+    pub fn matches(&mut self, image: &Mat) -> opencv::Result<(Vec<Point2<f64>>, Vec<Point2<f64>>)> {
+        let mut kp = Vector::<KeyPoint>::new();
+        let mut desc = Mat::default();
+        self.orb.detect_and_compute(image, &Mat::default(), &mut kp, &mut desc, false)?;
+        if kp.is_empty() || self.desired_keypoints.is_empty() {
+            return Ok((vec![], vec![]));
+        }
+        let matcher = BFMatcher::new(NORM_HAMMING, false)?;
+        let mut forward = Vector::<Vector<DMatch>>::new();
+        matcher.knn_train_match(&desc, &self.desired_descriptors, &mut forward, 2, &Mat::default(), false)?;
+        let mut backward = Vector::<Vector<DMatch>>::new();
+        matcher.knn_train_match(&self.desired_descriptors, &desc, &mut backward, 1, &Mat::default(), false)?;
+        let (mut d, mut c) = (vec![], vec![]);
+        for m in forward.iter() {
+            let (Ok(best), second) = (m.get(0), m.get(1).ok()) else { continue };
+            if second.is_some_and(|s| best.distance >= self.ratio * s.distance) {
+                continue;
+            }
+            // Mutual best: the desired feature's own best match is this one.
+            let mutual = backward.get(best.train_idx as usize).ok().and_then(|b| b.get(0).ok()).is_some_and(|b| b.train_idx == best.query_idx);
+            if !mutual {
+                continue;
+            }
+            if let (Ok(kd), Ok(kc)) = (self.desired_keypoints.get(best.train_idx as usize), kp.get(best.query_idx as usize)) {
+                d.push(Point2::new(f64::from(kd.pt().x), f64::from(kd.pt().y)));
+                c.push(Point2::new(f64::from(kc.pt().x), f64::from(kc.pt().y)));
+            }
+        }
+        Ok((d, c))
+    }
+}
