@@ -33,7 +33,7 @@ impl OrbMatcher {
     }
 
     /// Putative correspondences `(desired, current)` in pixels.
-    pub fn matches(&mut self, image: &Mat) -> opencv::Result<(Vec<Point2<f64>>, Vec<Point2<f64>>)> {
+    pub fn matches(&mut self, image: &Mat) -> opencv::Result<crate::robust::Correspondences> {
         let mut kp = Vector::<KeyPoint>::new();
         let mut desc = Mat::default();
         self.orb.detect_and_compute(image, &Mat::default(), &mut kp, &mut desc, false)?;

@@ -20,8 +20,11 @@ pub trait Solver {
     fn residual_sq(&self, model: &Self::Model, i: usize) -> f64;
 }
 
+/// Matched points `(image 1, image 2)`, pixels, in the same order.
+pub type Correspondences = (Vec<nalgebra::Point2<f64>>, Vec<nalgebra::Point2<f64>>);
+
 /// The correspondences at `idx`, from both images: what a solver fits a sample on.
-pub fn gather(x1: &[nalgebra::Point2<f64>], x2: &[nalgebra::Point2<f64>], idx: &[usize]) -> (Vec<nalgebra::Point2<f64>>, Vec<nalgebra::Point2<f64>>) {
+pub fn gather(x1: &[nalgebra::Point2<f64>], x2: &[nalgebra::Point2<f64>], idx: &[usize]) -> Correspondences {
     (idx.iter().map(|&i| x1[i]).collect(), idx.iter().map(|&i| x2[i]).collect())
 }
 

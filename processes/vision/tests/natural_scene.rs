@@ -3,7 +3,6 @@
 use nalgebra::{Matrix3, Point2};
 use opencv::core::{Mat, Point, Rect, Scalar, Size, CV_8UC1};
 use opencv::imgproc;
-use opencv::prelude::*;
 use rand::{Rng, SeedableRng};
 use vs_vision::homography::HomographySolver;
 use vs_vision::natural_scene::OrbMatcher;
