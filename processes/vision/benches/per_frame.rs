@@ -62,6 +62,22 @@ fn main() {
         let cv: Vec<f64> = (0..5).map(|_| time(&mut || { std::hint::black_box(opencv_default(frame)); })).collect();
         rows.push((name, stats(ours), stats(cv)));
     }
+    // A stream: each real frame held for 10 frames (slow motion: tracking), a black
+    // frame (occlusion) after every fifth real frame, then re-acquisition.
+    let mut s = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default()).expect("processor");
+    let mut stream_ours = vec![];
+    let mut stream_cv = vec![];
+    for (i, f) in frames.iter().enumerate() {
+        for _ in 0..10 {
+            stream_ours.push(time(&mut || { let _ = std::hint::black_box(s.process(f)); }));
+            stream_cv.push(time(&mut || { std::hint::black_box(opencv_default(f)); }));
+        }
+        if i % 5 == 4 {
+            stream_ours.push(time(&mut || { let _ = std::hint::black_box(s.process(&black)); }));
+            stream_cv.push(time(&mut || { std::hint::black_box(opencv_default(&black)); }));
+        }
+    }
+    rows.push(("stream of 255 frames (tracking, occlusions)", stats(stream_ours), stats(stream_cv)));
     println!("| frames | ours median / p99 (ms) | OpenCV default median / p99 (ms) |\n|---|---|---|");
     for (name, (om, op), (cm, cp)) in rows {
         println!("| {name} | {om:.1} / {op:.1} | {cm:.1} / {cp:.1} |");
