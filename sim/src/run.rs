@@ -35,13 +35,15 @@ pub fn simulate(scenario: &Scenario, initial: Pose2) -> Result<RunResult, SimErr
     simulate_with(scenario, initial, &mut est)
 }
 
-fn ticks(period_s: f64, dt_s: f64, name: &str) -> Result<u64, SimError> {
-    if !(period_s.is_finite() && period_s > 0.0) {
-        return Err(SimError::Timing(format!("{name} must be finite and positive")));
+/// The control period as a whole number of physics steps: the controller's `dt` must
+/// match the time the simulated robot actually moves between two ticks.
+fn control_ticks(control_dt_s: f64, physics_dt_s: f64) -> Result<u64, SimError> {
+    if !(control_dt_s.is_finite() && control_dt_s > 0.0) {
+        return Err(SimError::Timing("control_dt_s must be finite and positive".into()));
     }
-    let n = (period_s / dt_s).round();
-    if n < 1.0 || ((n * dt_s - period_s).abs() > 1e-9 && name == "control_dt_s") {
-        return Err(SimError::Timing(format!("{name} ({period_s} s) must be a whole multiple of physics_dt_s ({dt_s} s)")));
+    let n = (control_dt_s / physics_dt_s).round();
+    if n < 1.0 || (n * physics_dt_s - control_dt_s).abs() > 1e-9 {
+        return Err(SimError::Timing(format!("control_dt_s ({control_dt_s} s) must be a whole multiple of physics_dt_s ({physics_dt_s} s)")));
     }
     Ok(n as u64)
 }
@@ -58,7 +60,7 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
     if !(dt.is_finite() && dt > 0.0) {
         return Err(SimError::Timing("physics_dt_s must be finite and positive".into()));
     }
-    let control_every = ticks(sim.control_dt_s, dt, "control_dt_s")?;
+    let control_every = control_ticks(sim.control_dt_s, dt)?;
     if !(sim.camera_dt_s.is_finite() && sim.camera_dt_s >= dt) {
         return Err(SimError::Timing("camera_dt_s must be at least physics_dt_s".into()));
     }

@@ -74,3 +74,15 @@ fn an_initial_distance_estimate_below_the_true_distance_stays_safe() {
         assert_safe(&r, limits());
     }
 }
+
+#[test]
+fn inconsistent_timing_is_rejected_with_the_reason() {
+    let mut sc = Scenario::paper(Strategy::ThreeStep).unwrap();
+    sc.sim.control_dt_s = 0.0033;
+    let err = vs_sim::simulate(&sc, Pose2::new(2.0, 1.0, 1.0)).unwrap_err().to_string();
+    assert!(err.contains("whole multiple"), "{err}");
+    sc.sim.control_dt_s = f64::NAN;
+    assert!(vs_sim::simulate(&sc, Pose2::new(2.0, 1.0, 1.0)).is_err());
+    let sc = Scenario::paper(Strategy::ThreeStep).unwrap();
+    assert!(vs_sim::simulate(&sc, Pose2::new(f64::NAN, 1.0, 1.0)).is_err());
+}

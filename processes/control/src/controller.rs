@@ -342,7 +342,7 @@ impl Controller {
                 Phase::Done => return Ok(Twist::ZERO),
             }
         }
-        Err(HoldReason::NonFinite)
+        Err(HoldReason::PhaseLoop)
     }
 
     /// Step 3 with anti-windup: the integral restarts when `D` changes sign (the goal

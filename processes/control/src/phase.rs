@@ -56,4 +56,7 @@ pub enum HoldReason {
     MissingFeatures,
     /// A law produced a non-finite value, or `dt` was not a positive number.
     NonFinite,
+    /// The phase logic did not settle within one tick. Cannot happen with the
+    /// handovers as written; the robot is held rather than left to a runaway loop.
+    PhaseLoop,
 }
