@@ -21,6 +21,11 @@ impl Actuator {
         Self { cfg, ramped: Twist::ZERO }
     }
 
+    /// Stops at once (the motor controller brakes): the next command ramps from rest.
+    pub fn stop(&mut self) {
+        self.ramped = Twist::ZERO;
+    }
+
     /// Moves one physics step of `dt_s` towards `command` and returns the velocity the
     /// robot actually has. A command with any non-finite component is treated as zero.
     pub fn step(&mut self, command: Twist, dt_s: f64) -> Twist {
