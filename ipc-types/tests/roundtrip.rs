@@ -60,16 +60,17 @@ fn a_frame_whose_pixels_do_not_match_its_size_is_rejected() {
     assert!(err.contains("do not match"), "{err}");
 }
 
-fn isolated_node() -> Node<ipc::Service> {
+fn isolated_config() -> (Config, String) {
     let mut config = Config::default();
     let prefix = format!("vs_ipc_test_{}_", std::process::id());
     config.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap()
+    (config, prefix)
 }
 
 #[test]
 fn messages_cross_shared_memory_unchanged_and_frames_are_written_in_place() {
-    let node = isolated_node();
+    let (config, prefix) = isolated_config();
+    let node = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
     let cmds = open_velocity_commands(&node).unwrap();
     let (cmd_tx, cmd_rx) = (cmds.publisher_builder().create().unwrap(), cmds.subscriber_builder().create().unwrap());
     let cmd = VelocityCommand { header: header(1), v_m_s: 0.25, omega_rad_s: -0.5, step: 2, holding: false };
@@ -98,4 +99,10 @@ fn messages_cross_shared_memory_unchanged_and_frames_are_written_in_place() {
     let got = f_rx.receive().unwrap().unwrap();
     assert_eq!(got.header.sequence, 42);
     assert_eq!((got.width_px, got.pixels[IMAGE_BYTES - 1], got.pixels[0]), (IMAGE_WIDTH_PX, 7, 0));
+    drop((got, f_tx, f_rx, frames, s_tx, s_rx, states, m_tx, m_rx, meas, cmd_tx, cmd_rx, cmds, node));
+    // SAFETY: this prefix is the test's own and its only node is gone (the condition of
+    // iceoryx2's hidden testing helper for its per-prefix global segment).
+    unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }.unwrap();
+    let left: Vec<_> = std::fs::read_dir("/dev/shm").into_iter().flatten().flatten().filter(|e| e.file_name().to_string_lossy().contains(&prefix)).map(|e| e.path()).collect();
+    assert!(left.is_empty(), "shared memory left behind: {left:?}");
 }

@@ -18,10 +18,29 @@ impl Drop for Killed {
     }
 }
 
-fn node(prefix: &str) -> Node<ipc::Service> {
+fn config(prefix: &str) -> Config {
     let mut config = Config::default();
     config.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap()
+    config
+}
+
+/// Files in shared memory and iceoryx2's directory that carry `prefix`.
+fn leftovers(prefix: &str) -> Vec<String> {
+    let mut found = vec![];
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let mut stack = vec![std::path::PathBuf::from(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let path = e.path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if e.file_name().to_string_lossy().contains(prefix) {
+                    found.push(path.display().to_string());
+                }
+            }
+        }
+    }
+    found
 }
 
 /// Receives states until `pred` holds or the watchdog fires.
@@ -44,7 +63,8 @@ fn the_drive_process_moves_stops_and_shuts_down() {
     let prefix = format!("vs_drive_test_{}_", std::process::id());
     let child = Command::new(env!("CARGO_BIN_EXE_vs-drive")).args(["--prefix", &prefix, "--initial", "0,0,0"]).spawn().unwrap();
     let mut child = Killed(child);
-    let n = node(&prefix);
+    let cfg = config(&prefix);
+    let n = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
     let publisher = open_velocity_commands(&n).unwrap().publisher_builder().create().unwrap();
     let states = open_drive_state(&n).unwrap().subscriber_builder().create().unwrap();
     let mut seq = 0;
@@ -75,4 +95,12 @@ fn the_drive_process_moves_stops_and_shuts_down() {
         assert!(Instant::now() < watchdog, "watchdog: drive did not exit on SIGTERM");
         std::thread::sleep(Duration::from_millis(20));
     }
+    drop((publisher, states, n));
+    // iceoryx2 keeps a small per-prefix global segment on purpose; this prefix is ours
+    // alone and every node of it is gone, which is the condition its (hidden, testing)
+    // removal function states.
+    // SAFETY: no other process uses this test's prefix any more.
+    unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&cfg) }.unwrap();
+    let left = leftovers(&prefix);
+    assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }
