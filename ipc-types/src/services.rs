@@ -26,6 +26,14 @@ pub enum OpenServiceError {
         /// iceoryx2's reason.
         reason: String,
     },
+    /// The resource prefix is not a valid file-name part.
+    #[error("invalid iceoryx2 prefix {prefix:?}: {reason}")]
+    Prefix {
+        /// The prefix.
+        prefix: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
     /// The service exists with other settings, or shared memory failed.
     #[error("open service {name}: {source:?}")]
     Open {
@@ -34,6 +42,14 @@ pub enum OpenServiceError {
         /// iceoryx2's error.
         source: PublishSubscribeOpenOrCreateError,
     },
+}
+
+/// An iceoryx2 configuration whose resources all carry `prefix` (`iox2_` by default):
+/// how deployments and tests running side by side stay apart.
+pub fn config_with_prefix(prefix: &str) -> Result<Config, OpenServiceError> {
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| OpenServiceError::Prefix { prefix: prefix.to_string(), reason: format!("{e:?}") })?;
+    Ok(config)
 }
 
 /// Quality of service of one channel.

@@ -61,10 +61,8 @@ fn a_frame_whose_pixels_do_not_match_its_size_is_rejected() {
 }
 
 fn isolated_config() -> (Config, String) {
-    let mut config = Config::default();
     let prefix = format!("vs_ipc_test_{}_", std::process::id());
-    config.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    (config, prefix)
+    (vs_ipc_types::services::config_with_prefix(&prefix).unwrap(), prefix)
 }
 
 #[test]

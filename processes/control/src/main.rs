@@ -48,8 +48,7 @@ fn main() -> Result<()> {
         other => anyhow::bail!("--strategy must be three-step or baseline, got {other:?}"),
     };
     let mut controller = Controller::new(ControlConfig::for_strategy(strategy)).context("control config")?;
-    let mut config = Config::default();
-    config.global.prefix = FileName::new(args.prefix.as_bytes()).map_err(|e| anyhow::anyhow!("invalid --prefix {:?}: {e:?}", args.prefix))?;
+    let config = vs_ipc_types::services::config_with_prefix(&args.prefix).context("--prefix")?;
     let node = NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| anyhow::anyhow!("create node: {e:?}"))?;
     let subscriber = open_epipole_measurements(&node).context("open measurements")?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("subscribe to measurements: {e:?}"))?;
     let publisher = open_velocity_commands(&node).context("open velocity commands")?.publisher_builder().create().map_err(|e| anyhow::anyhow!("publish velocity commands: {e:?}"))?;

@@ -34,8 +34,7 @@ fn measurement(pose: &Pose2, seq: u64) -> EpipoleMeasurement {
 #[test]
 fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     let prefix = format!("vs_control_test_{}_", std::process::id());
-    let mut cfg = Config::default();
-    cfg.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
+    let cfg = vs_ipc_types::services::config_with_prefix(&prefix).unwrap();
     let node = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
     let meas_tx = open_epipole_measurements(&node).unwrap().publisher_builder().create().unwrap();
     let cmd_rx = open_velocity_commands(&node).unwrap().subscriber_builder().create().unwrap();

@@ -46,8 +46,7 @@ fn main() -> Result<()> {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into())).with_writer(std::io::stderr).init();
     let args = Args::parse();
     anyhow::ensure!(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 10_000.0, "--rate-hz must be in (0, 10000], got {}", args.rate_hz);
-    let mut config = Config::default();
-    config.global.prefix = FileName::new(args.prefix.as_bytes()).map_err(|e| anyhow::anyhow!("invalid --prefix {:?}: {e:?}", args.prefix))?;
+    let config = vs_ipc_types::services::config_with_prefix(&args.prefix).context("--prefix")?;
     let node = NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| anyhow::anyhow!("create node: {e:?}"))?;
     let commands = open_velocity_commands(&node).context("open velocity commands")?;
     let subscriber = commands.subscriber_builder().create().map_err(|e| anyhow::anyhow!("subscribe to velocity commands: {e:?}"))?;

@@ -19,9 +19,7 @@ impl Drop for Killed {
 }
 
 fn config(prefix: &str) -> Config {
-    let mut config = Config::default();
-    config.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    config
+    vs_ipc_types::services::config_with_prefix(prefix).unwrap()
 }
 
 /// Files in shared memory and iceoryx2's directory that carry `prefix`.
