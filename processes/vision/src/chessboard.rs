@@ -41,7 +41,7 @@ impl BoardSize {
 }
 
 /// Smallest image side the detector accepts, pixels.
-const MIN_SIDE_PX: i32 = 32;
+pub(crate) const MIN_SIDE_PX: i32 = 32;
 
 /// Detection attempts, in order: OpenCV's default flags (adaptive threshold and
 /// normalisation), then adaptive threshold alone. With OpenCV 4.6 the default misses
@@ -97,7 +97,8 @@ pub fn canonical_order(pts: &mut [Point2<f64>], board: BoardSize) {
     }
 }
 
-fn to_gray(image: &Mat) -> Result<Mat, BoardError> {
+/// The image as 8-bit gray (BGR converted; gray passed through).
+pub(crate) fn to_gray(image: &Mat) -> Result<Mat, BoardError> {
     match image.channels() {
         1 => Ok(image.clone()),
         3 => {

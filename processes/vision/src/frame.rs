@@ -6,9 +6,8 @@
 
 use crate::calibration::CameraCalibration;
 use crate::chessboard::{canonical_order, find_corners, undistort, BoardError, BoardSize};
-use crate::homography::{decompose, dlt, plane_normal_from_model, refine, HomographySolver};
-use crate::robust::{estimate, Method};
-use crate::two_view::choose_by_normal;
+use crate::homography::{dlt, plane_normal_from_model};
+use crate::two_view::homography_pose;
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
 use opencv::prelude::*;
@@ -91,16 +90,7 @@ fn criteria() -> opencv::Result<TermCriteria> {
 }
 
 fn to_gray(image: &Mat) -> Result<Mat, NoMeasurement> {
-    let bad = |e: opencv::Error| NoMeasurement::BadFrame(e.to_string());
-    match image.channels() {
-        1 => Ok(image.clone()),
-        3 => {
-            let mut gray = Mat::default();
-            imgproc::cvt_color(image, &mut gray, imgproc::COLOR_BGR2GRAY, 0).map_err(bad)?;
-            Ok(gray)
-        }
-        n => Err(NoMeasurement::BadFrame(format!("{n} channels; expected 1 or 3"))),
-    }
+    crate::chessboard::to_gray(image).map_err(|e| NoMeasurement::BadFrame(e.to_string()))
 }
 
 /// Refines approximate corners at full resolution with `cornerSubPix`.
@@ -163,8 +153,9 @@ impl FrameProcessor {
         if image.empty() {
             return Err(NoMeasurement::BadFrame("empty image".into()));
         }
-        if image.cols() < 32 || image.rows() < 32 {
-            return Err(NoMeasurement::BadFrame(format!("{}x{} is smaller than 32x32", image.cols(), image.rows())));
+        let min = crate::chessboard::MIN_SIDE_PX;
+        if image.cols() < min || image.rows() < min {
+            return Err(NoMeasurement::BadFrame(format!("{}x{} is smaller than {min}x{min}", image.cols(), image.rows())));
         }
         let gray = to_gray(image)?;
         // Track: refine the previous corners in this frame and accept them if one
@@ -190,13 +181,8 @@ impl FrameProcessor {
         if current.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
             return Err(NoMeasurement::BadFrame("non-finite corner".into()));
         }
-        let method = Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations: 500 };
-        let fit = estimate(&HomographySolver { x1: &self.desired, x2: &current }, method, 1).ok_or_else(|| NoMeasurement::Degenerate("no homography".into()))?;
-        let inl: Vec<usize> = (0..current.len()).filter(|&i| fit.inliers[i]).collect();
-        let (d_in, c_in): (Vec<_>, Vec<_>) = inl.iter().map(|&i| (self.desired[i], current[i])).unzip();
-        let h = refine(&fit.model.h, &d_in, &c_in);
-        let candidates = decompose(&h, &self.cal.k, &self.cal.k, &d_in);
-        let best = choose_by_normal(&candidates, &self.normal_prior).ok_or_else(|| NoMeasurement::Degenerate("no physically valid decomposition".into()))?;
+        let pose = homography_pose(&self.desired, &current, &self.cal.k, &self.cal.k, &self.normal_prior, 500).map_err(NoMeasurement::Degenerate)?;
+        let best = pose.motion;
         let r: Matrix3<f64> = best.r;
         let t = best.t_over_d;
         let f = self.cfg.focal_length_m;
@@ -210,8 +196,8 @@ impl FrameProcessor {
             desired_centre_behind: t.z < 0.0,
             rotation: [[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]],
             heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
-            inliers: fit.inlier_count,
-            rms_px: fit.rms_px,
+            inliers: pose.inliers,
+            rms_px: pose.rms_px,
             tracked,
         })
     }

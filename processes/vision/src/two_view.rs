@@ -54,6 +54,31 @@ pub fn choose_by_normal(candidates: &[PlanarMotion], prior: &Vector3<f64>) -> Op
     candidates.iter().copied().max_by(|a, b| a.n.dot(prior).total_cmp(&b.n.dot(prior)))
 }
 
+/// The relative pose of two views of a plane, with the fit's quality.
+#[derive(Debug, Clone, Copy)]
+pub struct HomographyPose {
+    /// The chosen decomposition.
+    pub motion: PlanarMotion,
+    /// Correspondences consistent with the homography.
+    pub inliers: usize,
+    /// RMS transfer error over the inliers, pixels.
+    pub rms_px: f64,
+}
+
+/// Homography path, shared by the stereo-pair command and the per-frame API: RANSAC
+/// on undistorted pixels (`x2 ~ H x1`), Levenberg-Marquardt refinement on the inliers,
+/// decomposition with the intrinsics, and the physically valid solution whose plane
+/// normal is closest to `normal_prior` (the plane normal seen from view 1 alone).
+pub fn homography_pose(x1: &[Point2<f64>], x2: &[Point2<f64>], k1: &Matrix3<f64>, k2: &Matrix3<f64>, normal_prior: &Vector3<f64>, max_iterations: usize) -> Result<HomographyPose, String> {
+    let method = Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations };
+    let fit = estimate(&HomographySolver { x1, x2 }, method, 1).ok_or("no homography")?;
+    let (in1, in2): (Vec<_>, Vec<_>) = x1.iter().zip(x2).zip(&fit.inliers).filter(|(_, &k)| k).map(|((a, b), _)| (*a, *b)).unzip();
+    let h = refine(&fit.model.h, &in1, &in2);
+    let candidates = decompose(&h, k1, k2, &in1);
+    let motion = choose_by_normal(&candidates, normal_prior).ok_or_else(|| format!("no physically valid decomposition ({} candidates)", candidates.len()))?;
+    Ok(HomographyPose { motion, inliers: fit.inlier_count, rms_px: fit.rms_px })
+}
+
 /// Estimates the relative pose of a stereo pair of a chessboard.
 pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, cal_right: &CameraCalibration, board: BoardSize) -> TwoView {
     let found = |img: &Mat, side: &str| find_corners(img, board).map_err(|e: BoardError| format!("{side}: {e}"));
@@ -64,18 +89,14 @@ pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, ca
     let (Ok(x1), Ok(x2)) = (undistort(&raw_l, cal_left), undistort(&raw_r, cal_right)) else {
         return TwoView::failed("undistortion failed".into());
     };
-    let method = Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations: 2000 };
-    let Some(fit) = estimate(&HomographySolver { x1: &x1, x2: &x2 }, method, 1) else {
-        return TwoView::failed("no homography".into());
+    let Some(prior) = dlt(&board_model(board), &x1).and_then(|h| plane_normal_from_model(&h, &cal_left.k)) else {
+        return TwoView::failed("no board pose in the left view".into());
     };
-    let inl1: Vec<_> = x1.iter().zip(&fit.inliers).filter(|(_, &k)| k).map(|(p, _)| *p).collect();
-    let inl2: Vec<_> = x2.iter().zip(&fit.inliers).filter(|(_, &k)| k).map(|(p, _)| *p).collect();
-    let h = refine(&fit.model.h, &inl1, &inl2);
-    let candidates = decompose(&h, &cal_left.k, &cal_right.k, &inl1);
-    let prior = dlt(&board_model(board), &x1).and_then(|h| plane_normal_from_model(&h, &cal_left.k));
-    let Some(best) = prior.and_then(|p| choose_by_normal(&candidates, &p)) else {
-        return TwoView::failed(format!("no physically valid decomposition ({} candidates)", candidates.len()));
+    let pose = match homography_pose(&x1, &x2, &cal_left.k, &cal_right.k, &prior, 2000) {
+        Ok(p) => p,
+        Err(reason) => return TwoView::failed(reason),
     };
+    let best = pose.motion;
     let t = best.t_over_d;
     if !(t.norm() > 1e-12) {
         return TwoView::failed("pure rotation: no translation direction".into());
@@ -90,8 +111,8 @@ pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, ca
         translation_dir: Some([t_dir.x, t_dir.y, t_dir.z]),
         epipole_left_px: pixel(&(cal_left.k * centre_right_in_left)),
         epipole_right_px: pixel(&(cal_right.k * t_dir)),
-        inliers: fit.inlier_count,
-        rms_px: Some(fit.rms_px),
+        inliers: pose.inliers,
+        rms_px: Some(pose.rms_px),
         reason: None,
     }
 }
