@@ -3,10 +3,12 @@
 //! - `vservo repro --out DIR`: the paper's Tables 1-2 and Figs 6-15 from the simulator.
 //! - `vservo simulate --initial X,Y,THETA ...`: one closed-loop run.
 //! - `vservo sweep --runs N --seed S --json FILE`: success rates over random starts.
+//! - `vservo run [--config configs/sim.toml] ...`: the four-process pipeline, supervised.
 
 mod args;
 mod plots;
 mod repro;
+mod run;
 mod sweep_cmd;
 mod two_view_cmd;
 
@@ -66,6 +68,31 @@ enum Command {
         #[arg(long)]
         json: PathBuf,
     },
+    /// Start the camera, vision, control and drive processes under supervision.
+    Run {
+        /// Deployment file.
+        #[arg(long, default_value = "configs/sim.toml")]
+        config: PathBuf,
+        /// Initial pose of the simulated robot `X,Y,THETA` (THETA may end in `pi`).
+        #[arg(long, value_parser = args::parse_pose, allow_hyphen_values = true)]
+        initial: Option<vs_geometry::Pose2>,
+        /// End when the controller reports convergence (exit code 1 if it does not
+        /// within `supervisor.max_run_s`).
+        #[arg(long)]
+        until_converged: bool,
+        /// Where to write the summary.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Folder for the desired image and the process logs.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+        /// iceoryx2 prefix, overriding the file's.
+        #[arg(long)]
+        prefix: Option<String>,
+        /// Folder of the process executables (default: next to vservo, or `VSERVO_BIN_DIR`).
+        #[arg(long)]
+        bin_dir: Option<PathBuf>,
+    },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
         /// Runs per strategy.
@@ -120,6 +147,12 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::TwoView { left, right, calib, board, json } => two_view_cmd::run(&left, &right, &calib, board, &json),
+        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir } => {
+            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir };
+            let summary = run::run(&opts)?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            std::process::exit(summary.exit_code(until_converged));
+        }
         Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
     }
 }

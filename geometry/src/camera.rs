@@ -61,6 +61,14 @@ impl PinholeCamera {
         Self::new(fx, fx, (f64::from(width_px) - 1.0) / 2.0, (f64::from(height_px) - 1.0) / 2.0, width_px, height_px, focal_length_m)
     }
 
+    /// 640x480 with a 120-degree horizontal field of view (the paper's assumption,
+    /// Section 3.2; `f_x = 320 / tan 60 deg = 184.8 px`), `f = 0.04 m`: the
+    /// simulator's and the simulated pipeline's default camera.
+    pub fn wide_120() -> Self {
+        let fx = 320.0 / 3f64.sqrt();
+        Self { fx_px: fx, fy_px: fx, cx_px: 319.5, cy_px: 239.5, width_px: 640, height_px: 480, focal_length_m: PAPER_FOCAL_LENGTH_M }
+    }
+
     /// The paper's Kinect intrinsics, eq. (34): `f k_u = f k_v = 620.7 px`,
     /// `(u_0, v_0) = (319.5, 239.5) px`, 640x480. Its horizontal field of view is only
     /// about 55 degrees.

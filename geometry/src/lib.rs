@@ -24,11 +24,13 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod camera;
+pub mod chessboard_target;
 pub mod epipoles;
 pub mod pose;
 pub mod scene;
 
 pub use camera::{CameraError, PinholeCamera};
+pub use chessboard_target::{ChessboardError, ChessboardTarget};
 pub use epipoles::{Epipoles, EpipolesUndefined};
 pub use pose::{wrap_angle, Pose2, DESIRED_POSE};
 pub use scene::{Region, Scene, SceneError};

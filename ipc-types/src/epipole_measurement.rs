@@ -27,6 +27,8 @@ pub enum MeasurementStatus {
     BadFrame,
     /// The estimation failed numerically.
     EstimationFailed,
+    /// No camera frame arrived within vision's frame deadline (camera down).
+    NoFrame,
 }
 
 /// Features, epipoles and rotation estimated from one frame.

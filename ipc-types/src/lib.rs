@@ -15,14 +15,17 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod clock;
 pub mod drive_state;
 pub mod epipole_measurement;
+pub mod event_loop;
 pub mod header;
 pub mod image_frame;
 pub mod pose;
 pub mod services;
 pub mod velocity_command;
 
+pub use clock::monotonic_ns;
 pub use drive_state::{DriveFault, DriveState};
 pub use epipole_measurement::{EpipoleMeasurement, MeasurementStatus, MAX_FEATURES};
 pub use header::{MessageHeader, StageStamps};

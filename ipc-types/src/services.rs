@@ -59,6 +59,8 @@ struct Qos {
     /// Samples delivered to a late subscriber.
     history: usize,
     subscribers: usize,
+    /// Samples a subscriber may hold at once.
+    borrowed: usize,
 }
 
 fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
@@ -74,28 +76,76 @@ fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .history_size(qos.history)
         .max_publishers(1)
         .max_subscribers(qos.subscribers)
+        .subscriber_max_borrowed_samples(qos.borrowed)
         .open_or_create()
         .map_err(|source| OpenServiceError::Open { name, source })
 }
 
-/// Camera frames: vision only ever wants the newest, so each subscriber queues 2 and a
-/// late subscriber gets none. Few subscribers keep the preallocated pool of
-/// 921,600-byte samples small.
+/// Camera frames: vision only ever wants the newest, so each subscriber queues 2, holds
+/// 1 and a late subscriber gets none. With two subscribers and a publisher that loans
+/// one frame at a time, the pool is `2 * (2 + 1) + 1 = 7` samples of 921,600 bytes
+/// (6.5 MB), instead of iceoryx2's default of about 34 (31 MB).
 pub fn open_image_frames(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, ImageFrame, ()>, OpenServiceError> {
-    open(node, IMAGE_FRAMES, Qos { buffer: 2, history: 0, subscribers: 2 })
+    open(node, IMAGE_FRAMES, Qos { buffer: 2, history: 0, subscribers: 2, borrowed: 1 })
 }
 
 /// Vision measurements to control (and recorders).
 pub fn open_epipole_measurements(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, EpipoleMeasurement, ()>, OpenServiceError> {
-    open(node, EPIPOLE_MEASUREMENTS, Qos { buffer: 4, history: 1, subscribers: 4 })
+    open(node, EPIPOLE_MEASUREMENTS, Qos { buffer: 4, history: 1, subscribers: 4, borrowed: 2 })
 }
 
 /// Velocity commands to the drive (and recorders).
 pub fn open_velocity_commands(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, VelocityCommand, ()>, OpenServiceError> {
-    open(node, VELOCITY_COMMANDS, Qos { buffer: 4, history: 0, subscribers: 4 })
+    open(node, VELOCITY_COMMANDS, Qos { buffer: 4, history: 0, subscribers: 4, borrowed: 2 })
 }
 
 /// Drive state to the simulated camera, control and recorders.
 pub fn open_drive_state(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, DriveState, ()>, OpenServiceError> {
-    open(node, DRIVE_STATE, Qos { buffer: 4, history: 1, subscribers: 4 })
+    open(node, DRIVE_STATE, Qos { buffer: 4, history: 1, subscribers: 4, borrowed: 2 })
+}
+
+/// Camera "frame published" events, so that vision sleeps in a WaitSet until a frame
+/// arrives instead of polling.
+pub const FRAME_EVENTS: &str = "vs/camera/frames/ready";
+/// Control "command published" events, so that the drive can watch the command
+/// deadline in a WaitSet.
+pub const COMMAND_EVENTS: &str = "vs/control/velocity/ready";
+
+/// Why an event service could not be opened.
+#[derive(Debug, Error)]
+#[error("open event service {name}: {reason}")]
+pub struct OpenEventError {
+    /// The name.
+    pub name: &'static str,
+    /// iceoryx2's reason.
+    pub reason: String,
+}
+
+fn open_event(node: &Node<ipc::Service>, name: &'static str) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+    let service_name = ServiceName::new(name).map_err(|e| OpenEventError { name, reason: format!("{e:?}") })?;
+    node.service_builder(&service_name).event().max_notifiers(2).max_listeners(4).open_or_create().map_err(|e| OpenEventError { name, reason: format!("{e:?}") })
+}
+
+/// The camera's frame events (notifier: camera; listener: vision).
+pub fn open_frame_events(node: &Node<ipc::Service>) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+    open_event(node, FRAME_EVENTS)
+}
+
+/// Control's command events (notifier: control; listener: drive).
+pub fn open_command_events(node: &Node<ipc::Service>) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+    open_event(node, COMMAND_EVENTS)
+}
+
+/// Removes what processes that died without cleaning up (SIGKILL) left in shared
+/// memory under `config`'s prefix, so that a restarted process can take their place.
+/// Returns how many dead nodes were cleaned.
+pub fn remove_dead_nodes(config: &Config) -> usize {
+    let mut dead = Vec::new();
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    });
+    dead.into_iter().filter(|view| view.clone().try_remove_stale_resources().is_ok()).count()
 }

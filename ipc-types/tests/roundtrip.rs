@@ -101,6 +101,6 @@ fn messages_cross_shared_memory_unchanged_and_frames_are_written_in_place() {
     // SAFETY: this prefix is the test's own and its only node is gone (the condition of
     // iceoryx2's hidden testing helper for its per-prefix global segment).
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }.unwrap();
-    let left: Vec<_> = std::fs::read_dir("/dev/shm").into_iter().flatten().flatten().filter(|e| e.file_name().to_string_lossy().contains(&prefix)).map(|e| e.path()).collect();
+    let left = vs_ipc_types::event_loop::resources_with_prefix(&prefix);
     assert!(left.is_empty(), "shared memory left behind: {left:?}");
 }

@@ -122,9 +122,7 @@ impl Scenario {
     }
 }
 
-/// 640x480, 120-degree horizontal field of view (the paper's assumption, Section 3.2),
-/// `f = 0.04 m`.
+/// [`PinholeCamera::wide_120`]: 640x480, 120 degrees across, `f = 0.04 m`.
 pub fn default_camera() -> PinholeCamera {
-    // The parameters are constants known to be valid.
-    PinholeCamera { fx_px: 320.0 / 3f64.sqrt(), fy_px: 320.0 / 3f64.sqrt(), cx_px: 319.5, cy_px: 239.5, width_px: 640, height_px: 480, focal_length_m: 0.04 }
+    PinholeCamera::wide_120()
 }

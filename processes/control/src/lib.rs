@@ -34,10 +34,12 @@ pub mod laws;
 pub mod limits;
 pub mod measurement;
 pub mod phase;
+pub mod process_config;
 pub mod twist;
 
 pub use config::{ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
 pub use controller::{ControlOutput, Controller};
 pub use measurement::{FeatureError, FeatureNorm, Measurement};
 pub use phase::{HoldReason, Phase};
+pub use process_config::{ControlFile, ControlProcessConfig};
 pub use twist::Twist;

@@ -1,28 +1,37 @@
 //! `vs-control`: the control process. Subscribes to vision's measurements, runs the
-//! three-step controller (or the baseline) at a fixed rate, publishes velocity commands.
-//! All control logic is in the library; this file only wires it to iceoryx2 and the clock.
+//! three-step controller (or the baseline) at a fixed rate, publishes velocity commands
+//! and signals each one to the drive. All control logic is in the library; this file
+//! only wires it to iceoryx2 and the clock.
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use iceoryx2::prelude::*;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use vs_control::{ControlConfig, Controller, FeatureError, Measurement, Strategy};
+use vs_control::{ControlFile, Controller, FeatureError, Measurement, Strategy};
+use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_geometry::Epipoles;
-use vs_ipc_types::services::{open_epipole_measurements, open_velocity_commands};
-use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand};
+use vs_ipc_types::services::{config_with_prefix, open_command_events, open_epipole_measurements, open_velocity_commands};
+use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand};
 
 #[derive(Parser)]
 #[command(name = "vs-control", about = "Three-step visual-servoing control process")]
 struct Args {
-    /// Control rate, Hz (200 by default; up to 1000).
-    #[arg(long, default_value_t = 200.0)]
-    rate_hz: f64,
-    /// `three-step` or `baseline`.
-    #[arg(long, default_value = "three-step")]
-    strategy: String,
-    /// iceoryx2 resource prefix (isolates deployments and tests).
-    #[arg(long, default_value = "iox2_")]
-    prefix: String,
+    /// Deployment file (`configs/sim.toml`); built-in defaults without it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Control rate, Hz, overriding `[control] rate_hz` (up to 1000).
+    #[arg(long)]
+    rate_hz: Option<f64>,
+    /// `three-step` or `baseline` (with its defaults), overriding `[control.law]`.
+    #[arg(long)]
+    strategy: Option<String>,
+    /// iceoryx2 resource prefix, overriding `[iceoryx] prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Log one JSON object per line.
+    #[arg(long)]
+    log_json: bool,
 }
 
 /// The controller's view of a valid wire measurement; `None` if vision flagged it
@@ -39,48 +48,61 @@ fn to_measurement(m: &EpipoleMeasurement) -> Option<Measurement> {
 }
 
 fn main() -> Result<()> {
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into())).with_writer(std::io::stderr).init();
     let args = Args::parse();
-    anyhow::ensure!(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 1000.0, "--rate-hz must be in (0, 1000], got {}", args.rate_hz);
-    let strategy = match args.strategy.as_str() {
-        "three-step" => Strategy::ThreeStep,
-        "baseline" => Strategy::Baseline,
-        other => anyhow::bail!("--strategy must be three-step or baseline, got {other:?}"),
+    init_logging(args.log_json);
+    let mut file: ControlFile = vs_deployment::load_or_default(args.config.as_deref())?;
+    if let Some(rate) = args.rate_hz {
+        file.control.rate_hz = rate;
+    }
+    match args.strategy.as_deref() {
+        None => {}
+        Some("three-step") => file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep),
+        Some("baseline") => file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline),
+        Some(other) => anyhow::bail!("--strategy must be three-step or baseline, got {other:?}"),
+    }
+    file.validate().map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    let cfg = file.control;
+    let mut controller = Controller::new(cfg.law).context("control config")?;
+    let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
+    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
+    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let subscriber = open_epipole_measurements(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
+    let publisher = open_velocity_commands(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;
+    let notifier = open_command_events(&node)?.notifier_builder().create().map_err(|e| anyhow!("notify commands: {e:?}"))?;
+    let send = |cmd: VelocityCommand| -> Result<()> {
+        publisher.send_copy(cmd).map_err(|e| anyhow!("send command: {e:?}"))?;
+        notifier.notify().map_err(|e| anyhow!("notify command: {e:?}"))?;
+        Ok(())
     };
-    let mut controller = Controller::new(ControlConfig::for_strategy(strategy)).context("control config")?;
-    let config = vs_ipc_types::services::config_with_prefix(&args.prefix).context("--prefix")?;
-    let node = NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| anyhow::anyhow!("create node: {e:?}"))?;
-    let subscriber = open_epipole_measurements(&node).context("open measurements")?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("subscribe to measurements: {e:?}"))?;
-    let publisher = open_velocity_commands(&node).context("open velocity commands")?.publisher_builder().create().map_err(|e| anyhow::anyhow!("publish velocity commands: {e:?}"))?;
-    let start = Instant::now();
-    let now_ns = || start.elapsed().as_nanos() as u64;
-    let period = Duration::from_secs_f64(1.0 / args.rate_hz);
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut header = MessageHeader::new(0);
     let mut next = Instant::now();
-    tracing::info!(prefix = %args.prefix, rate_hz = args.rate_hz, %strategy, "control ready");
+    announce_ready();
+    tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, "control ready");
     loop {
-        while let Some(sample) = subscriber.receive().map_err(|e| anyhow::anyhow!("receive measurement: {e:?}"))? {
+        while let Some(sample) = subscriber.receive().map_err(|e| anyhow!("receive measurement: {e:?}"))? {
             header.stamps = sample.header.stamps;
-            header.stamps.control_in_ns = now_ns();
+            header.stamps.control_in_ns = monotonic_ns();
             match to_measurement(&sample) {
                 Some(m) => controller.on_measurement(m),
                 None => controller.on_invalid_measurement(),
             }
         }
         let out = controller.tick(period.as_secs_f64());
-        header.stamps.control_out_ns = now_ns();
-        let cmd = VelocityCommand { header, v_m_s: out.command.v_m_s, omega_rad_s: out.command.omega_rad_s, step: u32::from(out.phase.step()), holding: out.hold.is_some() };
-        publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan command: {e:?}"))?.write_payload(cmd).send().map_err(|e| anyhow::anyhow!("send command: {e:?}"))?;
+        header.stamps.control_out_ns = monotonic_ns();
+        send(VelocityCommand { header, v_m_s: out.command.v_m_s, omega_rad_s: out.command.omega_rad_s, step: u32::from(out.phase.step()), holding: out.hold.is_some() })?;
         header.sequence += 1;
         next += period;
-        if node.wait(next.saturating_duration_since(Instant::now())).is_err() {
+        let now = Instant::now();
+        if next < now {
+            next = now; // overran a period: keep the rate, do not burst
+        }
+        if node.wait(next - now).is_err() {
             tracing::info!("signal received, control stopping");
             break;
         }
     }
     // Stop the robot first: a last zero command, flagged as holding.
-    header.stamps.control_out_ns = now_ns();
-    let stop = VelocityCommand { header, v_m_s: 0.0, omega_rad_s: 0.0, step: u32::from(controller.phase().step()), holding: true };
-    publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan stop command: {e:?}"))?.write_payload(stop).send().map_err(|e| anyhow::anyhow!("send stop command: {e:?}"))?;
-    Ok(())
+    header.stamps.control_out_ns = monotonic_ns();
+    send(VelocityCommand { header, v_m_s: 0.0, omega_rad_s: 0.0, step: u32::from(controller.phase().step()), holding: true })
 }

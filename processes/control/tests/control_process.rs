@@ -96,6 +96,6 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     drop((meas_tx, cmd_rx, node));
     // SAFETY: this prefix is the test's own and all its nodes are gone.
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&cfg) }.unwrap();
-    let left: Vec<_> = std::fs::read_dir("/dev/shm").into_iter().flatten().flatten().filter(|e| e.file_name().to_string_lossy().contains(&prefix)).map(|e| e.path()).collect();
+    let left = vs_ipc_types::event_loop::resources_with_prefix(&prefix);
     assert!(left.is_empty(), "shared memory left behind: {left:?}");
 }

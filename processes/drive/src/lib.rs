@@ -6,6 +6,9 @@
 //! - Whatever arrives, the actuator's hard velocity and acceleration limits hold.
 #![warn(missing_docs)]
 
+pub mod config;
+pub use config::{DriveBackend, DriveConfig, DriveFile};
+
 use vs_control::{LimitsConfig, Twist};
 use vs_geometry::Pose2;
 use vs_ipc_types::DriveFault;
@@ -41,6 +44,15 @@ impl DriveSim {
             self.last_command_ns = None;
             self.fault = DriveFault::NonFiniteCommand;
         }
+    }
+
+    /// A command flagged as holding (the controller has stale or invalid input): stop
+    /// now, without the acceleration ramp. Counts as a fresh command for the deadline.
+    pub fn on_hold(&mut self, now_ns: u64) {
+        self.command = Twist::ZERO;
+        self.last_command_ns = Some(now_ns);
+        self.fault = DriveFault::None;
+        self.actuator.stop();
     }
 
     /// Advances the base by `dt_s` at time `now_ns`; returns the applied velocity.
@@ -90,6 +102,19 @@ mod tests {
 
     fn drive() -> DriveSim {
         DriveSim::new(LimitsConfig { dead_zone_v_m_s: 0.0, dead_zone_omega_rad_s: 0.0, ..LimitsConfig::default() }, Pose2::new(0.0, 0.0, 0.0), 100 * MS)
+    }
+
+    #[test]
+    fn a_hold_stops_at_once_without_the_ramp() {
+        let mut d = drive();
+        d.on_command(Twist::new(0.5, 0.0), 0);
+        for k in 0..1000u64 {
+            d.step(1e-3, k * MS / 20);
+        }
+        assert_eq!(d.applied().v_m_s, 0.5);
+        d.on_hold(50 * MS);
+        assert_eq!(d.step(1e-3, 51 * MS), Twist::ZERO);
+        assert_eq!(d.fault(), DriveFault::None, "a hold is a valid command");
     }
 
     #[test]

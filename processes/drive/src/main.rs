@@ -1,33 +1,38 @@
-//! `vs-drive`: the motor-driver process (sim backend). Subscribes to velocity commands,
-//! integrates the simulated base at its own rate, publishes the drive state.
+//! `vs-drive`: the motor-driver process (sim backend). Integrates the simulated base in
+//! an iceoryx2 WaitSet: an interval at the integration rate, and the command events
+//! attached with the command deadline, so a silent controller is noticed by the
+//! WaitSet itself. Publishes the drive state.
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use iceoryx2::prelude::*;
-use std::time::{Duration, Instant};
-use vs_control::{LimitsConfig, Twist};
-use vs_drive::DriveSim;
-use vs_ipc_types::services::{open_drive_state, open_velocity_commands};
-use vs_ipc_types::{DriveState, MessageHeader, PoseMsg};
+use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use std::path::PathBuf;
+use std::time::Duration;
+use vs_control::Twist;
+use vs_deployment::{announce_ready, init_logging, Validate};
+use vs_drive::{DriveFile, DriveSim};
+use vs_ipc_types::services::{config_with_prefix, open_command_events, open_drive_state, open_velocity_commands};
+use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, PoseMsg};
 
 #[derive(Parser)]
 #[command(name = "vs-drive", about = "Motor-driver process, simulated backend")]
 struct Args {
-    /// Initial pose `X,Y,THETA` (metres, radians).
-    #[arg(long, default_value = "2,1,0.9424777960769379", value_parser = parse_pose, allow_hyphen_values = true)]
-    initial: vs_geometry::Pose2,
-    /// Integration and control rate, Hz.
-    #[arg(long, default_value_t = 1000.0)]
-    rate_hz: f64,
-    /// Stop when no command has arrived for this long, ms.
-    #[arg(long, default_value_t = 100)]
-    deadline_ms: u64,
-    /// Publish the state every N steps.
-    #[arg(long, default_value_t = 10)]
-    publish_every: u64,
-    /// iceoryx2 resource prefix (isolates deployments and tests).
-    #[arg(long, default_value = "iox2_")]
-    prefix: String,
+    /// Deployment file (`configs/sim.toml`); built-in defaults without it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Initial pose `X,Y,THETA` (metres, radians), overriding `[scene] initial_pose`.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    initial: Option<vs_geometry::Pose2>,
+    /// Stop when no command has arrived for this long, ms, overriding `[drive] deadline_ms`.
+    #[arg(long)]
+    deadline_ms: Option<u64>,
+    /// iceoryx2 resource prefix, overriding `[iceoryx] prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Log one JSON object per line.
+    #[arg(long)]
+    log_json: bool,
 }
 
 fn parse_pose(s: &str) -> Result<vs_geometry::Pose2, String> {
@@ -43,52 +48,97 @@ fn pose_msg(p: &vs_geometry::Pose2) -> PoseMsg {
 }
 
 fn main() -> Result<()> {
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into())).with_writer(std::io::stderr).init();
     let args = Args::parse();
-    anyhow::ensure!(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 10_000.0, "--rate-hz must be in (0, 10000], got {}", args.rate_hz);
-    let config = vs_ipc_types::services::config_with_prefix(&args.prefix).context("--prefix")?;
-    let node = NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| anyhow::anyhow!("create node: {e:?}"))?;
-    let commands = open_velocity_commands(&node).context("open velocity commands")?;
-    let subscriber = commands.subscriber_builder().create().map_err(|e| anyhow::anyhow!("subscribe to velocity commands: {e:?}"))?;
-    let states = open_drive_state(&node).context("open drive state")?;
-    let publisher = states.publisher_builder().create().map_err(|e| anyhow::anyhow!("publish drive state: {e:?}"))?;
-
-    let start = Instant::now();
-    let now_ns = || start.elapsed().as_nanos() as u64;
-    let mut drive = DriveSim::new(LimitsConfig::default(), args.initial, args.deadline_ms * 1_000_000);
-    let period = Duration::from_secs_f64(1.0 / args.rate_hz);
-    let mut header = MessageHeader::new(0);
-    let mut next = Instant::now();
-    tracing::info!(prefix = %args.prefix, rate_hz = args.rate_hz, deadline_ms = args.deadline_ms, "drive ready");
-    for step in 0u64.. {
-        // Newest command wins; older ones queued since the last step are superseded.
-        while let Some(sample) = subscriber.receive().map_err(|e| anyhow::anyhow!("receive command: {e:?}"))? {
-            drive.on_command(Twist::new(sample.v_m_s, sample.omega_rad_s), now_ns());
-            header.stamps = sample.header.stamps;
-        }
-        let applied = drive.step(period.as_secs_f64(), now_ns());
-        if step % args.publish_every.max(1) == 0 {
-            header.stamps.drive_applied_ns = now_ns();
-            let state = DriveState {
-                header,
-                true_pose: pose_msg(&drive.pose()),
-                odometry: pose_msg(&drive.pose()),
-                commanded_v_m_s: drive.command().v_m_s,
-                commanded_omega_rad_s: drive.command().omega_rad_s,
-                applied_v_m_s: applied.v_m_s,
-                applied_omega_rad_s: applied.omega_rad_s,
-                fault: drive.fault(),
-            };
-            publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan drive state: {e:?}"))?.write_payload(state).send().map_err(|e| anyhow::anyhow!("send drive state: {e:?}"))?;
-            header.sequence += 1;
-        }
-        next += period;
-        let wait = next.saturating_duration_since(Instant::now());
-        // node.wait returns an error on SIGINT/SIGTERM: stop cleanly.
-        if node.wait(wait).is_err() {
-            tracing::info!("signal received, drive stopping");
-            break;
-        }
+    init_logging(args.log_json);
+    let mut file: DriveFile = vs_deployment::load_or_default(args.config.as_deref())?;
+    if let Some(d) = args.deadline_ms {
+        file.drive.deadline_ms = d;
     }
-    Ok(())
+    file.validate().map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    let cfg = file.drive;
+    let initial = args.initial.unwrap_or(file.scene.initial_pose.pose());
+    let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
+    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
+    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let subscriber = open_velocity_commands(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to velocity commands: {e:?}"))?;
+    let listener = open_command_events(&node)?.listener_builder().create().map_err(|e| anyhow!("listen to command events: {e:?}"))?;
+    let publisher = open_drive_state(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish drive state: {e:?}"))?;
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow!("create waitset: {e:?}"))?;
+    let deadline = Duration::from_millis(cfg.deadline_ms);
+    let command_guard = waitset.attach_deadline(&listener, deadline).map_err(|e| anyhow!("attach command deadline: {e:?}"))?;
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let tick_guard = waitset.attach_interval(period).map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
+
+    let mut drive = DriveSim::new(cfg.limits, initial, cfg.deadline_ms * 1_000_000);
+    let mut header = MessageHeader::new(0);
+    let mut steps = 0u64;
+    let mut last_step_ns = monotonic_ns();
+    let mut deadline_misses = 0u64;
+    let mut failure: Option<anyhow::Error> = None;
+    // Publish the initial pose at once, so the simulated camera can render.
+    let state = |drive: &DriveSim, header: MessageHeader| DriveState {
+        header,
+        true_pose: pose_msg(&drive.pose()),
+        odometry: pose_msg(&drive.pose()),
+        commanded_v_m_s: drive.command().v_m_s,
+        commanded_omega_rad_s: drive.command().omega_rad_s,
+        applied_v_m_s: drive.applied().v_m_s,
+        applied_omega_rad_s: drive.applied().omega_rad_s,
+        fault: drive.fault(),
+    };
+    publisher.send_copy(state(&drive, header)).map_err(|e| anyhow!("send drive state: {e:?}"))?;
+    header.sequence += 1;
+    announce_ready();
+    tracing::info!(%prefix, rate_hz = cfg.rate_hz, deadline_ms = cfg.deadline_ms, ?initial, "drive ready");
+    let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
+        if id.has_event_from(&command_guard) {
+            let _ = listener.try_wait(|_| {});
+            // Newest command wins; older ones queued since are superseded.
+            loop {
+                match subscriber.receive() {
+                    Ok(Some(cmd)) => {
+                        let now = monotonic_ns();
+                        if cmd.holding {
+                            drive.on_hold(now);
+                        } else {
+                            drive.on_command(Twist::new(cmd.v_m_s, cmd.omega_rad_s), now);
+                        }
+                        header.stamps = cmd.header.stamps;
+                        header.stamps.drive_applied_ns = now;
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        failure = Some(anyhow!("receive command: {e:?}"));
+                        return CallbackProgression::Stop;
+                    }
+                }
+            }
+        } else if id.has_missed_deadline(&command_guard) {
+            deadline_misses += 1;
+            if deadline_misses == 1 || deadline_misses.is_multiple_of(50) {
+                tracing::warn!(deadline_ms = cfg.deadline_ms, misses = deadline_misses, "no command within the deadline: stopped");
+            }
+        }
+        if id.has_event_from(&tick_guard) {
+            let now = monotonic_ns();
+            // The elapsed time, not the nominal period: a late wake-up must not slow the
+            // simulated base. Bounded, so a stalled process does not teleport it.
+            let dt_s = ((now - last_step_ns) as f64 * 1e-9).min(5.0 * period.as_secs_f64());
+            last_step_ns = now;
+            drive.step(dt_s, now);
+            steps += 1;
+            if steps.is_multiple_of(cfg.publish_every) {
+                if let Err(e) = publisher.send_copy(state(&drive, header)) {
+                    failure = Some(anyhow!("send drive state: {e:?}"));
+                    return CallbackProgression::Stop;
+                }
+                header.sequence += 1;
+            }
+        }
+        CallbackProgression::Continue
+    };
+    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))? == LoopEnd::Signal {
+        tracing::info!("signal received, drive stopping");
+    }
+    failure.map_or(Ok(()), Err)
 }

@@ -6,7 +6,7 @@
 use iceoryx2::prelude::*;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
-use vs_ipc_types::services::{open_drive_state, open_velocity_commands};
+use vs_ipc_types::services::{open_command_events, open_drive_state, open_velocity_commands};
 use vs_ipc_types::{DriveFault, DriveState, MessageHeader, VelocityCommand};
 
 struct Killed(Child);
@@ -22,23 +22,8 @@ fn config(prefix: &str) -> Config {
     vs_ipc_types::services::config_with_prefix(prefix).unwrap()
 }
 
-/// Files in shared memory and iceoryx2's directory that carry `prefix`.
 fn leftovers(prefix: &str) -> Vec<String> {
-    let mut found = vec![];
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let mut stack = vec![std::path::PathBuf::from(dir)];
-        while let Some(d) = stack.pop() {
-            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
-                let path = e.path();
-                if path.is_dir() {
-                    stack.push(path);
-                } else if e.file_name().to_string_lossy().contains(prefix) {
-                    found.push(path.display().to_string());
-                }
-            }
-        }
-    }
-    found
+    vs_ipc_types::event_loop::resources_with_prefix(prefix)
 }
 
 /// Receives states until `pred` holds or the watchdog fires.
@@ -65,11 +50,13 @@ fn the_drive_process_moves_stops_and_shuts_down() {
     let n = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
     let publisher = open_velocity_commands(&n).unwrap().publisher_builder().create().unwrap();
     let states = open_drive_state(&n).unwrap().subscriber_builder().create().unwrap();
+    let notifier = open_command_events(&n).unwrap().notifier_builder().create().unwrap();
     let mut seq = 0;
     let mut send = |v: f64| {
         let cmd = VelocityCommand { header: MessageHeader::new(seq), v_m_s: v, omega_rad_s: 0.0, step: 3, holding: false };
         seq += 1;
         publisher.loan_uninit().unwrap().write_payload(cmd).send().unwrap();
+        notifier.notify().unwrap();
     };
     // Commands move the robot forward.
     let moving = wait_for(&states, &mut || send(0.5), |s| s.applied_v_m_s > 0.4 && s.true_pose.x_m > 0.05, "robot moving");
@@ -93,7 +80,7 @@ fn the_drive_process_moves_stops_and_shuts_down() {
         assert!(Instant::now() < watchdog, "watchdog: drive did not exit on SIGTERM");
         std::thread::sleep(Duration::from_millis(20));
     }
-    drop((publisher, states, n));
+    drop((publisher, notifier, states, n));
     // iceoryx2 keeps a small per-prefix global segment on purpose; this prefix is ours
     // alone and every node of it is gone, which is the condition its (hidden, testing)
     // removal function states.

@@ -75,10 +75,41 @@ pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, B
         return Err(BoardError::NotFound);
     }
     let criteria = TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 30, 0.01).map_err(|_| BoardError::OpenCv)?;
-    imgproc::corner_sub_pix(&gray, &mut corners, Size::new(11, 11), Size::new(-1, -1), criteria).map_err(|_| BoardError::OpenCv)?;
+    let coarse: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect();
+    let half = subpix_half_window(&coarse, board);
+    imgproc::corner_sub_pix(&gray, &mut corners, Size::new(half, half), Size::new(-1, -1), criteria).map_err(|_| BoardError::OpenCv)?;
     let mut pts: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect();
     canonical_order(&mut pts, board);
     Ok(pts)
+}
+
+/// Largest `cornerSubPix` half-window, pixels (a 23x23 window): what the real rig's
+/// boards, 25-60 px squares, are refined with.
+pub const MAX_SUBPIX_HALF_WINDOW_PX: i32 = 11;
+
+/// The `cornerSubPix` half-window for corners in OpenCV's row-major order: as large
+/// as [`MAX_SUBPIX_HALF_WINDOW_PX`] allows while the neighbouring corners stay at
+/// least 2 px outside the window, and at least 2. A window reaching the next corner
+/// pulls the refined corner towards it: with a fixed 23x23 window, the 8.6-px squares
+/// of a distant board were refined up to 5 px off. The real rig's boards (squares of
+/// 14 px and more) keep the full window.
+pub fn subpix_half_window(corners: &[Point2<f64>], board: BoardSize) -> i32 {
+    let cols = board.columns as usize;
+    let mut shortest = f64::INFINITY;
+    for (i, p) in corners.iter().enumerate() {
+        if (i + 1) % cols != 0 {
+            if let Some(q) = corners.get(i + 1) {
+                shortest = shortest.min((q - p).norm());
+            }
+        }
+        if let Some(q) = corners.get(i + cols) {
+            shortest = shortest.min((q - p).norm());
+        }
+    }
+    if !shortest.is_finite() {
+        return MAX_SUBPIX_HALF_WINDOW_PX;
+    }
+    (shortest.floor() as i32 - 2).clamp(2, MAX_SUBPIX_HALF_WINDOW_PX)
 }
 
 /// Reverses the corner list if it runs from the bottom-right end of the board (the

@@ -5,8 +5,10 @@
 //! processed once; each frame's corners are matched to it by their canonical order.
 
 use crate::calibration::CameraCalibration;
-use crate::chessboard::{canonical_order, find_corners, undistort, BoardError, BoardSize};
+use crate::chessboard::{canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize};
+use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::homography::{dlt, plane_normal_from_model};
+use crate::planar_homography::refine_planar_motion;
 use crate::two_view::homography_pose;
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
@@ -67,11 +69,15 @@ pub struct FrameConfig {
     /// Track corners from the previous frame while the homography to the desired image
     /// explains them to within this RMS, pixels. 0 disables tracking. Default 1.
     pub tracking_rms_px: f64,
+    /// Constrain the motion to the floor plane (camera axis horizontal): fit the
+    /// homography's yaw and `t / d` only ([`crate::planar_homography`]). Default off
+    /// (the general case); the vision process turns it on for the robot.
+    pub planar_motion: bool,
 }
 
 impl Default for FrameConfig {
     fn default() -> Self {
-        Self { focal_length_m: 0.04, detection_downscale: 2, tracking_rms_px: 1.0 }
+        Self { focal_length_m: 0.04, detection_downscale: 2, tracking_rms_px: 1.0, planar_motion: false }
     }
 }
 
@@ -82,7 +88,12 @@ pub struct FrameProcessor {
     cfg: FrameConfig,
     desired: Vec<Point2<f64>>,
     normal_prior: Vector3<f64>,
+    /// The desired image's checker parity per corner ([`crate::corner_parity`]).
+    desired_parity: Vec<Option<f64>>,
     previous_raw: Option<Vec<Point2<f64>>>,
+    /// The corners of the frame before the previous one (for a constant-velocity
+    /// prediction of the next corners).
+    before_previous_raw: Option<Vec<Point2<f64>>>,
 }
 
 fn criteria() -> opencv::Result<TermCriteria> {
@@ -111,7 +122,9 @@ impl FrameProcessor {
         let desired = undistort(&raw, &cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
         let model: Vec<Point2<f64>> = (0..board.rows).flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r)))).collect();
         let normal_prior = dlt(&model, &desired).and_then(|h| plane_normal_from_model(&h, &cal.k)).ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
-        Ok(Self { cal, board, cfg, desired, normal_prior, previous_raw: None })
+        let gray = to_gray(desired_image)?;
+        let desired_parity = diagonal_contrast(&gray, &raw, board.columns as usize);
+        Ok(Self { cal, board, cfg, desired, normal_prior, desired_parity, previous_raw: None, before_previous_raw: None })
     }
 
     /// Detects the board on the downscaled image with OpenCV's sector-based detector
@@ -137,8 +150,9 @@ impl FrameProcessor {
                 return Err(NoMeasurement::NoTarget);
             }
             let scaled: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new((f64::from(p.x) + 0.5) * f64::from(s) - 0.5, (f64::from(p.y) + 0.5) * f64::from(s) - 0.5)).collect();
-            let mut refined = refine_corners(gray, &scaled, 5 + 2 * s as i32)?;
-            refined = refine_corners(gray, &refined, 11)?;
+            let half = subpix_half_window(&scaled, self.board);
+            let mut refined = refine_corners(gray, &scaled, half.min(5 + 2 * s as i32))?;
+            refined = refine_corners(gray, &refined, half)?;
             canonical_order(&mut refined, self.board);
             return Ok(refined);
         }
@@ -146,6 +160,11 @@ impl FrameProcessor {
             BoardError::NotFound => NoMeasurement::NoTarget,
             other => NoMeasurement::BadFrame(other.to_string()),
         })
+    }
+
+    /// The desired image's undistorted corner pixels, in canonical order.
+    pub fn desired_corners_px(&self) -> Vec<[f64; 2]> {
+        self.desired.iter().map(|p| [p.x, p.y]).collect()
     }
 
     /// Processes one frame (BGR or gray).
@@ -161,7 +180,16 @@ impl FrameProcessor {
         // Track: refine the previous corners in this frame and accept them if one
         // homography still explains them against the desired image.
         if let (Some(prev), true) = (self.previous_raw.clone(), self.cfg.tracking_rms_px > 0.0) {
-            if let Ok(raw) = refine_corners(&gray, &prev, 11) {
+            // Start from a constant-velocity prediction: the board moves steadily in
+            // step 1's rotation, by more than half an 8-px square per frame at 2 rad/s.
+            let predicted: Vec<Point2<f64>> = match &self.before_previous_raw {
+                Some(pp) if pp.len() == prev.len() => prev.iter().zip(pp).map(|(p, q)| p + (p - q)).collect(),
+                _ => prev.clone(),
+            };
+            let refined = refine_corners(&gray, &predicted, subpix_half_window(&prev, self.board));
+            // A grid shifted by one square still fits a homography: check the parity.
+            let refined = refined.ok().filter(|raw| parity_matches(&diagonal_contrast(&gray, raw, self.board.columns as usize), &self.desired_parity));
+            if let Some(raw) = refined {
                 if let Ok(m) = self.measure(raw, true) {
                     // 90% of the corners: on the real rig 2 of 54 corners near the image
                     // border exceed 1 px of transfer error even when detected afresh.
@@ -172,6 +200,7 @@ impl FrameProcessor {
             }
         }
         self.previous_raw = None;
+        self.before_previous_raw = None;
         let raw = self.detect(&gray)?;
         self.measure(raw, false)
     }
@@ -182,13 +211,18 @@ impl FrameProcessor {
             return Err(NoMeasurement::BadFrame("non-finite corner".into()));
         }
         let pose = homography_pose(&self.desired, &current, &self.cal.k, &self.cal.k, &self.normal_prior, 500).map_err(NoMeasurement::Degenerate)?;
-        let best = pose.motion;
+        let mut best = pose.motion;
+        let mut rms_px = pose.rms_px;
+        if self.cfg.planar_motion {
+            let (m, rms) = refine_planar_motion(&self.desired, &current, &self.cal.k, &self.normal_prior, &best).ok_or_else(|| NoMeasurement::Degenerate("planar-motion fit diverged".into()))?;
+            (best, rms_px) = (m, rms);
+        }
         let r: Matrix3<f64> = best.r;
         let t = best.t_over_d;
         let f = self.cfg.focal_length_m;
         let project = |v: &Vector3<f64>| (t.norm() > 1e-9 && v.z.abs() > 1e-9 * v.norm()).then(|| f * v.x / v.z);
         let current_in_desired = -(r.transpose() * t);
-        self.previous_raw = Some(raw);
+        self.before_previous_raw = self.previous_raw.replace(raw);
         Ok(FrameMeasurement {
             corners_px: current.iter().map(|p| [p.x, p.y]).collect(),
             e_au_m: project(&t),
@@ -197,7 +231,7 @@ impl FrameProcessor {
             rotation: [[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]],
             heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
             inliers: pose.inliers,
-            rms_px: pose.rms_px,
+            rms_px,
             tracked,
         })
     }

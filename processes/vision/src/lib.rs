@@ -9,6 +9,7 @@
 
 pub mod calibration;
 pub mod chessboard;
+pub mod corner_parity;
 pub mod degeneracy;
 pub mod frame;
 pub mod fundamental;
@@ -17,7 +18,10 @@ pub mod linear;
 pub mod marker_target;
 pub mod natural_scene;
 pub mod normalize;
+pub mod planar_homography;
 pub mod planar_motion;
+pub mod process_config;
 pub mod robust;
 pub mod test_scenes;
 pub mod two_view;
+pub mod wire;

@@ -1,0 +1,89 @@
+//! The sections every process shares: the iceoryx2 prefix and the scene (camera model,
+//! target, and for simulation the robot's initial pose).
+
+use crate::load::{check_range, InvalidKey};
+use serde::{Deserialize, Serialize};
+use vs_geometry::{ChessboardTarget, PinholeCamera, Pose2};
+
+/// `[iceoryx]`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IceoryxConfig {
+    /// Prefix of every iceoryx2 resource: deployments (and tests) with different
+    /// prefixes never see each other. Default `iox2_`, iceoryx2's own.
+    pub prefix: String,
+}
+
+impl Default for IceoryxConfig {
+    fn default() -> Self {
+        Self { prefix: "iox2_".into() }
+    }
+}
+
+/// The robot's initial pose in a simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialPose {
+    /// World `x`, metres.
+    pub x_m: f64,
+    /// World `y`, metres.
+    pub y_m: f64,
+    /// Heading as a multiple of pi (the paper's notation: `0.3` is `0.3 pi`).
+    pub theta_over_pi: f64,
+}
+
+impl InitialPose {
+    /// As a pose.
+    pub fn pose(&self) -> Pose2 {
+        Pose2::new(self.x_m, self.y_m, self.theta_over_pi * std::f64::consts::PI)
+    }
+}
+
+/// `[scene]`: what the camera sees, and where a simulated robot starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneConfig {
+    /// The camera model (intrinsics, image size, metric focal distance of the laws).
+    pub camera: PinholeCamera,
+    /// The chessboard target.
+    pub target: ChessboardTarget,
+    /// Initial pose of the simulated robot.
+    pub initial_pose: InitialPose,
+}
+
+impl Default for SceneConfig {
+    /// A 120-degree 640x480 camera (`f_x = 184.8 px`), a 9x6 board of 0.35 m squares
+    /// 12 m ahead of the goal, and the paper's Table 1 start `(2, 1, 0.3 pi)`.
+    ///
+    /// The paper's Kinect `K` (eq. 34, `f_x = 620.7 px`, 54.5 degrees across) cannot
+    /// be used from that start: the target sits 50 degrees to the robot's left there,
+    /// outside a 27-degree half-field. The board placement and the step-3 gain were
+    /// chosen with `cargo run --release -p vs-sim --example board_search`: 48.8 s
+    /// from `(2, 1, 0.3 pi)` with a 6.8-degree field-of-view margin.
+    fn default() -> Self {
+        Self {
+            camera: PinholeCamera::wide_120(),
+            target: ChessboardTarget { inner_columns: 7, inner_rows: 5, square_m: 0.65, margin_squares: 0.5, centre_m: [0.0, 14.0, 0.0] },
+            initial_pose: InitialPose { x_m: 2.0, y_m: 1.0, theta_over_pi: 0.3 },
+        }
+    }
+}
+
+impl SceneConfig {
+    /// Checks the camera, the target and the pose.
+    pub fn validate(&self) -> Result<(), InvalidKey> {
+        let c = &self.camera;
+        PinholeCamera::new(c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.width_px, c.height_px, c.focal_length_m).map_err(|e| InvalidKey::new("scene.camera", e.to_string()))?;
+        if c.width_px > 640 || c.height_px > 480 {
+            return Err(InvalidKey::new("scene.camera", format!("{}x{} exceeds the 640x480 frame buffer", c.width_px, c.height_px)));
+        }
+        self.target.validate().map_err(|e| InvalidKey::new("scene.target", e.to_string()))?;
+        check_range("scene.initial_pose.x_m", self.initial_pose.x_m, -1e3, 1e3)?;
+        check_range("scene.initial_pose.y_m", self.initial_pose.y_m, -1e3, 1e3)?;
+        check_range("scene.initial_pose.theta_over_pi", self.initial_pose.theta_over_pi, -2.0, 2.0)?;
+        if self.initial_pose.y_m >= self.target.centre_m[1] {
+            return Err(InvalidKey::new("scene.initial_pose.y_m", "must lie in front of the target (below scene.target.centre_m[1])"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,45 @@
+//! The event loop every WaitSet-driven process runs, and what tests check afterwards.
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::{WaitSet, WaitSetRunError, WaitSetRunResult};
+
+/// How an event loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopEnd {
+    /// SIGINT or SIGTERM.
+    Signal,
+    /// The callback asked to stop (it has recorded why).
+    Stopped,
+}
+
+/// Runs `waitset` until a signal arrives or `on_event` returns
+/// [`CallbackProgression::Stop`].
+pub fn run_until_signal(waitset: &WaitSet<ipc::Service>, mut on_event: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> CallbackProgression) -> Result<LoopEnd, WaitSetRunError> {
+    loop {
+        match waitset.wait_and_process_once(&mut on_event)? {
+            WaitSetRunResult::AllEventsHandled => {}
+            WaitSetRunResult::StopRequest => return Ok(LoopEnd::Stopped),
+            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(LoopEnd::Signal),
+        }
+    }
+}
+
+/// Files in shared memory (`/dev/shm`) and iceoryx2's directory (`/tmp/iceoryx2`)
+/// whose names carry `prefix`: what a deployment left behind.
+pub fn resources_with_prefix(prefix: &str) -> Vec<String> {
+    let mut found = vec![];
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let mut stack = vec![std::path::PathBuf::from(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let path = e.path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if e.file_name().to_string_lossy().contains(prefix) {
+                    found.push(path.display().to_string());
+                }
+            }
+        }
+    }
+    found
+}

@@ -1,0 +1,101 @@
+//! The simulated camera's images, checked with the vision library: the board is found
+//! where the geometry projects it, and the per-frame pipeline recovers the pose.
+
+use nalgebra::Matrix3;
+use opencv::core::{Mat, CV_8UC1};
+use opencv::prelude::*;
+use vs_camera::Renderer;
+use vs_deployment::SceneConfig;
+use vs_geometry::{epipoles, Pose2, DESIRED_POSE};
+use vs_vision::calibration::CameraCalibration;
+use vs_vision::chessboard::{find_corners, BoardSize};
+use vs_vision::frame::{FrameConfig, FrameProcessor};
+
+fn image(r: &Renderer, pose: &Pose2) -> Mat {
+    let (w, h) = r.size_px();
+    let mut px = vec![0u8; w * h];
+    r.render_gray(pose, &mut px);
+    let m = Mat::from_slice(&px).unwrap().reshape(1, h as i32).unwrap().try_clone().unwrap();
+    assert_eq!(m.typ(), CV_8UC1);
+    m
+}
+
+fn scene() -> SceneConfig {
+    SceneConfig::default()
+}
+
+fn calibration(s: &SceneConfig) -> CameraCalibration {
+    let c = s.camera;
+    CameraCalibration { k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0), distortion: vec![0.0; 5] }
+}
+
+/// The renderer and a full-resolution per-frame processor against the desired view.
+fn renderer_and_processor(s: &SceneConfig) -> (Renderer, FrameProcessor) {
+    let r = Renderer::new(s.camera, s.target);
+    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
+    let cfg = FrameConfig { detection_downscale: 1, ..FrameConfig::default() };
+    let fp = FrameProcessor::new(calibration(s), board, &image(&r, &DESIRED_POSE), cfg).unwrap();
+    (r, fp)
+}
+
+/// Corners found by OpenCV on the rendered image lie within 0.15 px of the projections
+/// of the board's inner corners (checked at the goal, the Table 1 start and the
+/// closest approach). Measured: 0.095-0.099 px; the squares are 8.6 px at the goal.
+#[test]
+fn rendered_corners_are_where_they_project() {
+    let s = scene();
+    let r = Renderer::new(s.camera, s.target);
+    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
+    for pose in [DESIRED_POSE, s.initial_pose.pose(), Pose2::new(0.0, 4.9, 95f64.to_radians())] {
+        let found = find_corners(&image(&r, &pose), board).unwrap_or_else(|e| panic!("{pose:?}: {e}"));
+        let truth: Vec<_> = s.target.inner_corners().iter().map(|p| s.camera.project_px(&pose.camera_from_world(p)).unwrap()).collect();
+        let mut worst = 0f64;
+        for t in &truth {
+            let d = found.iter().map(|f| (f - t).norm()).fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+        }
+        eprintln!("{pose:?}: worst corner error {worst:.3} px");
+        assert!(worst < 0.15, "{pose:?}: worst corner {worst} px");
+    }
+}
+
+/// The per-frame pipeline on rendered images recovers the epipoles and the heading
+/// error of the start pose. Measured: heading 0.74 degrees off, `e_au` 5% and `e_du`
+/// 2% off: a 5.2 m board 13 m away spans 30 degrees of view, which leaves the
+/// homography's rotation and translation weakly separated.
+#[test]
+fn the_frame_pipeline_recovers_the_start_geometry() {
+    let s = scene();
+    let (r, mut fp) = renderer_and_processor(&s);
+    let start = s.initial_pose.pose();
+    let m = fp.process(&image(&r, &start)).unwrap();
+    let truth = epipoles::closed_form(&start, s.camera.focal_length_m).unwrap();
+    eprintln!("e_au {:?} e_du {:?} heading {}; truth {truth:?} heading {}", m.e_au_m, m.e_du_m, m.heading_error_rad, start.heading_error_rad());
+    assert!((m.heading_error_rad - start.heading_error_rad()).abs() < 1f64.to_radians());
+    assert!((m.e_au_m.unwrap() - truth.e_au_m).abs() < 0.1 * truth.e_au_m.abs());
+    assert!((m.e_du_m.unwrap() - truth.e_du_m).abs() < 0.1 * truth.e_du_m.abs());
+    assert_eq!(m.desired_centre_behind, truth.desired_centre_behind);
+}
+
+/// Frames of a fast rotation (step 1 at the 2 rad/s limit, 30 Hz: 3.8 degrees and
+/// about 12 px per frame, more than a square) are measured correctly frame by frame:
+/// tracking must not lock onto the neighbouring corners. Before the parity check it
+/// did, and the heading jumped by a square's angle (2.9 degrees at 13 m). The bound,
+/// 2 degrees, allows for the homography's own error with this small, distant board
+/// (up to 1.4 degrees measured, detected afresh or tracked).
+#[test]
+fn tracking_survives_a_fast_rotation() {
+    let s = scene();
+    let (r, mut fp) = renderer_and_processor(&s);
+    let start = s.initial_pose.pose();
+    let mut tracked = 0;
+    for k in 0..12 {
+        let pose = Pose2::new(start.x_m, start.y_m, start.theta_rad + f64::from(k) * 2.0 / 30.0);
+        let m = fp.process(&image(&r, &pose)).unwrap();
+        tracked += usize::from(m.tracked);
+        let err = (m.heading_error_rad - pose.heading_error_rad()).abs().to_degrees();
+        eprintln!("frame {k}: heading error {err:.2} deg, tracked {}", m.tracked);
+        assert!(err < 2.0, "frame {k}: heading off by {err} degrees (tracked: {})", m.tracked);
+    }
+    eprintln!("{tracked} of 12 frames tracked");
+}

@@ -1,0 +1,56 @@
+//! `[control]` of the deployment file.
+
+use crate::config::ControlConfig;
+use serde::{Deserialize, Serialize};
+use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+
+/// `[control]`: the loop rate, and the laws (`[control.law]`, every key of
+/// [`ControlConfig`], each defaulting to the paper's value).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlProcessConfig {
+    /// Loop rate, Hz. Default 200; at most 1000.
+    pub rate_hz: f64,
+    /// The controller. For the ref. [6] baseline set `strategy = "baseline"` and
+    /// `step3.g_i = 0` (its step 3 is proportional only).
+    pub law: ControlConfig,
+}
+
+impl Default for ControlProcessConfig {
+    fn default() -> Self {
+        Self { rate_hz: 200.0, law: ControlConfig::default() }
+    }
+}
+
+impl ControlProcessConfig {
+    /// Checks the rate, the laws, and that the laws measure in the camera's units.
+    pub fn validate(&self, scene: &SceneConfig) -> Result<(), InvalidKey> {
+        check_range("control.rate_hz", self.rate_hz, 1.0, 1000.0)?;
+        self.law.validate().map_err(|e| InvalidKey::new(format!("control.law.{}", e.key), e.reason))?;
+        if (self.law.focal_length_m - scene.camera.focal_length_m).abs() > 1e-12 {
+            return Err(InvalidKey::new("control.law.focal_length_m", format!("{} differs from scene.camera.focal_length_m = {}", self.law.focal_length_m, scene.camera.focal_length_m)));
+        }
+        Ok(())
+    }
+}
+
+/// What the control process reads from the deployment file.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct ControlFile {
+    /// `[iceoryx]`.
+    #[serde(default)]
+    pub iceoryx: IceoryxConfig,
+    /// `[scene]`.
+    #[serde(default)]
+    pub scene: SceneConfig,
+    /// `[control]`.
+    #[serde(default)]
+    pub control: ControlProcessConfig,
+}
+
+impl Validate for ControlFile {
+    fn validate(&self) -> Result<(), InvalidKey> {
+        self.scene.validate()?;
+        self.control.validate(&self.scene)
+    }
+}

@@ -1,0 +1,71 @@
+//! `[drive]` of the deployment file.
+
+use serde::{Deserialize, Serialize};
+use vs_control::LimitsConfig;
+use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+
+/// Which base the drive controls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveBackend {
+    /// A simulated unicycle.
+    Sim,
+}
+
+/// `[drive]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DriveConfig {
+    /// Default `sim`.
+    pub backend: DriveBackend,
+    /// Integration (and command) rate, Hz. Default 1000.
+    pub rate_hz: f64,
+    /// Stop when no command has arrived for this long, ms. Default 100.
+    pub deadline_ms: u64,
+    /// Publish the state every N steps. Default 10 (100 Hz).
+    pub publish_every: u64,
+    /// Hard limits, enforced whatever the commands.
+    pub limits: LimitsConfig,
+}
+
+impl Default for DriveConfig {
+    fn default() -> Self {
+        Self { backend: DriveBackend::Sim, rate_hz: 1000.0, deadline_ms: 100, publish_every: 10, limits: LimitsConfig::default() }
+    }
+}
+
+impl DriveConfig {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), InvalidKey> {
+        check_range("drive.rate_hz", self.rate_hz, 10.0, 10_000.0)?;
+        check_range("drive.deadline_ms", self.deadline_ms as f64, 1.0, 10_000.0)?;
+        check_range("drive.publish_every", self.publish_every as f64, 1.0, 1000.0)?;
+        let l = &self.limits;
+        for (key, v) in [("drive.limits.v_max_m_s", l.v_max_m_s), ("drive.limits.omega_max_rad_s", l.omega_max_rad_s), ("drive.limits.accel_max_m_s2", l.accel_max_m_s2), ("drive.limits.angular_accel_max_rad_s2", l.angular_accel_max_rad_s2)] {
+            check_range(key, v, 1e-6, 100.0)?;
+        }
+        check_range("drive.limits.dead_zone_v_m_s", l.dead_zone_v_m_s, 0.0, 1.0)?;
+        check_range("drive.limits.dead_zone_omega_rad_s", l.dead_zone_omega_rad_s, 0.0, 1.0)
+    }
+}
+
+/// What the drive process reads from the deployment file.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct DriveFile {
+    /// `[iceoryx]`.
+    #[serde(default)]
+    pub iceoryx: IceoryxConfig,
+    /// `[scene]` (the simulated base starts at `scene.initial_pose`).
+    #[serde(default)]
+    pub scene: SceneConfig,
+    /// `[drive]`.
+    #[serde(default)]
+    pub drive: DriveConfig,
+}
+
+impl Validate for DriveFile {
+    fn validate(&self) -> Result<(), InvalidKey> {
+        self.scene.validate()?;
+        self.drive.validate()
+    }
+}

@@ -1,0 +1,79 @@
+//! `[vision]` of the deployment file: what the vision process needs besides the
+//! library's defaults.
+
+use crate::frame::FrameConfig;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use vs_control::FeatureNorm;
+use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+
+/// `[vision]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VisionConfig {
+    /// The image taken at the goal pose. Required by the process; `vservo run` renders
+    /// it for the simulated camera when this is not set.
+    pub desired_image: Option<PathBuf>,
+    /// An OpenCV calibration (`M1`, `D1`) for lens distortion; without it the camera
+    /// of `[scene]` is taken as distortion-free.
+    pub calibration_file: Option<PathBuf>,
+    /// Detect on an image downscaled by this factor (1: full resolution). Default 1:
+    /// the default scene's board has 8.6-px squares, too small to find at half size.
+    pub detection_downscale: u32,
+    /// Track corners from the previous frame while the homography explains them to
+    /// within this RMS, pixels; 0 disables tracking. Default 1.
+    pub tracking_rms_px: f64,
+    /// How step 3's `D` is formed. Default `centred`.
+    pub feature_norm: FeatureNorm,
+    /// Fit the homography under planar motion (the robot's camera moves in the floor
+    /// plane, its axis horizontal). Default off: not better in the default scene
+    /// (see [`crate::planar_homography`]).
+    pub planar_motion: bool,
+    /// Without a frame for this long, vision publishes "no frame" measurements (so
+    /// control holds the robot at once, not only at its own deadline), ms. Default
+    /// 150: four and a half frames at 30 Hz.
+    pub frame_deadline_ms: u64,
+}
+
+impl Default for VisionConfig {
+    fn default() -> Self {
+        Self { desired_image: None, calibration_file: None, detection_downscale: 1, tracking_rms_px: 1.0, feature_norm: FeatureNorm::Centred, planar_motion: false, frame_deadline_ms: 150 }
+    }
+}
+
+impl VisionConfig {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), InvalidKey> {
+        if !(1..=4).contains(&self.detection_downscale) {
+            return Err(InvalidKey::new("vision.detection_downscale", format!("must be 1 to 4, got {}", self.detection_downscale)));
+        }
+        check_range("vision.frame_deadline_ms", self.frame_deadline_ms as f64, 10.0, 10_000.0)?;
+        check_range("vision.tracking_rms_px", self.tracking_rms_px, 0.0, 10.0)
+    }
+
+    /// The library's per-frame configuration, with the metric focal distance of `scene`.
+    pub fn frame_config(&self, scene: &SceneConfig) -> FrameConfig {
+        FrameConfig { focal_length_m: scene.camera.focal_length_m, detection_downscale: self.detection_downscale, tracking_rms_px: self.tracking_rms_px, planar_motion: self.planar_motion }
+    }
+}
+
+/// What the vision process reads from the deployment file.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct VisionFile {
+    /// `[iceoryx]`.
+    #[serde(default)]
+    pub iceoryx: IceoryxConfig,
+    /// `[scene]`.
+    #[serde(default)]
+    pub scene: SceneConfig,
+    /// `[vision]`.
+    #[serde(default)]
+    pub vision: VisionConfig,
+}
+
+impl Validate for VisionFile {
+    fn validate(&self) -> Result<(), InvalidKey> {
+        self.scene.validate()?;
+        self.vision.validate()
+    }
+}

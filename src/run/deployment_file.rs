@@ -1,0 +1,125 @@
+//! The whole deployment file, read strictly by the supervisor before anything starts:
+//! every section, every key. The processes then read their own sections of the same
+//! file.
+
+use serde::{Deserialize, Serialize};
+use vs_camera::CameraConfig;
+use vs_control::ControlProcessConfig;
+use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+use vs_drive::DriveConfig;
+use vs_vision::process_config::VisionConfig;
+
+/// `[supervisor]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorConfig {
+    /// A process that has not printed `READY` within this long fails the start, s.
+    /// Default 20.
+    pub ready_timeout_s: f64,
+    /// First restart delay after a crash, ms; doubled on each further crash. Default 100.
+    pub restart_backoff_initial_ms: u64,
+    /// Longest restart delay, ms. Default 2000.
+    pub restart_backoff_max_ms: u64,
+    /// A process up this long has its delay reset to the initial one, s. Default 10.
+    pub restart_backoff_reset_s: f64,
+    /// Restarts of one process after which the run is abandoned. Default 5.
+    pub max_restarts: u32,
+    /// The run ends (not converged) after this long, s. Default 120.
+    pub max_run_s: f64,
+    /// Progress line period, s. Default 1.
+    pub progress_interval_s: f64,
+    /// On shutdown, how long to wait for the drive to report the robot stopped, ms.
+    /// Default 500.
+    pub stop_timeout_ms: u64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self {
+            ready_timeout_s: 20.0,
+            restart_backoff_initial_ms: 100,
+            restart_backoff_max_ms: 2000,
+            restart_backoff_reset_s: 10.0,
+            max_restarts: 5,
+            max_run_s: 120.0,
+            progress_interval_s: 1.0,
+            stop_timeout_ms: 500,
+        }
+    }
+}
+
+impl SupervisorConfig {
+    fn validate(&self) -> Result<(), InvalidKey> {
+        check_range("supervisor.ready_timeout_s", self.ready_timeout_s, 0.1, 600.0)?;
+        check_range("supervisor.restart_backoff_initial_ms", self.restart_backoff_initial_ms as f64, 0.0, 60_000.0)?;
+        check_range("supervisor.restart_backoff_max_ms", self.restart_backoff_max_ms as f64, self.restart_backoff_initial_ms as f64, 600_000.0)?;
+        check_range("supervisor.restart_backoff_reset_s", self.restart_backoff_reset_s, 0.0, 3600.0)?;
+        check_range("supervisor.max_run_s", self.max_run_s, 0.1, 86_400.0)?;
+        check_range("supervisor.progress_interval_s", self.progress_interval_s, 0.05, 3600.0)?;
+        check_range("supervisor.stop_timeout_ms", self.stop_timeout_ms as f64, 0.0, 10_000.0)
+    }
+}
+
+/// Every section of the deployment file.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeploymentFile {
+    /// `[iceoryx]`.
+    #[serde(default)]
+    pub iceoryx: IceoryxConfig,
+    /// `[scene]`.
+    #[serde(default)]
+    pub scene: SceneConfig,
+    /// `[camera]`.
+    #[serde(default)]
+    pub camera: CameraConfig,
+    /// `[vision]`.
+    #[serde(default)]
+    pub vision: VisionConfig,
+    /// `[control]`.
+    #[serde(default)]
+    pub control: ControlProcessConfig,
+    /// `[drive]`.
+    #[serde(default)]
+    pub drive: DriveConfig,
+    /// `[supervisor]`.
+    #[serde(default)]
+    pub supervisor: SupervisorConfig,
+}
+
+impl Validate for DeploymentFile {
+    fn validate(&self) -> Result<(), InvalidKey> {
+        self.scene.validate()?;
+        self.camera.validate()?;
+        self.vision.validate()?;
+        self.control.validate(&self.scene)?;
+        self.drive.validate()?;
+        self.supervisor.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_sim_config_is_valid() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml");
+        let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
+        assert_eq!(f.control.law.step3.g_t, 3000.0);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let unknown = vs_deployment::parse::<DeploymentFile>("[camera]\nrate = 30\n", "t.toml").unwrap_err().to_string();
+        assert!(unknown.contains("unknown field `rate`") && unknown.contains("t.toml"), "{unknown}");
+        let section = vs_deployment::parse::<DeploymentFile>("[camra]\n", "t.toml").unwrap_err().to_string();
+        assert!(section.contains("unknown field `camra`"), "{section}");
+        let range = vs_deployment::parse::<DeploymentFile>("[control]\nrate_hz = 5000.0\n", "t.toml").unwrap_err().to_string();
+        assert!(range.contains("`control.rate_hz` must be in [1, 1000], got 5000"), "{range}");
+        let nested = vs_deployment::parse::<DeploymentFile>("[control.law.step2]\ng_2 = -1.0\n", "t.toml").unwrap_err().to_string();
+        assert!(nested.contains("control.law.step2.g_2"), "{nested}");
+        let typed = vs_deployment::parse::<DeploymentFile>("[drive]\ndeadline_ms = \"soon\"\n", "t.toml").unwrap_err().to_string();
+        assert!(typed.contains("deadline_ms"), "{typed}");
+    }
+}
