@@ -92,6 +92,9 @@ enum Command {
         /// Folder of the process executables (default: next to vservo, or `VSERVO_BIN_DIR`).
         #[arg(long)]
         bin_dir: Option<PathBuf>,
+        /// The processes log one JSON object per line (to `OUT/logs/NAME.log`).
+        #[arg(long)]
+        log_json: bool,
     },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
@@ -147,8 +150,8 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::TwoView { left, right, calib, board, json } => two_view_cmd::run(&left, &right, &calib, board, &json),
-        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir } => {
-            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir };
+        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir, log_json } => {
+            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir, log_json };
             let summary = run::run(&opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(until_converged));

@@ -181,10 +181,10 @@ fn stopped(s: &DriveState) -> bool {
 }
 
 /// From the paper's Table 1 start `(2, 1, 0.3 pi)`, on images rendered by the camera
-/// process, the pipeline converges. Measured on the development machine: 1.1-4.6 cm
-/// and under 0.25 degrees, in 44.6-49.6 s of wall time (see the closing note); the
-/// bound here is 6 cm and 1 degree, and the supervisor's 120 s limit (time is not
-/// asserted: the machine is shared).
+/// process, the pipeline converges. Measured over six runs on the development machine:
+/// 1.75-2.88 cm and 0.008-0.077 degrees, in 43.7-47.7 s of wall time. The bounds
+/// here are 4 cm and 1 degree, and the supervisor's 120 s limit: wall time is not
+/// asserted, the machine is shared.
 #[test]
 fn the_pipeline_converges_on_rendered_images() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -195,7 +195,7 @@ fn the_pipeline_converges_on_rendered_images() {
     assert_eq!(code, 0, "{s}");
     assert_eq!(s["outcome"], "converged");
     let (pos, heading) = (s["position_error_m"].as_f64().unwrap(), s["heading_error_deg"].as_f64().unwrap());
-    assert!(pos <= 0.06 && heading <= 1.0, "position {pos} m, heading {heading} deg");
+    assert!(pos <= 0.04 && heading <= 1.0, "position {pos} m, heading {heading} deg");
     assert!(s["restarts"].as_object().unwrap().values().all(|v| v == 0));
     assert!(s["latency"][5]["count"].as_u64().unwrap() > 100, "end-to-end latency measured");
     let left = leftovers(&run.prefix);
@@ -238,8 +238,7 @@ fn killing_vision_stops_the_robot_and_the_run_recovers() {
 }
 
 /// SIGKILL of control: the drive stops within its deadline (100 ms) plus one period
-/// (1 ms); the observation adds up to one state period (10 ms) and the probe's
-/// polling.
+/// (1 ms); it publishes the stop at once, and the probe polls every millisecond.
 #[test]
 fn killing_control_stops_the_robot_within_the_drive_deadline() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -253,7 +252,7 @@ fn killing_control_stops_the_robot_within_the_drive_deadline() {
     let stopped_ns = probe.until_state("drive stopped after control died", Duration::from_secs(2), |s| stopped(s) && s.fault == vs_ipc_types::DriveFault::CommandTimeout);
     let stop_ms = (stopped_ns - killed_ns) as f64 * 1e-6;
     eprintln!("drive stopped {stop_ms:.1} ms after control was killed");
-    assert!(stop_ms <= 101.0 + 10.0 + 5.0, "stopped after {stop_ms} ms");
+    assert!(stop_ms <= 101.0 + 5.0, "stopped after {stop_ms} ms");
     assert_eq!(run.terminate(), 0);
     let s = run.summary();
     assert_eq!(s["outcome"], "interrupted");

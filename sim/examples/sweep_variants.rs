@@ -8,7 +8,7 @@ use vs_sim::{sweep, Outcome, Scenario, SweepConfig};
 
 type Variant = (&'static str, fn(&mut Scenario));
 
-const VARIANTS: [Variant; 5] = [
+const VARIANTS: [Variant; 6] = [
     ("defaults", |_| {}),
     ("g_t = 3000", |s| s.control.step3.g_t = 3000.0),
     ("convergence filter 1 s, settle 0.5 s", |s| {
@@ -17,6 +17,7 @@ const VARIANTS: [Variant; 5] = [
     }),
     ("D as printed (raw norms)", |s| s.control.step3.feature_norm = FeatureNorm::Raw),
     ("measurement filter, gain 0.3", |s| s.control.measurement_gain = 0.3),
+    ("step-3 steering and heading hold", |s| s.control.step3.lateral_correction = true),
 ];
 
 fn main() {

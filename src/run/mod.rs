@@ -38,6 +38,8 @@ pub struct RunOptions {
     pub prefix: Option<String>,
     /// Where the process executables are; next to `vservo` by default.
     pub bin_dir: Option<PathBuf>,
+    /// The processes log one JSON object per line.
+    pub log_json: bool,
 }
 
 /// How the run ended.
@@ -97,12 +99,16 @@ impl RunSummary {
     }
 }
 
-/// Renders the desired view of the simulated scene to `path`.
+/// Renders the desired view of the simulated scene to `path`, blurred as the camera
+/// blurs (without its noise: a desired image is usually an average of many frames).
 fn render_desired(file: &DeploymentFile, path: &Path) -> Result<()> {
     let r = vs_camera::Renderer::new(file.scene.camera, file.scene.target);
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
     r.render_gray(&DESIRED_POSE, &mut px);
+    if file.camera.blur_sigma_px > 0.0 {
+        vs_camera::sensor::blur_gray(&mut px, w, h, file.camera.blur_sigma_px).context("blur the desired view")?;
+    }
     let m = opencv::core::Mat::from_slice(&px)?.reshape(1, h as i32)?.try_clone()?;
     opencv::imgcodecs::imwrite(path.to_string_lossy().as_ref(), &m, &opencv::core::Vector::new()).with_context(|| format!("write {}", path.display()))?;
     Ok(())
@@ -167,6 +173,9 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     let config_arg = opts.config.to_string_lossy().to_string();
     let common = |extra: &[String]| -> Vec<String> {
         let mut a = vec!["--config".to_string(), config_arg.clone(), "--prefix".to_string(), prefix.clone()];
+        if opts.log_json {
+            a.push("--log-json".into());
+        }
         a.extend_from_slice(extra);
         a
     };

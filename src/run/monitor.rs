@@ -104,12 +104,16 @@ impl Monitor {
     pub fn progress_line(&self, elapsed_s: f64, restarts: u32) -> String {
         let step = self.command.map_or("-".to_string(), |c| if c.holding { format!("{} (holding)", c.step) } else { c.step.to_string() });
         let epipoles = match &self.measurement {
-            Some(m) if m.status == MeasurementStatus::Valid && m.epipoles_defined => format!("e_au {:+.4} e_du {:+.4} m", m.e_au_m, m.e_du_m),
+            Some(m) if m.status == MeasurementStatus::Valid && m.epipoles_defined => {
+                let d = if m.feature_error_defined && m.desired_norm_sq_m2 > 0.0 { format!(" D/sum|p_d|^2 {:+.1e}", m.d_m2 / m.desired_norm_sq_m2) } else { String::new() };
+                format!("e_au {:+.4} e_du {:+.4} m{d}", m.e_au_m, m.e_du_m)
+            }
             Some(m) if m.status == MeasurementStatus::Valid => "epipoles undefined".to_string(),
             Some(m) => format!("no measurement ({:?})", m.status),
             None => "no measurement yet".to_string(),
         };
         let pose = self.pose().map_or("-".to_string(), |p| format!("{:.3} m at ({:.3}, {:.3}, {:.1} deg)", p.distance_to_origin_m(), p.x_m, p.y_m, p.theta_rad.to_degrees()));
-        format!("t {elapsed_s:6.1} s | step {step} | {epipoles} | goal {pose} | restarts {restarts}")
+        let v = self.command.map_or(String::new(), |c| format!(" | cmd ({:+.3} m/s, {:+.3} rad/s)", c.v_m_s, c.omega_rad_s));
+        format!("t {elapsed_s:6.1} s | step {step} | {epipoles} | goal {pose}{v} | restarts {restarts}")
     }
 }

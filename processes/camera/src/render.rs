@@ -4,7 +4,10 @@
 //! behind the camera, or miss the board, see the background. Anti-aliasing is
 //! analytic: the checker pattern is box-filtered over the pixel's footprint on the
 //! board (the integral of the square wave, per board axis), so edges are smooth and
-//! sub-pixel corner detection is unbiased (test `rendered_corners_are_where_they_project`).
+//! OpenCV finds the corners within 0.1 px of their projections (test
+//! `rendered_corners_are_where_they_project`). Averaging 4x4 box-filtered sub-pixels
+//! on the board did not improve that (0.098-0.100 px against 0.095-0.099), so the
+//! single footprint stays.
 
 use vs_geometry::{ChessboardTarget, PinholeCamera, Pose2};
 
@@ -93,18 +96,35 @@ impl Renderer {
         on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
     }
 
+    /// The pixel rectangle `[u0, u1) x [v0, v1)` outside which the image is all
+    /// background: the projection of the board with its margin, grown by 2 px. The
+    /// whole image if part of the board is behind the camera (its projection is then
+    /// not bounded by its corners' projections).
+    fn board_rect(&self, pose: &Pose2) -> (usize, usize, usize, usize) {
+        let (w, h) = self.size_px();
+        let t = &self.target;
+        let m = t.margin_squares;
+        let (wa, hb) = (f64::from(t.squares_across()), f64::from(t.squares_down()));
+        let corners = [(-m, -m), (wa + m, -m), (-m, hb + m), (wa + m, hb + m)];
+        let mut rect = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for (a, b) in corners {
+            let p = pose.camera_from_world(&t.world_at(a, b));
+            if !(p.z > 1e-6) {
+                return (0, w, 0, h);
+            }
+            let (u, v) = (self.camera.fx_px * p.x / p.z + self.camera.cx_px, self.camera.fy_px * p.y / p.z + self.camera.cy_px);
+            rect = (rect.0.min(u), rect.1.max(u), rect.2.min(v), rect.3.max(v));
+        }
+        let clamp = |x: f64, hi: usize| x.clamp(0.0, hi as f64) as usize;
+        (clamp(rect.0.floor() - 2.0, w), clamp(rect.1.ceil() + 3.0, w), clamp(rect.2.floor() - 2.0, h), clamp(rect.3.ceil() + 3.0, h))
+    }
+
     /// Renders 8-bit gray into `out` (row-major, `width * height` bytes).
     ///
     /// # Panics
     /// If `out` is not exactly `width * height` bytes.
     pub fn render_gray(&self, pose: &Pose2, out: &mut [u8]) {
-        let (w, h) = self.size_px();
-        assert_eq!(out.len(), w * h, "gray buffer size");
-        for (row, ry) in out.chunks_exact_mut(w).zip(&self.ray_y) {
-            for (px, rx) in row.iter_mut().zip(&self.ray_x) {
-                *px = self.shade(pose, *rx, *ry).round().clamp(0.0, 255.0) as u8;
-            }
-        }
+        self.render(pose, out, 1);
     }
 
     /// Renders RGB8 (equal channels) into `out` (`3 * width * height` bytes).
@@ -112,12 +132,21 @@ impl Renderer {
     /// # Panics
     /// If `out` is not exactly `3 * width * height` bytes.
     pub fn render_rgb(&self, pose: &Pose2, out: &mut [u8]) {
+        self.render(pose, out, 3);
+    }
+
+    /// Renders `channels` equal channels per pixel: background everywhere, then the
+    /// board's rectangle pixel by pixel.
+    fn render(&self, pose: &Pose2, out: &mut [u8], channels: usize) {
         let (w, h) = self.size_px();
-        assert_eq!(out.len(), 3 * w * h, "RGB buffer size");
-        for (row, ry) in out.chunks_exact_mut(3 * w).zip(&self.ray_y) {
-            for (px, rx) in row.chunks_exact_mut(3).zip(&self.ray_x) {
-                let g = self.shade(pose, *rx, *ry).round().clamp(0.0, 255.0) as u8;
-                px.copy_from_slice(&[g, g, g]);
+        assert_eq!(out.len(), channels * w * h, "buffer size for {channels} channel(s)");
+        out.fill(BACKGROUND_GRAY as u8);
+        let (u0, u1, v0, v1) = self.board_rect(pose);
+        for v in v0..v1 {
+            let row = &mut out[channels * w * v..channels * w * (v + 1)];
+            for u in u0..u1 {
+                let g = self.shade(pose, self.ray_x[u], self.ray_y[v]).round().clamp(0.0, 255.0) as u8;
+                row[channels * u..channels * (u + 1)].fill(g);
             }
         }
     }
@@ -135,6 +164,38 @@ mod tests {
         assert_abs_diff_eq!(filtered_square_wave(1.0, 0.4), 0.0, epsilon = 1e-12);
         assert_abs_diff_eq!(filtered_square_wave(1.1, 0.4), -0.5, epsilon = 1e-12);
         assert_abs_diff_eq!(filtered_square_wave(0.3, 4.0), 0.0, epsilon = 1e-12);
+    }
+
+    /// Facing away from the board, every ray meets its plane behind the camera: the
+    /// image is all background, not a mirrored board.
+    #[test]
+    fn a_board_behind_the_camera_is_not_drawn() {
+        let s = vs_deployment::SceneConfig::default();
+        let r = Renderer::new(s.camera, s.target);
+        let (w, h) = r.size_px();
+        let mut px = vec![0u8; w * h];
+        r.render_gray(&Pose2::new(0.0, 0.0, -std::f64::consts::FRAC_PI_2), &mut px);
+        assert!(px.iter().all(|&p| f64::from(p) == BACKGROUND_GRAY));
+        // Facing the board, it is there, partly clipped at the image border when the
+        // robot stands close and off to the side.
+        r.render_gray(&Pose2::new(3.0, 11.0, std::f64::consts::FRAC_PI_2), &mut px);
+        let board_px = px.iter().filter(|&&p| f64::from(p) != BACKGROUND_GRAY).count();
+        assert!(board_px > 1000, "{board_px} board pixels");
+        assert!((0..h).any(|v| f64::from(px[v * w]) != BACKGROUND_GRAY), "the board reaches the left image border");
+    }
+
+    /// Shading only the board's rectangle gives the same image as shading every pixel.
+    #[test]
+    fn the_board_rectangle_holds_every_board_pixel() {
+        let s = vs_deployment::SceneConfig::default();
+        let r = Renderer::new(s.camera, s.target);
+        let (w, h) = r.size_px();
+        for pose in [vs_geometry::DESIRED_POSE, s.initial_pose.pose(), Pose2::new(3.0, 11.0, 1.2), Pose2::new(0.0, 13.9, 0.1)] {
+            let mut fast = vec![0u8; w * h];
+            r.render_gray(&pose, &mut fast);
+            let full: Vec<u8> = (0..h).flat_map(|v| (0..w).map(move |u| (u, v))).map(|(u, v)| r.shade(&pose, r.ray_x[u], r.ray_y[v]).round().clamp(0.0, 255.0) as u8).collect();
+            assert!(fast == full, "{pose:?}");
+        }
     }
 
     #[test]

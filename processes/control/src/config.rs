@@ -193,11 +193,41 @@ pub struct Step3Config {
     /// times the tolerance; with 1 s, noise dips ended 0.7% of the noisy sweep runs
     /// 2 cm short of the goal (`cargo run --release -p vs-sim --example sweep_variants`).
     pub filter_time_constant_s: f64,
+    /// Steer during the approach to remove the lateral offset and heading error left
+    /// by step 2 ([`crate::laws::approach_steering`]). Departure from the paper, whose
+    /// step 3 only translates. Default off: the paper's law, and the reproduction's.
+    /// The pipeline's deployment (`configs/sim.toml`) turns it on.
+    pub lateral_correction: bool,
+    /// Steering stops when either epipole exceeds this, metres: near the goal the
+    /// epipoles are singular. Default `f tan 5 deg`.
+    pub lateral_max_epipole_m: f64,
+    /// Steering stops when `d_hat` falls below this, metres: closer in, the measured
+    /// epipoles scatter more than the heading left to correct (in the pipeline, from
+    /// 1.2 m on they swung the heading by 2 degrees). Default 2 m.
+    pub lateral_min_distance_m: f64,
+    /// Closer than `lateral_min_distance_m`, the heading is held on the homography's
+    /// heading error (Remark 1's measurement, accurate near the goal where the two
+    /// views almost coincide) with this gain, 1/s; 0 drives straight. Default 1.
+    pub heading_hold_gain_per_s: f64,
 }
 
 impl Default for Step3Config {
     fn default() -> Self {
-        Self { g_t: 1000.0, g_i: 10.0, relative_tolerance: 5e-4, settle_speed_m_s: 0.01, settle_time_s: 1.0, law_filter_time_constant_s: 0.1, integral_limit_m_s: 0.03, feature_norm: crate::measurement::FeatureNorm::Centred, filter_time_constant_s: 2.0 }
+        Self {
+            g_t: 1000.0,
+            g_i: 10.0,
+            relative_tolerance: 5e-4,
+            settle_speed_m_s: 0.01,
+            settle_time_s: 1.0,
+            law_filter_time_constant_s: 0.1,
+            integral_limit_m_s: 0.03,
+            feature_norm: crate::measurement::FeatureNorm::Centred,
+            filter_time_constant_s: 2.0,
+            lateral_correction: false,
+            lateral_max_epipole_m: 0.04 * 5f64.to_radians().tan(),
+            lateral_min_distance_m: 2.0,
+            heading_hold_gain_per_s: 1.0,
+        }
     }
 }
 
@@ -295,7 +325,7 @@ impl ControlConfig {
 
     /// Checks every field; the error names the first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&'static str, f64); 18] = [
+        let positive: [(&'static str, f64); 19] = [
             ("focal_length_m", self.focal_length_m),
             ("step1.g_x", self.step1.g_x),
             ("step1.tolerance_m", self.step1.tolerance_m),
@@ -311,6 +341,7 @@ impl ControlConfig {
             ("step3.g_t", self.step3.g_t),
             ("step3.relative_tolerance", self.step3.relative_tolerance),
             ("step3.settle_speed_m_s", self.step3.settle_speed_m_s),
+            ("step3.lateral_max_epipole_m", self.step3.lateral_max_epipole_m),
             ("limits.v_max_m_s", self.limits.v_max_m_s),
             ("limits.omega_max_rad_s", self.limits.omega_max_rad_s),
             ("measurement_timeout_s", self.measurement_timeout_s),
@@ -320,7 +351,9 @@ impl ControlConfig {
                 return Err(ConfigError { key, reason: format!("must be finite and positive, got {v}") });
             }
         }
-        let non_negative: [(&'static str, f64); 13] = [
+        let non_negative: [(&'static str, f64); 15] = [
+            ("step3.lateral_min_distance_m", self.step3.lateral_min_distance_m),
+            ("step3.heading_hold_gain_per_s", self.step3.heading_hold_gain_per_s),
             ("step3.integral_limit_m_s", self.step3.integral_limit_m_s),
             ("step3.law_filter_time_constant_s", self.step3.law_filter_time_constant_s),
             ("step2.exit_filter_time_constant_s", self.step2.exit_filter_time_constant_s),

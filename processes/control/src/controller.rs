@@ -385,6 +385,14 @@ impl Controller {
         } else {
             self.settled_s = 0.0;
         }
-        Ok(laws::approach(d, self.integral_d_m2_s, c.g_t, c.g_i))
+        let law = laws::approach(d, self.integral_d_m2_s, c.g_t, c.g_i);
+        let omega = if !c.lateral_correction {
+            0.0
+        } else if self.d_hat_m >= c.lateral_min_distance_m {
+            self.estimate.and_then(|e| laws::approach_steering(&e, law.v_m_s, self.d_hat_m, self.cfg.focal_length_m, c.lateral_max_epipole_m)).unwrap_or(0.0)
+        } else {
+            m.heading_error_rad.map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
+        };
+        Ok(Twist::new(law.v_m_s, omega))
     }
 }

@@ -156,6 +156,36 @@ pub fn approach(d_m2: f64, integral_d_m2_s: f64, g_t: f64, g_i: f64) -> Twist {
     Twist::new(-g_t * d_m2 - g_i * integral_d_m2_s, 0.0)
 }
 
+/// Steering during step 3 (departure from the paper, whose step 3 has `omega = 0`):
+/// removes the heading error and the lateral offset that step 2 leaves within its
+/// tolerances and that the approach would otherwise carry to the goal (5 m of driving
+/// with 0.2 degrees of heading error adds 1.7 cm).
+///
+/// Near the `y` axis, facing the goal direction (`theta = pi/2 + delta`), with
+/// `beta = x / y`: `e_du = f beta` and `e_au = f tan(theta - phi) ~ f (delta + beta)`,
+/// so `delta ~ (e_au - e_du) / f`. The unicycle gives `x' = -v delta`, `y' = v`, so in
+/// the distance variable `dtau = |v| / y dt`:
+/// - backing towards the goal (`v < 0`): `beta' = delta + beta`, and
+///   `omega = -(|v| / y) (5 delta + 9 beta)` gives `delta' = -5 delta - 9 beta`:
+///   a double eigenvalue at -2, so over the last 5 m to 0.3 m (`tau = 2.8`) an error
+///   shrinks to 2.4% (test `approach_steering_removes_the_offset`);
+/// - driving away (`v > 0`, an overshoot): `beta' = -(delta + beta)`, and
+///   `omega = -(|v| / y) (3 delta - beta)` gives the same double eigenvalue.
+///
+/// `y` is taken as `d_hat`, which step 2 leaves above the true distance (Remark 4(3)):
+/// the correction then weakens as the goal nears, and the robot drives straight.
+/// `None` (no steering) when an epipole exceeds `max_epipole_m` or `d_hat` is not
+/// positive.
+pub fn approach_steering(e: &Epipoles, v_m_s: f64, d_hat_m: f64, f: f64, max_epipole_m: f64) -> Option<f64> {
+    if !(d_hat_m > 0.0) || e.e_au_m.abs() > max_epipole_m || e.e_du_m.abs() > max_epipole_m || !e.desired_centre_behind {
+        return None;
+    }
+    let delta = (e.e_au_m - e.e_du_m) / f;
+    let beta = e.e_du_m / f;
+    let rate = v_m_s.abs() / d_hat_m;
+    Some(if v_m_s < 0.0 { -rate * (5.0 * delta + 9.0 * beta) } else { -rate * (3.0 * delta - beta) })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,6 +255,32 @@ mod tests {
         let e = vs_geometry::epipoles::closed_form(&pose, F).unwrap();
         assert!(step_one_orientation(&e, 30.0).omega_rad_s > 0.0);
         assert_eq!(step_one_orientation(&e, 30.0).v_m_s, 0.0);
+    }
+
+    /// Backing along the `y` axis from 5 m with 2 cm of offset and 0.3 degrees of
+    /// heading error, with exact epipoles: the offset is gone by the time the steering
+    /// fades, and the heading is back.
+    #[test]
+    fn approach_steering_removes_the_offset() {
+        let mut pose = vs_geometry::Pose2::new(0.02, 5.0, std::f64::consts::FRAC_PI_2 + 0.3f64.to_radians());
+        let dt = 1e-3;
+        let v = -0.3;
+        let mut steered_until_y = f64::NAN;
+        while pose.y_m > 0.3 {
+            let e = vs_geometry::epipoles::closed_form(&pose, F).unwrap();
+            let omega = approach_steering(&e, v, pose.y_m, F, F * 5f64.to_radians().tan()).unwrap_or(0.0);
+            if omega != 0.0 {
+                steered_until_y = pose.y_m;
+            }
+            let (s, c) = pose.theta_rad.sin_cos();
+            pose = vs_geometry::Pose2::new(pose.x_m + v * c * dt, pose.y_m + v * s * dt, pose.theta_rad + omega * dt);
+        }
+        assert!(pose.x_m.abs() < 2e-3, "offset left: {} m (steered down to y = {steered_until_y})", pose.x_m);
+        assert!(pose.heading_error_rad().abs() < 0.1f64.to_radians(), "heading error {}", pose.heading_error_rad().to_degrees());
+        // Driving away, heading damping only.
+        let e = Epipoles { e_au_m: 2e-4, e_du_m: 1e-4, desired_centre_behind: true };
+        assert!(approach_steering(&e, 0.2, 3.0, F, 0.01).unwrap() < 0.0, "turns back towards delta = 0");
+        assert!(approach_steering(&Epipoles { e_au_m: 0.02, ..e }, -0.2, 3.0, F, 0.01).is_none());
     }
 
     #[test]

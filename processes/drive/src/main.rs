@@ -125,9 +125,11 @@ fn main() -> Result<()> {
             // simulated base. Bounded, so a stalled process does not teleport it.
             let dt_s = ((now - last_step_ns) as f64 * 1e-9).min(5.0 * period.as_secs_f64());
             last_step_ns = now;
+            let fault_before = drive.fault();
             drive.step(dt_s, now);
             steps += 1;
-            if steps.is_multiple_of(cfg.publish_every) {
+            // A change of fault (a stop) is published at once, not at the next period.
+            if steps.is_multiple_of(cfg.publish_every) || drive.fault() != fault_before {
                 if let Err(e) = publisher.send_copy(state(&drive, header)) {
                     failure = Some(anyhow!("send drive state: {e:?}"));
                     return CallbackProgression::Stop;
