@@ -96,6 +96,16 @@ enum Command {
         #[arg(long)]
         log_json: bool,
     },
+    /// Render the simulated camera's view from the goal pose: the desired image of a
+    /// deployment (what `vservo run` does for itself; systemd units need the file).
+    RenderDesired {
+        /// Deployment file.
+        #[arg(long, default_value = "configs/sim.toml")]
+        config: PathBuf,
+        /// Where to write the PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
         /// Runs per strategy.
@@ -156,6 +166,7 @@ fn main() -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(until_converged));
         }
+        Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
         Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
     }
 }

@@ -114,6 +114,12 @@ fn render_desired(file: &DeploymentFile, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `vservo render-desired`: checks the deployment file and renders its desired view.
+pub fn render_desired_file(config: &Path, out: &Path) -> Result<()> {
+    let file: DeploymentFile = vs_deployment::load(config)?;
+    render_desired(&file, out)
+}
+
 fn bin_dir(opts: &RunOptions) -> Result<PathBuf> {
     if let Some(d) = opts.bin_dir.clone().or_else(|| std::env::var_os("VSERVO_BIN_DIR").map(PathBuf::from)) {
         return Ok(d);

@@ -35,6 +35,11 @@ fn main() -> Result<()> {
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let cfg = file.camera;
     let ipc_config = config_with_prefix(&prefix).context("prefix")?;
+    // Under systemd no supervisor cleans up after a crash: a restarted process does.
+    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
+    if cleaned > 0 {
+        tracing::warn!(cleaned, "removed the resources of dead nodes");
+    }
     let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
     // One loan at a time: the pool holds what the subscribers can hold plus this one.
     let frames = open_image_frames(&node)?.publisher_builder().max_loaned_samples(1).create().map_err(|e| anyhow!("publish frames: {e:?}"))?;

@@ -65,6 +65,11 @@ fn main() -> Result<()> {
     let mut controller = Controller::new(cfg.law).context("control config")?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let ipc_config = config_with_prefix(&prefix).context("prefix")?;
+    // Under systemd no supervisor cleans up after a crash: a restarted process does.
+    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
+    if cleaned > 0 {
+        tracing::warn!(cleaned, "removed the resources of dead nodes");
+    }
     let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
     let subscriber = open_epipole_measurements(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
     let publisher = open_velocity_commands(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;

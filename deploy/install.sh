@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Installs the four vservo processes as systemd services on the robot PC.
+#
+#   cargo build --release --workspace --bins
+#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--root DIR] [--no-systemctl] [--start]
+#
+# - binaries to /usr/local/bin, units to /etc/systemd/system, the deployment file to
+#   /etc/vservo/robot.toml (an existing one is kept), the desired image to
+#   /etc/vservo/desired.png (rendered from the deployment file when --desired is not
+#   given: right for the simulated camera; a real robot takes a photo at the goal);
+# - a system user `vservo` that runs the services;
+# - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it).
+# --root DIR installs under DIR (and skips the user and systemctl): a dry run to inspect.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+config=configs/sim.toml
+desired=""
+root=""
+systemctl=1
+start=0
+while (($#)); do
+  case "$1" in
+    --config) config="$2"; shift 2 ;;
+    --desired) desired="$2"; shift 2 ;;
+    --root) root="$2"; systemctl=0; shift 2 ;;
+    --no-systemctl) systemctl=0; shift ;;
+    --start) start=1; shift ;;
+    *) echo "install: unknown option $1" >&2; exit 2 ;;
+  esac
+done
+bins=(vs-camera vs-vision vs-control vs-drive vservo)
+for b in "${bins[@]}"; do
+  [ -x "target/release/$b" ] || { echo "install: target/release/$b missing; run cargo build --release --workspace --bins" >&2; exit 1; }
+done
+# The deployment file must be valid before anything is installed (rendering checks it).
+tmp=$(mktemp --suffix=.png)
+trap 'rm -f "$tmp"' EXIT
+target/release/vservo render-desired --config "$config" --out "$tmp"
+[ -z "$desired" ] || [ -f "$desired" ] || { echo "install: $desired not found" >&2; exit 1; }
+install -d "$root/usr/local/bin" "$root/etc/vservo" "$root/etc/systemd/system" "$root/usr/local/share/doc/vservo"
+for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$root/usr/local/bin/$b"; done
+if [ -e "$root/etc/vservo/robot.toml" ]; then
+  echo "install: keeping the existing $root/etc/vservo/robot.toml" >&2
+else
+  install -m 0644 "$config" "$root/etc/vservo/robot.toml"
+fi
+if [ -n "$desired" ]; then
+  install -m 0644 "$desired" "$root/etc/vservo/desired.png"
+else
+  target/release/vservo render-desired --config "$root/etc/vservo/robot.toml" --out "$root/etc/vservo/desired.png"
+fi
+install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
+install -m 0644 ARCHITECTURE.md README.md "$root/usr/local/share/doc/vservo/"
+if [ -z "$root" ] && ! id vservo >/dev/null 2>&1; then
+  useradd --system --no-create-home --shell /usr/sbin/nologin vservo
+fi
+if ((systemctl)); then
+  systemctl daemon-reload
+  systemctl enable vservo.target vservo-drive.service vservo-camera.service vservo-vision.service vservo-control.service
+  ((start)) && systemctl start vservo.target
+fi
+echo "install: done${root:+ under $root}"
