@@ -110,6 +110,16 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_hardware_in_the_loop_config_is_valid() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/hil-serial.toml");
+        let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
+        assert_eq!(f.drive.backend, vs_drive::DriveBackend::Serial);
+        assert_eq!(f.drive.serial.unwrap().base.ticks_per_revolution, 4096.0);
+        let missing = vs_deployment::parse::<DeploymentFile>("[drive]\nbackend = \"serial\"\n", "t.toml").unwrap_err().to_string();
+        assert!(missing.contains("`drive.serial` is required"), "{missing}");
+    }
+
+    #[test]
     fn errors_name_the_key() {
         let unknown = vs_deployment::parse::<DeploymentFile>("[camera]\nrate = 30\n", "t.toml").unwrap_err().to_string();
         assert!(unknown.contains("unknown field `rate`") && unknown.contains("t.toml"), "{unknown}");

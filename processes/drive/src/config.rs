@@ -10,10 +10,12 @@ use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validat
 pub enum DriveBackend {
     /// A simulated unicycle.
     Sim,
+    /// A motor-controller board on a serial port (`[drive.serial]`).
+    Serial,
 }
 
 /// `[drive]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DriveConfig {
     /// Default `sim`.
@@ -26,11 +28,13 @@ pub struct DriveConfig {
     pub publish_every: u64,
     /// Hard limits, enforced whatever the commands.
     pub limits: LimitsConfig,
+    /// The serial backend's port and base; required with `backend = "serial"`.
+    pub serial: Option<crate::serial::SerialConfig>,
 }
 
 impl Default for DriveConfig {
     fn default() -> Self {
-        Self { backend: DriveBackend::Sim, rate_hz: 1000.0, deadline_ms: 100, publish_every: 10, limits: LimitsConfig::default() }
+        Self { backend: DriveBackend::Sim, rate_hz: 1000.0, deadline_ms: 100, publish_every: 10, limits: LimitsConfig::default(), serial: None }
     }
 }
 
@@ -45,7 +49,18 @@ impl DriveConfig {
             check_range(key, v, 1e-6, 100.0)?;
         }
         check_range("drive.limits.dead_zone_v_m_s", l.dead_zone_v_m_s, 0.0, 1.0)?;
-        check_range("drive.limits.dead_zone_omega_rad_s", l.dead_zone_omega_rad_s, 0.0, 1.0)
+        check_range("drive.limits.dead_zone_omega_rad_s", l.dead_zone_omega_rad_s, 0.0, 1.0)?;
+        match (&self.backend, &self.serial) {
+            (DriveBackend::Serial, None) => Err(InvalidKey::new("drive.serial", "is required with backend = \"serial\"")),
+            (_, Some(s)) => {
+                check_range("drive.serial.link.status_timeout_ms", s.link.status_timeout_ms as f64, 1.0, 10_000.0)?;
+                check_range("drive.serial.link.reconnect_interval_ms", s.link.reconnect_interval_ms as f64, 1.0, 60_000.0)?;
+                check_range("drive.serial.base.wheel_radius_m", s.base.wheel_radius_m, 1e-3, 10.0)?;
+                check_range("drive.serial.base.track_width_m", s.base.track_width_m, 1e-3, 10.0)?;
+                check_range("drive.serial.base.ticks_per_revolution", s.base.ticks_per_revolution, 1.0, 1e9)
+            }
+            (DriveBackend::Sim, None) => Ok(()),
+        }
     }
 }
 

@@ -8,89 +8,67 @@
 
 pub mod config;
 pub use config::{DriveBackend, DriveConfig, DriveFile};
+pub mod backend;
+pub mod command_gate;
+pub mod serial;
+
+pub use backend::Backend;
+pub use command_gate::CommandGate;
+pub use serial::SerialBase;
 
 use vs_control::{LimitsConfig, Twist};
 use vs_geometry::Pose2;
 use vs_ipc_types::DriveFault;
-use vs_sim::Actuator;
 
-/// The simulated drive.
+/// The simulated drive: the [`CommandGate`] and an exactly integrated unicycle.
 #[derive(Debug, Clone)]
 pub struct DriveSim {
-    actuator: Actuator,
+    gate: CommandGate,
     pose: Pose2,
-    deadline_ns: u64,
-    command: Twist,
-    last_command_ns: Option<u64>,
-    fault: DriveFault,
-    applied: Twist,
 }
 
 impl DriveSim {
     /// A drive at rest at `pose`, stopping when no command has arrived for
     /// `deadline_ns`.
     pub fn new(limits: LimitsConfig, pose: Pose2, deadline_ns: u64) -> Self {
-        Self { actuator: Actuator::new(limits), pose, deadline_ns, command: Twist::ZERO, last_command_ns: None, fault: DriveFault::CommandTimeout, applied: Twist::ZERO }
+        Self { gate: CommandGate::new(limits, deadline_ns), pose }
     }
 
-    /// A command received at `now_ns`.
+    /// A command arrived at `now_ns`; see [`CommandGate::on_command`].
     pub fn on_command(&mut self, cmd: Twist, now_ns: u64) {
-        if cmd.is_finite() {
-            self.command = cmd;
-            self.last_command_ns = Some(now_ns);
-            self.fault = DriveFault::None;
-        } else {
-            self.command = Twist::ZERO;
-            self.last_command_ns = None;
-            self.fault = DriveFault::NonFiniteCommand;
-        }
+        self.gate.on_command(cmd, now_ns);
     }
 
-    /// A command flagged as holding (the controller has stale or invalid input): stop
-    /// now, without the acceleration ramp. Counts as a fresh command for the deadline.
+    /// A holding command arrived: brake now; see [`CommandGate::on_hold`].
     pub fn on_hold(&mut self, now_ns: u64) {
-        self.command = Twist::ZERO;
-        self.last_command_ns = Some(now_ns);
-        self.fault = DriveFault::None;
-        self.actuator.stop();
+        self.gate.on_hold(now_ns);
     }
 
     /// Advances the base by `dt_s` at time `now_ns`; returns the applied velocity.
     pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
-        let fresh = self.last_command_ns.is_some_and(|t| now_ns.saturating_sub(t) <= self.deadline_ns);
-        if !fresh && self.fault == DriveFault::None {
-            self.fault = DriveFault::CommandTimeout;
-        }
-        let target = self.command;
-        // A stop is immediate: the motor controller brakes rather than ramping down.
-        self.applied = if fresh {
-            self.actuator.step(target, dt_s)
-        } else {
-            self.actuator.stop();
-            Twist::ZERO
-        };
-        self.pose = vs_sim::unicycle::step(&self.pose, self.applied.v_m_s, self.applied.omega_rad_s, dt_s);
-        self.applied
+        let applied = self.gate.step(dt_s, now_ns);
+        self.pose = vs_sim::unicycle::step(&self.pose, applied.v_m_s, applied.omega_rad_s, dt_s);
+        applied
     }
 
-    /// True pose.
+    /// The simulated robot's pose.
     pub fn pose(&self) -> Pose2 {
         self.pose
     }
 
-    /// The command in force.
+    /// The command last accepted.
     pub fn command(&self) -> Twist {
-        self.command
+        self.gate.command()
     }
 
     /// The velocity applied in the last step.
     pub fn applied(&self) -> Twist {
-        self.applied
+        self.gate.applied()
     }
 
-    /// Fault state.
+    /// The fault state.
     pub fn fault(&self) -> DriveFault {
-        self.fault
+        self.gate.fault()
     }
 }
 

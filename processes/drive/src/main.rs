@@ -1,4 +1,4 @@
-//! `vs-drive`: the motor-driver process (sim backend). Integrates the simulated base in
+//! `vs-drive`: the motor-driver process (backend `sim` or `serial`). Integrates the simulated base in
 //! an iceoryx2 WaitSet: an interval at the integration rate, and the command events
 //! attached with the command deadline, so a silent controller is noticed by the
 //! WaitSet itself. Publishes the drive state.
@@ -11,12 +11,12 @@ use std::path::PathBuf;
 use std::time::Duration;
 use vs_control::Twist;
 use vs_deployment::{announce_ready, init_logging, Validate};
-use vs_drive::{DriveFile, DriveSim};
+use vs_drive::{Backend, DriveFile};
 use vs_ipc_types::services::{config_with_prefix, open_command_events, open_drive_state, open_velocity_commands};
 use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, PoseMsg};
 
 #[derive(Parser)]
-#[command(name = "vs-drive", about = "Motor-driver process, simulated backend")]
+#[command(name = "vs-drive", about = "Motor-driver process: simulated or serial backend")]
 struct Args {
     /// Deployment file (`configs/sim.toml`); built-in defaults without it.
     #[arg(long)]
@@ -74,17 +74,17 @@ fn main() -> Result<()> {
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let tick_guard = waitset.attach_interval(period).map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
 
-    let mut drive = DriveSim::new(cfg.limits, initial, cfg.deadline_ms * 1_000_000);
+    let mut drive = Backend::new(&cfg, initial);
     let mut header = MessageHeader::new(0);
     let mut steps = 0u64;
     let mut last_step_ns = monotonic_ns();
     let mut deadline_misses = 0u64;
     let mut failure: Option<anyhow::Error> = None;
     // Publish the initial pose at once, so the simulated camera can render.
-    let state = |drive: &DriveSim, header: MessageHeader| DriveState {
+    let state = |drive: &Backend, header: MessageHeader| DriveState {
         header,
-        true_pose: pose_msg(&drive.pose()),
-        odometry: pose_msg(&drive.pose()),
+        true_pose: pose_msg(&drive.true_pose()),
+        odometry: pose_msg(&drive.odometry()),
         commanded_v_m_s: drive.command().v_m_s,
         commanded_omega_rad_s: drive.command().omega_rad_s,
         applied_v_m_s: drive.applied().v_m_s,
@@ -146,6 +146,9 @@ fn main() -> Result<()> {
     };
     if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))? == LoopEnd::Signal {
         tracing::info!("signal received, drive stopping");
+    }
+    if let Backend::Serial(base) = &drive {
+        tracing::info!(counters = ?base.counters(), "serial link");
     }
     failure.map_or(Ok(()), Err)
 }

@@ -1,0 +1,89 @@
+//! The drive process's backend, chosen by `[drive] backend`.
+
+use crate::config::{DriveBackend, DriveConfig};
+use crate::{DriveSim, SerialBase};
+use vs_control::Twist;
+use vs_geometry::Pose2;
+use vs_ipc_types::DriveFault;
+
+/// A simulated or a real base, behind one interface.
+pub enum Backend {
+    /// The simulated unicycle.
+    Sim(DriveSim),
+    /// The serial motor controller.
+    Serial(Box<SerialBase>),
+}
+
+impl Backend {
+    /// The backend `cfg` asks for, starting at `initial` (the simulation's pose, the
+    /// serial base's odometry origin).
+    pub fn new(cfg: &DriveConfig, initial: Pose2) -> Self {
+        let deadline_ns = cfg.deadline_ms * 1_000_000;
+        match (cfg.backend, &cfg.serial) {
+            (DriveBackend::Serial, Some(s)) => Backend::Serial(Box::new(SerialBase::new(s.clone(), cfg.limits, initial, deadline_ns))),
+            // Validation requires `[drive.serial]` with the serial backend.
+            _ => Backend::Sim(DriveSim::new(cfg.limits, initial, deadline_ns)),
+        }
+    }
+
+    /// A command arrived.
+    pub fn on_command(&mut self, cmd: Twist, now_ns: u64) {
+        match self {
+            Backend::Sim(d) => d.on_command(cmd, now_ns),
+            Backend::Serial(d) => d.on_command(cmd, now_ns),
+        }
+    }
+
+    /// A holding command arrived: brake now.
+    pub fn on_hold(&mut self, now_ns: u64) {
+        match self {
+            Backend::Sim(d) => d.on_hold(now_ns),
+            Backend::Serial(d) => d.on_hold(now_ns),
+        }
+    }
+
+    /// One step.
+    pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
+        match self {
+            Backend::Sim(d) => d.step(dt_s, now_ns),
+            Backend::Serial(d) => d.step(dt_s, now_ns),
+        }
+    }
+
+    /// The ground-truth pose in simulation; odometry on hardware.
+    pub fn true_pose(&self) -> Pose2 {
+        match self {
+            Backend::Sim(d) => d.pose(),
+            Backend::Serial(d) => d.odometry(),
+        }
+    }
+
+    /// The pose from odometry (exact in simulation).
+    pub fn odometry(&self) -> Pose2 {
+        self.true_pose()
+    }
+
+    /// The command last accepted.
+    pub fn command(&self) -> Twist {
+        match self {
+            Backend::Sim(d) => d.command(),
+            Backend::Serial(d) => d.command(),
+        }
+    }
+
+    /// The velocity of the last step.
+    pub fn applied(&self) -> Twist {
+        match self {
+            Backend::Sim(d) => d.applied(),
+            Backend::Serial(d) => d.applied(),
+        }
+    }
+
+    /// The fault state.
+    pub fn fault(&self) -> DriveFault {
+        match self {
+            Backend::Sim(d) => d.fault(),
+            Backend::Serial(d) => d.fault(),
+        }
+    }
+}
