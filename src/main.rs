@@ -95,6 +95,9 @@ enum Command {
         /// The processes log one JSON object per line (to `OUT/logs/NAME.log`).
         #[arg(long)]
         log_json: bool,
+        /// Record every stage's messages to this MCAP file (Foxglove opens it).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Render the simulated camera's view from the goal pose: the desired image of a
     /// deployment (what `vservo run` does for itself; systemd units need the file).
@@ -160,8 +163,8 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::TwoView { left, right, calib, board, json } => two_view_cmd::run(&left, &right, &calib, board, &json),
-        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir, log_json } => {
-            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir, log_json };
+        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir, log_json, record } => {
+            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir, log_json, record };
             let summary = run::run(&opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(until_converged));

@@ -55,11 +55,16 @@ struct Run {
     child: Child,
     prefix: String,
     json: PathBuf,
-    _dir: tempfile::TempDir,
+    dir: tempfile::TempDir,
 }
 
 impl Run {
     fn start(name: &str, until_converged: bool, edit: impl Fn(String) -> String) -> Self {
+        Self::start_with(name, until_converged, edit, |_| vec![])
+    }
+
+    /// As `start`, with extra arguments computed from the run's temporary folder.
+    fn start_with(name: &str, until_converged: bool, edit: impl Fn(String) -> String, extra: impl Fn(&Path) -> Vec<String>) -> Self {
         let dir = tempfile::tempdir().unwrap();
         let prefix = format!("vs_pipe_{name}_{}_", std::process::id());
         let cfg = config(dir.path(), edit);
@@ -69,8 +74,9 @@ impl Run {
         if until_converged {
             cmd.arg("--until-converged");
         }
+        cmd.args(extra(dir.path()));
         let child = cmd.stdout(Stdio::null()).spawn().unwrap();
-        Self { child, prefix, json, _dir: dir }
+        Self { child, prefix, json, dir }
     }
 
     /// Waits for the supervisor to exit; its exit code.
@@ -181,14 +187,15 @@ fn stopped(s: &DriveState) -> bool {
 }
 
 /// From the paper's Table 1 start `(2, 1, 0.3 pi)`, on images rendered by the camera
-/// process, the pipeline converges. Measured over six runs on the development machine:
+/// process, the pipeline converges, and its recording reads back with the `mcap`
+/// crate: one channel per stage, each with its schema. Measured over six runs on the development machine:
 /// 1.75-2.88 cm and 0.008-0.077 degrees, in 43.7-47.7 s of wall time. The bounds
 /// here are 4 cm and 1 degree, and the supervisor's 120 s limit: wall time is not
 /// asserted, the machine is shared.
 #[test]
 fn the_pipeline_converges_on_rendered_images() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut run = Run::start("converge", true, |t| t);
+    let mut run = Run::start_with("converge", true, |t| t, |dir| vec!["--record".into(), dir.join("run.mcap").display().to_string()]);
     let code = run.wait(Duration::from_secs(180));
     let s = run.summary();
     eprintln!("summary: {s:#}");
@@ -198,6 +205,22 @@ fn the_pipeline_converges_on_rendered_images() {
     assert!(pos <= 0.04 && heading <= 1.0, "position {pos} m, heading {heading} deg");
     assert!(s["restarts"].as_object().unwrap().values().all(|v| v == 0));
     assert!(s["latency"][5]["count"].as_u64().unwrap() > 100, "end-to-end latency measured");
+    let bytes = std::fs::read(run.dir.path().join("run.mcap")).unwrap();
+    let mut per_topic = std::collections::BTreeMap::<String, (u64, String)>::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let schema = message.channel.schema.as_ref().map(|s| s.name.clone()).expect("every channel has a schema");
+        per_topic.entry(message.channel.topic.clone()).or_insert((0, schema)).0 += 1;
+    }
+    let minutes = s["wall_time_s"].as_f64().unwrap() / 60.0;
+    eprintln!("recording: {} bytes, {:.1} MB per minute, {per_topic:?}", bytes.len(), bytes.len() as f64 / 1e6 / minutes);
+    let expected = [("/camera/image", "foxglove.CompressedImage"), ("/control/velocity", "vs.VelocityCommand"), ("/drive/state", "vs.DriveState"), ("/vision/epipoles", "vs.EpipoleMeasurement")];
+    assert_eq!(per_topic.len(), 4, "{per_topic:?}");
+    for (topic, schema) in expected {
+        let (count, name) = &per_topic[topic];
+        assert_eq!(name, schema);
+        assert!(*count > 100, "{topic}: {count} messages");
+    }
     let left = leftovers(&run.prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }

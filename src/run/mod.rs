@@ -5,6 +5,7 @@ mod children;
 pub mod deployment_file;
 mod latency;
 mod monitor;
+pub mod recorder;
 
 use anyhow::{anyhow, bail, Context, Result};
 use children::{Backoff, ChildSpec, ReadyReport, Supervised};
@@ -40,6 +41,8 @@ pub struct RunOptions {
     pub bin_dir: Option<PathBuf>,
     /// The processes log one JSON object per line.
     pub log_json: bool,
+    /// Record every stage's messages to this MCAP file.
+    pub record: Option<PathBuf>,
 }
 
 /// How the run ended.
@@ -175,6 +178,9 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     }
     let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create supervisor node: {e:?}"))?;
     let mut monitor = Monitor::new(&node)?;
+    if let Some(path) = &opts.record {
+        monitor.record(&node, recorder::Recorder::create(path)?)?;
+    }
 
     let config_arg = opts.config.to_string_lossy().to_string();
     let common = |extra: &[String]| -> Vec<String> {
@@ -252,6 +258,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     tracing::info!(?outcome, wall_time_s, "stopping the robot, then the processes");
     shutdown(&mut children, &mut monitor, &node, Duration::from_millis(sup.stop_timeout_ms));
 
+    monitor.finish_recording()?;
     let pose = monitor.pose();
     let summary = RunSummary {
         outcome,

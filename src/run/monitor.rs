@@ -3,13 +3,14 @@
 //! formats the progress line.
 
 use super::latency::StageLatency;
+use super::recorder::Recorder;
 use anyhow::{anyhow, Result};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::time::Instant;
 use vs_geometry::Pose2;
-use vs_ipc_types::services::{open_drive_state, open_epipole_measurements, open_velocity_commands};
-use vs_ipc_types::{DriveState, EpipoleMeasurement, MeasurementStatus, VelocityCommand};
+use vs_ipc_types::services::{open_drive_state, open_epipole_measurements, open_image_frames, open_velocity_commands};
+use vs_ipc_types::{monotonic_ns, DriveState, EpipoleMeasurement, ImageFrame, MeasurementStatus, VelocityCommand};
 
 /// The step value of a converged controller on the wire.
 pub const DONE_STEP: u32 = 4;
@@ -33,6 +34,8 @@ pub struct Monitor {
     pub invalid_measurements: u64,
     /// Per-stage latency.
     pub latency: StageLatency,
+    /// With `--record`: the recorder and its frame subscription.
+    recorder: Option<(Recorder, Subscriber<ipc::Service, ImageFrame, ()>)>,
     start: Instant,
 }
 
@@ -50,20 +53,48 @@ impl Monitor {
             valid_measurements: 0,
             invalid_measurements: 0,
             latency: StageLatency::new(),
+            recorder: None,
             start: Instant::now(),
         })
     }
 
+    /// Records every stage's messages from now on (`--record`).
+    pub fn record(&mut self, node: &Node<ipc::Service>, recorder: Recorder) -> Result<()> {
+        let frames = open_image_frames(node)?.subscriber_builder().create().map_err(|e| anyhow!("record frames: {e:?}"))?;
+        self.recorder = Some((recorder, frames));
+        Ok(())
+    }
+
+    /// Closes the recording, if any.
+    pub fn finish_recording(&mut self) -> Result<()> {
+        match self.recorder.take() {
+            Some((r, _)) => r.finish(),
+            None => Ok(()),
+        }
+    }
+
     /// Drains every subscription.
     pub fn poll(&mut self) -> Result<()> {
+        if let Some((rec, frames)) = self.recorder.as_mut() {
+            while let Some(f) = frames.receive().map_err(|e| anyhow!("receive frame: {e:?}"))? {
+                rec.frame(&f, monotonic_ns())?;
+            }
+        }
+        let mut rec = self.recorder.as_mut().map(|(r, _)| r);
         while let Some(s) = self.states.receive().map_err(|e| anyhow!("receive drive state: {e:?}"))? {
             self.latency.record(&s.header.stamps);
+            if let Some(r) = rec.as_deref_mut() {
+                r.state(&s, monotonic_ns())?;
+            }
             self.state = Some(*s);
         }
         while let Some(c) = self.commands.receive().map_err(|e| anyhow!("receive command: {e:?}"))? {
             let step = c.step as usize;
             if step < self.step_started_s.len() && self.step_started_s[step].is_none() {
                 self.step_started_s[step] = Some(self.start.elapsed().as_secs_f64());
+            }
+            if let Some(r) = rec.as_deref_mut() {
+                r.command(&c, monotonic_ns())?;
             }
             self.command = Some(*c);
         }
@@ -72,6 +103,9 @@ impl Monitor {
                 self.valid_measurements += 1;
             } else {
                 self.invalid_measurements += 1;
+            }
+            if let Some(r) = rec.as_deref_mut() {
+                r.measurement(&m, monotonic_ns())?;
             }
             self.measurement = Some(*m);
         }

@@ -1,0 +1,138 @@
+//! `vservo run --record FILE.mcap`: every stage's messages in one MCAP file that
+//! Foxglove opens. The camera frames go in as `foxglove.CompressedImage`, JPEG at
+//! quality [`JPEG_QUALITY`]; the other messages as JSON with a JSON schema each.
+//!
+//! Why JPEG: with the camera's pixel noise PNG does not compress. Measured on a 46 s
+//! run from (2, 1, 0.3 pi): 543 MB per minute as PNG. JPEG is lossy, so a replay of
+//! the recorded frames is not bit-exact.
+
+use anyhow::{Context, Result};
+use base64::Engine;
+use opencv::core::{Mat, Vector};
+use opencv::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+use vs_ipc_types::{DriveState, EpipoleMeasurement, ImageFrame, PixelFormat, VelocityCommand};
+
+/// JPEG quality of recorded frames.
+pub const JPEG_QUALITY: i32 = 95;
+
+/// Topics, one per stage.
+pub const TOPICS: [&str; 4] = ["/camera/image", "/vision/epipoles", "/control/velocity", "/drive/state"];
+
+/// Foxglove's `CompressedImage` as a JSON schema.
+const COMPRESSED_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.CompressedImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}},"frame_id":{"type":"string"},"data":{"type":"string","contentEncoding":"base64"},"format":{"type":"string"}}}"#;
+
+/// A JSON schema with the property types of `sample` (objects recursively, arrays by
+/// their first element).
+fn schema_of(title: Option<&str>, sample: &serde_json::Value) -> serde_json::Value {
+    use serde_json::{json, Value};
+    let mut s = match sample {
+        Value::Null => json!({}),
+        Value::Bool(_) => json!({"type": "boolean"}),
+        Value::Number(n) if n.is_f64() => json!({"type": "number"}),
+        Value::Number(_) => json!({"type": "integer"}),
+        Value::String(_) => json!({"type": "string"}),
+        Value::Array(a) => json!({"type": "array", "items": a.first().map_or(json!({}), |x| schema_of(None, x))}),
+        Value::Object(o) => json!({"type": "object", "properties": o.iter().map(|(k, v)| (k.clone(), schema_of(None, v))).collect::<serde_json::Map<_, _>>()}),
+    };
+    if let (Some(t), Value::Object(m)) = (title, &mut s) {
+        m.insert("title".into(), json!(t));
+    }
+    s
+}
+
+/// The recorder.
+pub struct Recorder {
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: [u16; 4],
+    sequences: [u32; 4],
+}
+
+impl Recorder {
+    /// Creates `path` with one channel per stage.
+    pub fn create(path: &Path) -> Result<Self> {
+        let file = File::create(path).with_context(|| format!("create {}", path.display()))?;
+        let mut writer = mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).profile("").create(BufWriter::new(file)).context("start the MCAP file")?;
+        let image = writer.add_schema("foxglove.CompressedImage", "jsonschema", COMPRESSED_IMAGE_SCHEMA.as_bytes())?;
+        let samples: [(&str, serde_json::Value); 3] = [
+            ("vs.EpipoleMeasurement", serde_json::to_value(EpipoleMeasurement::default())?),
+            ("vs.VelocityCommand", serde_json::to_value(VelocityCommand::default())?),
+            ("vs.DriveState", serde_json::to_value(DriveState::default())?),
+        ];
+        let mut channels = [0u16; 4];
+        channels[0] = writer.add_channel(image, TOPICS[0], "json", &BTreeMap::new())?;
+        for (i, (name, sample)) in samples.iter().enumerate() {
+            let schema = serde_json::to_vec(&schema_of(Some(name), sample))?;
+            let id = writer.add_schema(name, "jsonschema", &schema)?;
+            channels[i + 1] = writer.add_channel(id, TOPICS[i + 1], "json", &BTreeMap::new())?;
+        }
+        Ok(Self { writer, channels, sequences: [0; 4] })
+    }
+
+    fn write(&mut self, index: usize, log_time_ns: u64, publish_time_ns: u64, data: &[u8]) -> Result<()> {
+        let header = mcap::records::MessageHeader { channel_id: self.channels[index], sequence: self.sequences[index], log_time: log_time_ns, publish_time: publish_time_ns };
+        self.sequences[index] = self.sequences[index].wrapping_add(1);
+        self.writer.write_to_known_channel(&header, data).context("write to the MCAP file")
+    }
+
+    fn write_json<T: Serialize>(&mut self, index: usize, log_time_ns: u64, publish_time_ns: u64, msg: &T) -> Result<()> {
+        let data = serde_json::to_vec(msg)?;
+        self.write(index, log_time_ns, publish_time_ns, &data)
+    }
+
+    /// A camera frame, JPEG-encoded.
+    pub fn frame(&mut self, frame: &ImageFrame, log_time_ns: u64) -> Result<()> {
+        let (w, h) = (frame.width_px as i32, frame.height_px as i32);
+        let (channels, code) = match frame.format {
+            PixelFormat::Rgb8 => (3, Some(opencv::imgproc::COLOR_RGB2BGR)),
+            PixelFormat::Gray8 => (1, None),
+        };
+        let used = frame.used_bytes().min(frame.pixels.len());
+        let mat = Mat::from_slice(&frame.pixels[..used])?.reshape(channels, h)?.try_clone()?;
+        let mat = match code {
+            Some(c) => {
+                let mut out = Mat::default();
+                opencv::imgproc::cvt_color(&mat, &mut out, c, 0)?;
+                out
+            }
+            None => mat,
+        };
+        debug_assert_eq!(mat.cols(), w);
+        let mut jpeg = Vector::<u8>::new();
+        let params: Vector<i32> = [opencv::imgcodecs::IMWRITE_JPEG_QUALITY, JPEG_QUALITY].into_iter().collect();
+        opencv::imgcodecs::imencode(".jpg", &mat, &mut jpeg, &params).context("JPEG-encode a frame")?;
+        let t = frame.header.stamps.capture_ns;
+        let msg = serde_json::json!({
+            "timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000},
+            "frame_id": "camera",
+            "format": "jpeg",
+            "data": base64::engine::general_purpose::STANDARD.encode(jpeg.as_slice()),
+        });
+        self.write_json(0, log_time_ns, t, &msg)
+    }
+
+    /// A measurement.
+    pub fn measurement(&mut self, m: &EpipoleMeasurement, log_time_ns: u64) -> Result<()> {
+        self.write_json(1, log_time_ns, m.header.stamps.vision_out_ns, m)
+    }
+
+    /// A command.
+    pub fn command(&mut self, c: &VelocityCommand, log_time_ns: u64) -> Result<()> {
+        self.write_json(2, log_time_ns, c.header.stamps.control_out_ns, c)
+    }
+
+    /// A drive state.
+    pub fn state(&mut self, s: &DriveState, log_time_ns: u64) -> Result<()> {
+        self.write_json(3, log_time_ns, log_time_ns, s)
+    }
+
+    /// Writes the summary and closes the file.
+    pub fn finish(mut self) -> Result<()> {
+        self.writer.finish().context("finish the MCAP file")?;
+        Ok(())
+    }
+}
