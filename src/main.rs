@@ -7,6 +7,7 @@
 
 mod args;
 mod plots;
+mod report;
 mod repro;
 mod run;
 mod sweep_cmd;
@@ -109,6 +110,14 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Plots and a markdown summary of a recorded run: DIR/*.png and DIR/report.md.
+    Report {
+        /// The recording (`vservo run --record FILE.mcap`).
+        mcap: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out/report")]
+        out: PathBuf,
+    },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
         /// Runs per strategy.
@@ -170,6 +179,10 @@ fn main() -> Result<()> {
             std::process::exit(summary.exit_code(until_converged));
         }
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
+        Command::Report { mcap, out } => {
+            print!("{}", report::write(&mcap, &out)?);
+            Ok(())
+        }
         Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
     }
 }

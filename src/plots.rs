@@ -70,16 +70,19 @@ pub fn chart(path: &Path, title: &str, x_desc: &str, y_desc: &str, series: &[Ser
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y_range)?;
     ctx.configure_mesh().x_desc(x_desc).y_desc(y_desc).light_line_style(RGBColor(235, 235, 235)).draw()?;
+    // A series with an empty label draws without a legend entry.
     for s in series {
         let color = s.color;
         if s.dots {
-            ctx.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+            let drawn = ctx.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+            if !s.label.is_empty() {
+                drawn.label(s.label.as_str()).legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+            }
         } else {
-            ctx.draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            let drawn = ctx.draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))?;
+            if !s.label.is_empty() {
+                drawn.label(s.label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            }
         }
     }
     ctx.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw()?;

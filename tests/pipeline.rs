@@ -221,6 +221,14 @@ fn the_pipeline_converges_on_rendered_images() {
         assert_eq!(name, schema);
         assert!(*count > 100, "{topic}: {count} messages");
     }
+    // The run report, written from the recording.
+    let report = run.dir.path().join("out/report");
+    for png in ["trajectory", "epipoles", "velocity", "feature_error", "features", "latency"] {
+        let bytes = std::fs::read(report.join(format!("{png}.png"))).unwrap_or_else(|e| panic!("{png}.png: {e}"));
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("cm from the goal") && md.contains("| end_to_end |"), "{md}");
     let left = leftovers(&run.prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }

@@ -38,6 +38,12 @@ pub struct StageLatency {
     last_capture_ns: u64,
 }
 
+impl Default for StageLatency {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl StageLatency {
     /// Empty histograms.
     pub fn new() -> Self {

@@ -4,6 +4,7 @@
 mod children;
 pub mod deployment_file;
 mod latency;
+pub use latency::StageLatency;
 mod monitor;
 pub mod recorder;
 
@@ -285,6 +286,11 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&ipc_config) };
     if let Some(path) = &opts.json {
         std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("write {}", path.display()))?;
+    }
+    if let Some(path) = &opts.record {
+        let dir = opts.out.join("report");
+        crate::report::write(path, &dir).context("write the run report")?;
+        tracing::info!(report = %dir.join("report.md").display(), "report written");
     }
     Ok(summary)
 }
