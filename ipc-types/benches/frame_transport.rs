@@ -58,6 +58,26 @@ fn report(h: &Histogram<u64>) {
     println!("{} {} {}", h.value_at_quantile(0.5), h.value_at_quantile(0.99), h.max());
 }
 
+/// Waits in a WaitSet on `listener` and records, for `n` samples of `sub`, the time
+/// from the stamp `sent_ns` reads to their receipt.
+fn receive_all<T: std::fmt::Debug + ZeroCopySend>(sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>, listener: &iceoryx2::port::listener::Listener<ipc::Service>, n: u64, sent_ns: impl Fn(&T) -> u64, h: &mut Histogram<u64>) {
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
+    let guard = waitset.attach_notification(listener).unwrap();
+    println!("ready");
+    let mut got = 0;
+    let end = run_until_signal(&waitset, |id| {
+        if id.has_event_from(&guard) {
+            let _ = listener.try_wait(|_| {});
+            while let Some(s) = sub.receive().unwrap() {
+                h.record(monotonic_ns() - sent_ns(&s)).unwrap();
+                got += 1;
+            }
+        }
+        if got >= n { CallbackProgression::Stop } else { CallbackProgression::Continue }
+    });
+    assert_eq!(end.unwrap(), LoopEnd::Stopped);
+}
+
 /// The receiving process: `ROLE=frames|small|socket PREFIX N`.
 fn receiver(role: &str, prefix: &str, n: u64) {
     let mut h = histogram();
@@ -73,40 +93,14 @@ fn receiver(role: &str, prefix: &str, n: u64) {
         return;
     }
     let node = NodeBuilder::new().config(&config_with_prefix(prefix).unwrap()).create::<ipc::Service>().unwrap();
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-    let mut got = 0;
     if role == "frames" {
         let sub = open_image_frames(&node).unwrap().subscriber_builder().create().unwrap();
         let listener = open_frame_events(&node).unwrap().listener_builder().create().unwrap();
-        let guard = waitset.attach_notification(&listener).unwrap();
-        println!("ready");
-        let end = run_until_signal(&waitset, |id| {
-            if id.has_event_from(&guard) {
-                let _ = listener.try_wait(|_| {});
-                while let Some(s) = sub.receive().unwrap() {
-                    h.record(monotonic_ns() - s.header.stamps.capture_ns).unwrap();
-                    got += 1;
-                }
-            }
-            if got >= n { CallbackProgression::Stop } else { CallbackProgression::Continue }
-        });
-        assert_eq!(end.unwrap(), LoopEnd::Stopped);
+        receive_all(&sub, &listener, n, |f: &ImageFrame| f.header.stamps.capture_ns, &mut h);
     } else {
         let sub = small_service(&node).subscriber_builder().create().unwrap();
         let listener = small_events(&node).listener_builder().create().unwrap();
-        let guard = waitset.attach_notification(&listener).unwrap();
-        println!("ready");
-        let end = run_until_signal(&waitset, |id| {
-            if id.has_event_from(&guard) {
-                let _ = listener.try_wait(|_| {});
-                while let Some(s) = sub.receive().unwrap() {
-                    h.record(monotonic_ns() - s.header.stamps.capture_ns).unwrap();
-                    got += 1;
-                }
-            }
-            if got >= n { CallbackProgression::Stop } else { CallbackProgression::Continue }
-        });
-        assert_eq!(end.unwrap(), LoopEnd::Stopped);
+        receive_all(&sub, &listener, n, |m: &Small| m.header.stamps.capture_ns, &mut h);
     }
     report(&h);
 }

@@ -149,3 +149,26 @@ pub fn remove_dead_nodes(config: &Config) -> usize {
     });
     dead.into_iter().filter(|view| view.clone().try_remove_stale_resources().is_ok()).count()
 }
+
+/// Why a process could not join the deployment's shared memory.
+#[derive(Debug, Error)]
+pub enum ProcessNodeError {
+    /// The prefix is not a valid file-name part.
+    #[error(transparent)]
+    Prefix(#[from] OpenServiceError),
+    /// iceoryx2 could not create the node.
+    #[error("create node: {0}")]
+    Node(String),
+}
+
+/// What every process does first: the configuration of `prefix`, the resources of
+/// dead nodes removed (under systemd no supervisor cleans up after a crash, so a
+/// restarted process does), and its node.
+pub fn process_node(prefix: &str) -> Result<Node<ipc::Service>, ProcessNodeError> {
+    let config = config_with_prefix(prefix)?;
+    let cleaned = remove_dead_nodes(&config);
+    if cleaned > 0 {
+        tracing::warn!(cleaned, prefix, "removed the resources of dead nodes");
+    }
+    NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| ProcessNodeError::Node(format!("{e:?}")))
+}

@@ -4,14 +4,13 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
-use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use vs_camera::sensor::{blur_gray, PixelNoise};
 use vs_camera::{CameraFile, Renderer};
 use vs_deployment::{announce_ready, init_logging};
 use vs_geometry::Pose2;
-use vs_ipc_types::services::{config_with_prefix, open_drive_state, open_frame_events, open_image_frames};
+use vs_ipc_types::services::{process_node, open_drive_state, open_frame_events, open_image_frames};
 use vs_ipc_types::{monotonic_ns, ImageFrame, MessageHeader, PixelFormat};
 
 #[derive(Parser)]
@@ -34,13 +33,7 @@ fn main() -> Result<()> {
     let file: CameraFile = vs_deployment::load_or_default(args.config.as_deref())?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let cfg = file.camera;
-    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
-    // Under systemd no supervisor cleans up after a crash: a restarted process does.
-    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
-    if cleaned > 0 {
-        tracing::warn!(cleaned, "removed the resources of dead nodes");
-    }
-    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let node = process_node(&prefix).context("join the deployment's shared memory")?;
     // One loan at a time: the pool holds what the subscribers can hold plus this one.
     let frames = open_image_frames(&node)?.publisher_builder().max_loaned_samples(1).create().map_err(|e| anyhow!("publish frames: {e:?}"))?;
     let notifier = open_frame_events(&node)?.notifier_builder().create().map_err(|e| anyhow!("notify frames: {e:?}"))?;

@@ -5,13 +5,12 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
-use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use vs_control::{ControlFile, Controller, FeatureError, Measurement, Strategy};
 use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_geometry::Epipoles;
-use vs_ipc_types::services::{config_with_prefix, open_command_events, open_epipole_measurements, open_velocity_commands};
+use vs_ipc_types::services::{process_node, open_command_events, open_epipole_measurements, open_velocity_commands};
 use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand};
 
 #[derive(Parser)]
@@ -64,13 +63,7 @@ fn main() -> Result<()> {
     let cfg = file.control;
     let mut controller = Controller::new(cfg.law).context("control config")?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
-    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
-    // Under systemd no supervisor cleans up after a crash: a restarted process does.
-    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
-    if cleaned > 0 {
-        tracing::warn!(cleaned, "removed the resources of dead nodes");
-    }
-    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let node = process_node(&prefix).context("join the deployment's shared memory")?;
     let subscriber = open_epipole_measurements(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
     let publisher = open_velocity_commands(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;
     let notifier = open_command_events(&node)?.notifier_builder().create().map_err(|e| anyhow!("notify commands: {e:?}"))?;

@@ -12,7 +12,7 @@ use std::time::Duration;
 use vs_control::Twist;
 use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_drive::{Backend, DriveFile};
-use vs_ipc_types::services::{config_with_prefix, open_command_events, open_drive_state, open_velocity_commands};
+use vs_ipc_types::services::{process_node, open_command_events, open_drive_state, open_velocity_commands};
 use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, PoseMsg};
 
 #[derive(Parser)]
@@ -58,13 +58,7 @@ fn main() -> Result<()> {
     let cfg = file.drive;
     let initial = args.initial.unwrap_or(file.scene.initial_pose.pose());
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
-    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
-    // Under systemd no supervisor cleans up after a crash: a restarted process does.
-    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
-    if cleaned > 0 {
-        tracing::warn!(cleaned, "removed the resources of dead nodes");
-    }
-    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let node = process_node(&prefix).context("join the deployment's shared memory")?;
     let subscriber = open_velocity_commands(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to velocity commands: {e:?}"))?;
     let listener = open_command_events(&node)?.listener_builder().create().map_err(|e| anyhow!("listen to command events: {e:?}"))?;
     let publisher = open_drive_state(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish drive state: {e:?}"))?;

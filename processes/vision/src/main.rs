@@ -9,7 +9,7 @@ use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use nalgebra::Matrix3;
 use std::path::PathBuf;
 use vs_deployment::{announce_ready, init_logging};
-use vs_ipc_types::services::{config_with_prefix, open_epipole_measurements, open_frame_events, open_image_frames};
+use vs_ipc_types::services::{process_node, open_epipole_measurements, open_frame_events, open_image_frames};
 use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, ImageFrame, MessageHeader, MeasurementStatus, PixelFormat};
 use vs_vision::calibration::{read_intrinsics, CameraCalibration};
 use vs_vision::chessboard::BoardSize;
@@ -74,13 +74,7 @@ fn main() -> Result<()> {
     let desired_px = processor.desired_corners_px();
 
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
-    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
-    // Under systemd no supervisor cleans up after a crash: a restarted process does.
-    let cleaned = vs_ipc_types::services::remove_dead_nodes(&ipc_config);
-    if cleaned > 0 {
-        tracing::warn!(cleaned, "removed the resources of dead nodes");
-    }
-    let node = NodeBuilder::new().config(&ipc_config).create::<ipc::Service>().map_err(|e| anyhow!("create node: {e:?}"))?;
+    let node = process_node(&prefix).context("join the deployment's shared memory")?;
     let frames = open_image_frames(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to frames: {e:?}"))?;
     let listener = open_frame_events(&node)?.listener_builder().create().map_err(|e| anyhow!("listen to frame events: {e:?}"))?;
     let publisher = open_epipole_measurements(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish measurements: {e:?}"))?;
