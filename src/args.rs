@@ -11,10 +11,14 @@ pub fn parse_pose(s: &str) -> Result<Pose2, String> {
     };
     let num = |name: &str, v: &str| -> Result<f64, String> {
         let (body, scale) = match v.strip_suffix("pi") {
-            Some(b) if name == "THETA" => (if b.is_empty() { "1" } else { b }, std::f64::consts::PI),
+            Some(b) if name == "THETA" => {
+                (if b.is_empty() { "1" } else { b }, std::f64::consts::PI)
+            }
             _ => (v, 1.0),
         };
-        let x: f64 = body.parse().map_err(|_| format!("{name} is not a number: `{v}`"))?;
+        let x: f64 = body
+            .parse()
+            .map_err(|_| format!("{name} is not a number: `{v}`"))?;
         if !x.is_finite() {
             return Err(format!("{name} must be finite: `{v}`"));
         }
@@ -25,9 +29,20 @@ pub fn parse_pose(s: &str) -> Result<Pose2, String> {
 
 /// Parses a chessboard inner-corner count `COLUMNSxROWS`, e.g. `9x6`.
 pub fn parse_board(s: &str) -> Result<vs_vision::chessboard::BoardSize, String> {
-    let (c, r) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected COLUMNSxROWS such as 9x6, got `{s}`"))?;
-    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (2..=64).contains(n)).ok_or_else(|| format!("board dimension `{v}` must be a whole number from 2 to 64"));
-    Ok(vs_vision::chessboard::BoardSize { columns: parse(c)?, rows: parse(r)? })
+    let (c, r) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected COLUMNSxROWS such as 9x6, got `{s}`"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (2..=64).contains(n))
+            .ok_or_else(|| format!("board dimension `{v}` must be a whole number from 2 to 64"))
+    };
+    Ok(vs_vision::chessboard::BoardSize {
+        columns: parse(c)?,
+        rows: parse(r)?,
+    })
 }
 
 /// Rejects a negative or non-finite value of the named option.
@@ -48,9 +63,17 @@ mod tests {
         assert!((p.theta_rad - 0.3 * std::f64::consts::PI).abs() < 1e-12);
         assert_eq!(parse_pose("1,-2,0.5").unwrap(), Pose2::new(1.0, -2.0, 0.5));
         assert!(parse_pose("1,2").unwrap_err().contains("X,Y,THETA"));
-        assert!(parse_pose("1,2pi,3").unwrap_err().contains("Y is not a number"));
+        assert!(parse_pose("1,2pi,3")
+            .unwrap_err()
+            .contains("Y is not a number"));
         assert!(parse_pose("1,2,nan").is_err());
-        assert_eq!(parse_board("9x6").unwrap(), vs_vision::chessboard::BoardSize { columns: 9, rows: 6 });
+        assert_eq!(
+            parse_board("9x6").unwrap(),
+            vs_vision::chessboard::BoardSize {
+                columns: 9,
+                rows: 6
+            }
+        );
         assert!(parse_board("9-6").is_err() && parse_board("1x6").is_err());
     }
 }

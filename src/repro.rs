@@ -11,15 +11,36 @@ use vs_sim::{simulate, RunResult, RunSummary, Scenario, TABLE1_STARTS};
 
 /// The paper's Table 1: final configuration and time per start, ([6], three-step).
 const PAPER_TABLE1: [(&str, &str); 3] = [
-    ("(0.0316, -0.1384, 0.5013pi), 26.9 s", "(0.1114, -0.0227, 0.4999pi), 11.9 s"),
-    ("(-0.0360, 20.2318, 0.5021pi), 30 s", "(0.0394, 0.0148, 0.5013pi), 12.2 s"),
-    ("(-0.0358, 139.0497, 0.5004pi), 30 s", "(0.0392, 0.0411, 0.5013pi), 9.7 s"),
+    (
+        "(0.0316, -0.1384, 0.5013pi), 26.9 s",
+        "(0.1114, -0.0227, 0.4999pi), 11.9 s",
+    ),
+    (
+        "(-0.0360, 20.2318, 0.5021pi), 30 s",
+        "(0.0394, 0.0148, 0.5013pi), 12.2 s",
+    ),
+    (
+        "(-0.0358, 139.0497, 0.5004pi), 30 s",
+        "(0.0392, 0.0411, 0.5013pi), 9.7 s",
+    ),
 ];
 
 /// The paper's Table 2 distances, m, for theta = 120, 115, ..., 55 degrees: ([6], three-step).
 const PAPER_TABLE2: [(f64, f64); 14] = [
-    (4.0272, 4.1498), (4.0250, 4.1498), (4.0188, 4.1498), (4.0213, 4.1498), (4.0271, 4.1498), (4.0224, 4.1498), (4.1498, 4.1498),
-    (5.4232, 4.1498), (7.2354, 4.1498), (9.1564, 4.1498), (18.398, 4.1498), (28.657, 4.1498), (71.493, 4.1498), (184.77, 4.1498),
+    (4.0272, 4.1498),
+    (4.0250, 4.1498),
+    (4.0188, 4.1498),
+    (4.0213, 4.1498),
+    (4.0271, 4.1498),
+    (4.0224, 4.1498),
+    (4.1498, 4.1498),
+    (5.4232, 4.1498),
+    (7.2354, 4.1498),
+    (9.1564, 4.1498),
+    (18.398, 4.1498),
+    (28.657, 4.1498),
+    (71.493, 4.1498),
+    (184.77, 4.1498),
 ];
 
 /// Position of the Table 2 starts, metres: 4.12 m from the goal, near the paper's
@@ -71,14 +92,30 @@ pub fn run(out: &Path) -> Result<()> {
         }
     }
     let mut table2 = Vec::new();
-    for (strategy, cos_sign) in [(Strategy::ThreeStep, CosSignSource::Cheirality), (Strategy::Baseline, CosSignSource::Cheirality), (Strategy::Baseline, CosSignSource::EpipoleProduct)] {
+    for (strategy, cos_sign) in [
+        (Strategy::ThreeStep, CosSignSource::Cheirality),
+        (Strategy::Baseline, CosSignSource::Cheirality),
+        (Strategy::Baseline, CosSignSource::EpipoleProduct),
+    ] {
         let mut sc = paper_mode(strategy)?;
         sc.sim.record = false;
         sc.control.step2.cos_sign = cos_sign;
         for theta_deg in (0..14).map(|i| 120.0 - 5.0 * f64::from(i)) {
-            let start = Pose2::new(TABLE2_POSITION_M.0, TABLE2_POSITION_M.1, theta_deg.to_radians());
+            let start = Pose2::new(
+                TABLE2_POSITION_M.0,
+                TABLE2_POSITION_M.1,
+                theta_deg.to_radians(),
+            );
             let r = simulate(&sc, start).context("table 2 run")?.summary;
-            table2.push(Table2Row { strategy, cos_sign, theta_deg, sic_distance_m: r.sic_distance_m, end_distance_m: r.position_error_m, converged: r.converged, min_fov_margin_deg: r.min_fov_margin_deg });
+            table2.push(Table2Row {
+                strategy,
+                cos_sign,
+                theta_deg,
+                sic_distance_m: r.sic_distance_m,
+                end_distance_m: r.position_error_m,
+                converged: r.converged,
+                min_fov_margin_deg: r.min_fov_margin_deg,
+            });
         }
     }
     let scenario = paper_mode(Strategy::ThreeStep)?;
@@ -89,17 +126,29 @@ pub fn run(out: &Path) -> Result<()> {
         table2_initial_position_m: [TABLE2_POSITION_M.0, TABLE2_POSITION_M.1],
     };
     let json_path = out.join("results.json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(&results)? + "\n").with_context(|| format!("write {}", json_path.display()))?;
+    std::fs::write(&json_path, serde_json::to_string_pretty(&results)? + "\n")
+        .with_context(|| format!("write {}", json_path.display()))?;
     let md_path = out.join("tables.md");
-    std::fs::write(&md_path, tables_markdown(&results)).with_context(|| format!("write {}", md_path.display()))?;
+    std::fs::write(&md_path, tables_markdown(&results))
+        .with_context(|| format!("write {}", md_path.display()))?;
     figures(out, &table1_runs, &scenario).context("draw figures")?;
     print!("{}", tables_markdown(&results));
-    eprintln!("wrote {}, {} and figures to {}", json_path.display(), md_path.display(), out.display());
+    eprintln!(
+        "wrote {}, {} and figures to {}",
+        json_path.display(),
+        md_path.display(),
+        out.display()
+    );
     Ok(())
 }
 
 fn pose_text(p: &[f64; 3]) -> String {
-    format!("({:.4}, {:.4}, {:.4}pi)", p[0], p[1], p[2] / std::f64::consts::PI)
+    format!(
+        "({:.4}, {:.4}, {:.4}pi)",
+        p[0],
+        p[1],
+        p[2] / std::f64::consts::PI
+    )
 }
 
 fn tables_markdown(r: &Results<'_>) -> String {
@@ -110,8 +159,17 @@ fn tables_markdown(r: &Results<'_>) -> String {
     let _ = writeln!(s, "| strategy | initial | final | time (s) | converged | position error (m) | heading error (deg) | path (m) | FOV margin (deg) | steps 1/2/3 (s) | paper |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &r.table1 {
-        let idx = TABLE1_STARTS.iter().position(|p| (p.x_m - row.initial[0]).abs() < 1e-9 && (p.theta_rad - row.initial[2]).abs() < 1e-9).unwrap_or(0);
-        let paper = if row.strategy == Strategy::Baseline { PAPER_TABLE1[idx].0 } else { PAPER_TABLE1[idx].1 };
+        let idx = TABLE1_STARTS
+            .iter()
+            .position(|p| {
+                (p.x_m - row.initial[0]).abs() < 1e-9 && (p.theta_rad - row.initial[2]).abs() < 1e-9
+            })
+            .unwrap_or(0);
+        let paper = if row.strategy == Strategy::Baseline {
+            PAPER_TABLE1[idx].0
+        } else {
+            PAPER_TABLE1[idx].1
+        };
         let d = row.step_durations_s;
         let _ = writeln!(
             s,
@@ -131,16 +189,39 @@ fn tables_markdown(r: &Results<'_>) -> String {
             paper
         );
     }
-    let _ = writeln!(s, "\n## Table 2: distance from the second intermediate configuration (SIC) to the goal\n");
+    let _ = writeln!(
+        s,
+        "\n## Table 2: distance from the second intermediate configuration (SIC) to the goal\n"
+    );
     let _ = writeln!(s, "Starts at ({}, {}) m with heading theta; `never (d m)`: step 3 was never reached, and the run ended `d` m from the goal (300 s, or the robot stopped).\n", r.table2_initial_position_m[0], r.table2_initial_position_m[1]);
     let _ = writeln!(s, "`baseline, eq. 18 as printed` takes step 2's sign from `sign(e_au e_du)`; the other two columns from cheirality.\n");
     let _ = writeln!(s, "| theta (deg) | baseline SIC (m) | baseline, eq. 18 as printed (m) | three-step SIC (m) | paper [6] (m) | paper three-step (m) |");
     let _ = writeln!(s, "|---|---|---|---|---|---|");
-    let fmt = |t: &Table2Row| t.sic_distance_m.map_or(format!("never ({:.1} m)", t.end_distance_m), |d| format!("{d:.4}"));
-    let column = |strategy: Strategy, cos_sign: CosSignSource| r.table2.iter().filter(move |t| t.strategy == strategy && t.cos_sign == cos_sign);
-    let rows = column(Strategy::Baseline, CosSignSource::Cheirality).zip(column(Strategy::Baseline, CosSignSource::EpipoleProduct)).zip(column(Strategy::ThreeStep, CosSignSource::Cheirality));
+    let fmt = |t: &Table2Row| {
+        t.sic_distance_m
+            .map_or(format!("never ({:.1} m)", t.end_distance_m), |d| {
+                format!("{d:.4}")
+            })
+    };
+    let column = |strategy: Strategy, cos_sign: CosSignSource| {
+        r.table2
+            .iter()
+            .filter(move |t| t.strategy == strategy && t.cos_sign == cos_sign)
+    };
+    let rows = column(Strategy::Baseline, CosSignSource::Cheirality)
+        .zip(column(Strategy::Baseline, CosSignSource::EpipoleProduct))
+        .zip(column(Strategy::ThreeStep, CosSignSource::Cheirality));
     for (i, ((base, literal), three)) in rows.enumerate() {
-        let _ = writeln!(s, "| {:.0} | {} | {} | {} | {} | {} |", three.theta_deg, fmt(base), fmt(literal), fmt(three), PAPER_TABLE2[i].0, PAPER_TABLE2[i].1);
+        let _ = writeln!(
+            s,
+            "| {:.0} | {} | {} | {} | {} | {} |",
+            three.theta_deg,
+            fmt(base),
+            fmt(literal),
+            fmt(three),
+            PAPER_TABLE2[i].0,
+            PAPER_TABLE2[i].1
+        );
     }
     s
 }
@@ -154,34 +235,97 @@ fn step_color(step: u8) -> plotters::style::RGBColor {
 }
 
 fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
-    let three: Vec<&RunResult> = runs.iter().filter(|r| r.summary.strategy == Strategy::ThreeStep).collect();
-    let base: Vec<&RunResult> = runs.iter().filter(|r| r.summary.strategy == Strategy::Baseline).collect();
+    let three: Vec<&RunResult> = runs
+        .iter()
+        .filter(|r| r.summary.strategy == Strategy::ThreeStep)
+        .collect();
+    let base: Vec<&RunResult> = runs
+        .iter()
+        .filter(|r| r.summary.strategy == Strategy::Baseline)
+        .collect();
     // Figs 6, 8, 10: trajectories, coloured by step.
     let mut series = Vec::new();
     for step in 1..=3u8 {
-        let pts: Vec<(f64, f64)> = three.iter().flat_map(|r| r.trajectory.iter().step_by(10).filter(|s| s.phase.step() == step).map(|s| (s.pose.x_m, s.pose.y_m))).collect();
+        let pts: Vec<(f64, f64)> = three
+            .iter()
+            .flat_map(|r| {
+                r.trajectory
+                    .iter()
+                    .step_by(10)
+                    .filter(|s| s.phase.step() == step)
+                    .map(|s| (s.pose.x_m, s.pose.y_m))
+            })
+            .collect();
         series.push(Series::dots(format!("step {step}"), pts, step_color(step)));
     }
-    series.push(Series::dots("starts", TABLE1_STARTS.iter().map(|p| (p.x_m, p.y_m)).collect(), PALETTE[3]));
-    series.push(Series::dots("goal (DC)", vec![(DESIRED_POSE.x_m, DESIRED_POSE.y_m)], plotters::style::RGBColor(0, 0, 0)));
-    chart(&out.join("fig06_08_10_trajectories.png"), "Three-step trajectories from the Table 1 starts", "x (m)", "y (m)", &series, true, false)?;
+    series.push(Series::dots(
+        "starts",
+        TABLE1_STARTS.iter().map(|p| (p.x_m, p.y_m)).collect(),
+        PALETTE[3],
+    ));
+    series.push(Series::dots(
+        "goal (DC)",
+        vec![(DESIRED_POSE.x_m, DESIRED_POSE.y_m)],
+        plotters::style::RGBColor(0, 0, 0),
+    ));
+    chart(
+        &out.join("fig06_08_10_trajectories.png"),
+        "Three-step trajectories from the Table 1 starts",
+        "x (m)",
+        "y (m)",
+        &series,
+        true,
+        false,
+    )?;
     // Fig 7: omega during step 1.
     let series: Vec<Series> = three
         .iter()
         .enumerate()
-        .map(|(i, r)| Series::line(start_label(r), r.trajectory.iter().filter(|s| s.phase.step() == 1).map(|s| (s.t_s, s.command.omega_rad_s)).collect(), PALETTE[i]))
+        .map(|(i, r)| {
+            Series::line(
+                start_label(r),
+                r.trajectory
+                    .iter()
+                    .filter(|s| s.phase.step() == 1)
+                    .map(|s| (s.t_s, s.command.omega_rad_s))
+                    .collect(),
+                PALETTE[i],
+            )
+        })
         .collect();
-    chart(&out.join("fig07_step1_omega.png"), "Step 1: angular velocity", "t (s)", "omega (rad/s)", &series, false, false)?;
+    chart(
+        &out.join("fig07_step1_omega.png"),
+        "Step 1: angular velocity",
+        "t (s)",
+        "omega (rad/s)",
+        &series,
+        false,
+        false,
+    )?;
     // Fig 9: epipoles and velocities during step 2, start (2, 1, 0.3pi).
-    let r = three.get(1).context("three-step run from the second start")?;
-    let step2: Vec<_> = r.trajectory.iter().filter(|s| s.phase.step() == 2).collect();
-    let ep = |f: fn(&vs_geometry::Epipoles) -> f64| step2.iter().filter_map(|s| s.epipoles_true.map(|e| (s.t_s, f(&e)))).collect::<Vec<_>>();
+    let r = three
+        .get(1)
+        .context("three-step run from the second start")?;
+    let step2: Vec<_> = r
+        .trajectory
+        .iter()
+        .filter(|s| s.phase.step() == 2)
+        .collect();
+    let ep = |f: fn(&vs_geometry::Epipoles) -> f64| {
+        step2
+            .iter()
+            .filter_map(|s| s.epipoles_true.map(|e| (s.t_s, f(&e))))
+            .collect::<Vec<_>>()
+    };
     chart(
         &out.join("fig09a_step2_epipoles.png"),
         "Step 2: epipoles from (2, 1, 0.3pi)",
         "t (s)",
         "epipole (m, f = 0.04 m)",
-        &[Series::line("e_au", ep(|e| e.e_au_m), PALETTE[0]), Series::line("e_du", ep(|e| e.e_du_m), PALETTE[1])],
+        &[
+            Series::line("e_au", ep(|e| e.e_au_m), PALETTE[0]),
+            Series::line("e_du", ep(|e| e.e_du_m), PALETTE[1]),
+        ],
         false,
         false,
     )?;
@@ -191,8 +335,19 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         "t (s)",
         "v (m/s), omega (rad/s)",
         &[
-            Series::line("v", step2.iter().map(|s| (s.t_s, s.command.v_m_s)).collect(), PALETTE[0]),
-            Series::line("omega", step2.iter().map(|s| (s.t_s, s.command.omega_rad_s)).collect(), PALETTE[1]),
+            Series::line(
+                "v",
+                step2.iter().map(|s| (s.t_s, s.command.v_m_s)).collect(),
+                PALETTE[0],
+            ),
+            Series::line(
+                "omega",
+                step2
+                    .iter()
+                    .map(|s| (s.t_s, s.command.omega_rad_s))
+                    .collect(),
+                PALETTE[1],
+            ),
         ],
         false,
         false,
@@ -201,28 +356,63 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
     let series: Vec<Series> = three
         .iter()
         .enumerate()
-        .map(|(i, r)| Series::line(start_label(r), r.trajectory.iter().filter(|s| s.phase.step() == 3).map(|s| (s.t_s, s.pose.distance_to_origin_m())).collect(), PALETTE[i]))
+        .map(|(i, r)| {
+            Series::line(
+                start_label(r),
+                r.trajectory
+                    .iter()
+                    .filter(|s| s.phase.step() == 3)
+                    .map(|s| (s.t_s, s.pose.distance_to_origin_m()))
+                    .collect(),
+                PALETTE[i],
+            )
+        })
         .collect();
-    chart(&out.join("fig11_step3_distance.png"), "Step 3: distance to the goal", "t (s)", "distance (m)", &series, false, false)?;
+    chart(
+        &out.join("fig11_step3_distance.png"),
+        "Step 3: distance to the goal",
+        "t (s)",
+        "distance (m)",
+        &series,
+        false,
+        false,
+    )?;
     // Figs 12-13: three-step against the baseline from (2, 1, 0.3pi).
     let b = base.get(1).context("baseline run from the second start")?;
-    let path = |r: &RunResult| r.trajectory.iter().step_by(10).map(|s| (s.pose.x_m, s.pose.y_m)).collect::<Vec<_>>();
+    let path = |r: &RunResult| {
+        r.trajectory
+            .iter()
+            .step_by(10)
+            .map(|s| (s.pose.x_m, s.pose.y_m))
+            .collect::<Vec<_>>()
+    };
     chart(
         &out.join("fig12_trajectory_comparison.png"),
         "Trajectories from (2, 1, 0.3pi)",
         "x (m)",
         "y (m)",
-        &[Series::line("three-step", path(r), PALETTE[0]), Series::line("baseline [6]", path(b), PALETTE[1])],
+        &[
+            Series::line("three-step", path(r), PALETTE[0]),
+            Series::line("baseline [6]", path(b), PALETTE[1]),
+        ],
         true,
         false,
     )?;
-    let dist = |r: &RunResult| r.trajectory.iter().map(|s| (s.t_s, s.pose.distance_to_origin_m())).collect::<Vec<_>>();
+    let dist = |r: &RunResult| {
+        r.trajectory
+            .iter()
+            .map(|s| (s.t_s, s.pose.distance_to_origin_m()))
+            .collect::<Vec<_>>()
+    };
     chart(
         &out.join("fig13_distance_comparison.png"),
         "Distance to the goal from (2, 1, 0.3pi)",
         "t (s)",
         "distance (m)",
-        &[Series::line("three-step", dist(r), PALETTE[0]), Series::line("baseline [6]", dist(b), PALETTE[1])],
+        &[
+            Series::line("three-step", dist(r), PALETTE[0]),
+            Series::line("baseline [6]", dist(b), PALETTE[1]),
+        ],
         false,
         false,
     )?;
@@ -230,17 +420,58 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
     let cam = &scenario.camera;
     let mut series = Vec::new();
     for step in 1..=3u8 {
-        let pts: Vec<(f64, f64)> = r.frames.iter().filter(|f| f.step == step).flat_map(|f| f.points_px.iter().map(|p| (p[0], p[1]))).collect();
+        let pts: Vec<(f64, f64)> = r
+            .frames
+            .iter()
+            .filter(|f| f.step == step)
+            .flat_map(|f| f.points_px.iter().map(|p| (p[0], p[1])))
+            .collect();
         series.push(Series::dots(format!("step {step}"), pts, step_color(step)));
     }
-    let desired: Vec<(f64, f64)> = scenario.scene.points.iter().filter_map(|p| cam.project_px(&DESIRED_POSE.camera_from_world(p))).map(|q| (q.x, q.y)).collect();
-    series.push(Series::dots("desired", desired, plotters::style::RGBColor(0, 0, 0)));
-    let border = vec![(0.0, 0.0), (f64::from(cam.width_px) - 1.0, 0.0), (f64::from(cam.width_px) - 1.0, f64::from(cam.height_px) - 1.0), (0.0, f64::from(cam.height_px) - 1.0), (0.0, 0.0)];
-    series.push(Series::line("image border", border, plotters::style::RGBColor(120, 120, 120)));
-    chart(&out.join("fig14_15_feature_motion.png"), "Feature motion in the image from (2, 1, 0.3pi)", "u (px)", "v (px)", &series, true, true)?;
+    let desired: Vec<(f64, f64)> = scenario
+        .scene
+        .points
+        .iter()
+        .filter_map(|p| cam.project_px(&DESIRED_POSE.camera_from_world(p)))
+        .map(|q| (q.x, q.y))
+        .collect();
+    series.push(Series::dots(
+        "desired",
+        desired,
+        plotters::style::RGBColor(0, 0, 0),
+    ));
+    let border = vec![
+        (0.0, 0.0),
+        (f64::from(cam.width_px) - 1.0, 0.0),
+        (
+            f64::from(cam.width_px) - 1.0,
+            f64::from(cam.height_px) - 1.0,
+        ),
+        (0.0, f64::from(cam.height_px) - 1.0),
+        (0.0, 0.0),
+    ];
+    series.push(Series::line(
+        "image border",
+        border,
+        plotters::style::RGBColor(120, 120, 120),
+    ));
+    chart(
+        &out.join("fig14_15_feature_motion.png"),
+        "Feature motion in the image from (2, 1, 0.3pi)",
+        "u (px)",
+        "v (px)",
+        &series,
+        true,
+        true,
+    )?;
     Ok(())
 }
 
 fn start_label(r: &RunResult) -> String {
-    format!("start ({:.0}, {:.0}, {:.1}pi)", r.summary.initial[0], r.summary.initial[1], r.summary.initial[2] / std::f64::consts::PI)
+    format!(
+        "start ({:.0}, {:.0}, {:.1}pi)",
+        r.summary.initial[0],
+        r.summary.initial[1],
+        r.summary.initial[2] / std::f64::consts::PI
+    )
 }

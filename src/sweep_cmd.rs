@@ -18,7 +18,11 @@ pub fn run(runs: usize, seed: u64, noise_px: f64, json: &Path) -> Result<()> {
         })
         .collect::<Result<Vec<_>, vs_geometry::SceneError>>()
         .context("build the default scene")?;
-    let cfg = SweepConfig { runs, seed, ..SweepConfig::default() };
+    let cfg = SweepConfig {
+        runs,
+        seed,
+        ..SweepConfig::default()
+    };
     let started = std::time::Instant::now();
     let step = (runs * scenarios.len() / 20).max(1);
     let progress = |done: usize, total: usize| {
@@ -41,7 +45,13 @@ pub fn run(runs: usize, seed: u64, noise_px: f64, json: &Path) -> Result<()> {
             s.median_time_s.map_or("-".into(), |t| format!("{t:.1}"))
         );
     }
-    println!("({} starts drawn, {} accepted; {:.1} s wall)", report.starts_drawn, report.starts.len(), started.elapsed().as_secs_f64());
-    std::fs::write(json, serde_json::to_string_pretty(&report)? + "\n").with_context(|| format!("write {}", json.display()))?;
+    println!(
+        "({} starts drawn, {} accepted; {:.1} s wall)",
+        report.starts_drawn,
+        report.starts.len(),
+        started.elapsed().as_secs_f64()
+    );
+    std::fs::write(json, serde_json::to_string_pretty(&report)? + "\n")
+        .with_context(|| format!("write {}", json.display()))?;
     Ok(())
 }

@@ -10,7 +10,9 @@ use vs_vision::two_view::chessboard_pair;
 /// Reads the pair and the calibration, estimates, prints and writes the result.
 pub fn run(left: &Path, right: &Path, calib: &Path, board: BoardSize, json: &Path) -> Result<()> {
     let read = |p: &Path| -> Result<opencv::core::Mat> {
-        let img = opencv::imgcodecs::imread(p.display().to_string(), opencv::imgcodecs::IMREAD_COLOR).with_context(|| format!("read {}", p.display()))?;
+        let img =
+            opencv::imgcodecs::imread(p.display().to_string(), opencv::imgcodecs::IMREAD_COLOR)
+                .with_context(|| format!("read {}", p.display()))?;
         if img.empty() {
             bail!("cannot read image {}: missing or not an image", p.display());
         }

@@ -12,27 +12,70 @@ fn repo() -> &'static Path {
 #[test]
 fn install_into_a_root_puts_every_piece_in_place() {
     let root = tempfile::tempdir().unwrap();
-    let out = Command::new("bash").arg(repo().join("deploy/install.sh")).arg("--root").arg(root.path()).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new("bash")
+        .arg(repo().join("deploy/install.sh"))
+        .arg("--root")
+        .arg(root.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for bin in ["vs-camera", "vs-vision", "vs-control", "vs-drive", "vservo"] {
-        assert!(root.path().join("usr/local/bin").join(bin).is_file(), "{bin}");
+        assert!(
+            root.path().join("usr/local/bin").join(bin).is_file(),
+            "{bin}"
+        );
     }
     assert!(root.path().join("etc/vservo/robot.toml").is_file());
     let png = std::fs::read(root.path().join("etc/vservo/desired.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     for p in ["drive", "camera", "vision", "control"] {
-        let unit = std::fs::read_to_string(root.path().join(format!("etc/systemd/system/vservo-{p}.service"))).unwrap();
-        for line in ["RemoveIPC=no", "User=vservo", "Restart=on-failure", "PartOf=vservo.target", "--config /etc/vservo/robot.toml"] {
+        let unit = std::fs::read_to_string(
+            root.path()
+                .join(format!("etc/systemd/system/vservo-{p}.service")),
+        )
+        .unwrap();
+        for line in [
+            "RemoveIPC=no",
+            "User=vservo",
+            "Restart=on-failure",
+            "PartOf=vservo.target",
+            "--config /etc/vservo/robot.toml",
+        ] {
             assert!(unit.contains(line), "vservo-{p}.service lacks {line}");
         }
     }
     // systemd's own check, where systemd is installed (it only misses the binaries
     // under /usr/local/bin, which a --root install does not touch).
-    if Command::new("systemd-analyze").arg("--version").output().is_ok_and(|o| o.status.success()) {
-        let units: Vec<_> = ["drive", "camera", "vision", "control"].iter().map(|p| root.path().join(format!("etc/systemd/system/vservo-{p}.service"))).collect();
-        let out = Command::new("systemd-analyze").arg("verify").arg("--man=no").args(&units).arg(root.path().join("etc/systemd/system/vservo.target")).output().unwrap();
+    if Command::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        let units: Vec<_> = ["drive", "camera", "vision", "control"]
+            .iter()
+            .map(|p| {
+                root.path()
+                    .join(format!("etc/systemd/system/vservo-{p}.service"))
+            })
+            .collect();
+        let out = Command::new("systemd-analyze")
+            .arg("verify")
+            .arg("--man=no")
+            .args(&units)
+            .arg(root.path().join("etc/systemd/system/vservo.target"))
+            .output()
+            .unwrap();
         let text = String::from_utf8_lossy(&out.stderr);
-        let other: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty() && !l.contains("is not executable: No such file or directory")).collect();
+        let other: Vec<&str> = text
+            .lines()
+            .filter(|l| {
+                !l.trim().is_empty() && !l.contains("is not executable: No such file or directory")
+            })
+            .collect();
         assert!(other.is_empty(), "systemd-analyze: {other:?}");
     }
 }
@@ -42,7 +85,14 @@ fn a_bad_deployment_file_installs_nothing() {
     let root = tempfile::tempdir().unwrap();
     let bad = root.path().join("bad.toml");
     std::fs::write(&bad, "[drive]\ndeadline_ms = 0\n").unwrap();
-    let out = Command::new("bash").arg(repo().join("deploy/install.sh")).arg("--config").arg(&bad).arg("--root").arg(root.path().join("r")).output().unwrap();
+    let out = Command::new("bash")
+        .arg(repo().join("deploy/install.sh"))
+        .arg("--config")
+        .arg(&bad)
+        .arg("--root")
+        .arg(root.path().join("r"))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("drive.deadline_ms"));
     assert!(!root.path().join("r").exists(), "nothing installed");

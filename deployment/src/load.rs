@@ -48,7 +48,10 @@ pub struct InvalidKey {
 impl InvalidKey {
     /// A violation of `key`.
     pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self { key: key.into(), reason: reason.into() }
+        Self {
+            key: key.into(),
+            reason: reason.into(),
+        }
     }
 }
 
@@ -60,26 +63,42 @@ pub trait Validate {
 
 /// Parses `text` (named `path` in errors) and validates it.
 pub fn parse<T: DeserializeOwned + Validate>(text: &str, path: &str) -> Result<T, ConfigError> {
-    let value: T = toml::from_str(text).map_err(|e| ConfigError::Syntax { path: path.to_string(), message: e.to_string() })?;
-    value.validate().map_err(|e| ConfigError::Invalid { path: path.to_string(), key: e.key, reason: e.reason })?;
+    let value: T = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+        path: path.to_string(),
+        message: e.to_string(),
+    })?;
+    value.validate().map_err(|e| ConfigError::Invalid {
+        path: path.to_string(),
+        key: e.key,
+        reason: e.reason,
+    })?;
     Ok(value)
 }
 
 /// Reads, parses and validates the file at `path`.
 pub fn load<T: DeserializeOwned + Validate>(path: &Path) -> Result<T, ConfigError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: shown.clone(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: shown.clone(),
+        source,
+    })?;
     parse(&text, &shown)
 }
 
 /// Loads the file at `path`, or without one validates the built-in defaults: what a
 /// process does with its `--config` option.
-pub fn load_or_default<T: DeserializeOwned + Validate + Default>(path: Option<&Path>) -> Result<T, ConfigError> {
+pub fn load_or_default<T: DeserializeOwned + Validate + Default>(
+    path: Option<&Path>,
+) -> Result<T, ConfigError> {
     match path {
         Some(p) => load(p),
         None => {
             let value = T::default();
-            value.validate().map_err(|e| ConfigError::Invalid { path: "(built-in defaults)".into(), key: e.key, reason: e.reason })?;
+            value.validate().map_err(|e| ConfigError::Invalid {
+                path: "(built-in defaults)".into(),
+                key: e.key,
+                reason: e.reason,
+            })?;
             Ok(value)
         }
     }
@@ -90,6 +109,9 @@ pub fn check_range(key: &str, value: f64, min: f64, max: f64) -> Result<(), Inva
     if value.is_finite() && (min..=max).contains(&value) {
         Ok(())
     } else {
-        Err(InvalidKey::new(key, format!("must be in [{min}, {max}], got {value}")))
+        Err(InvalidKey::new(
+            key,
+            format!("must be in [{min}, {max}], got {value}"),
+        ))
     }
 }

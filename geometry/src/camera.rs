@@ -58,7 +58,15 @@ impl PinholeCamera {
             return Err(CameraError::FovTooWide(horizontal_fov_deg));
         }
         let fx = f64::from(width_px) / 2.0 / (horizontal_fov_deg.to_radians() / 2.0).tan();
-        Self::new(fx, fx, (f64::from(width_px) - 1.0) / 2.0, (f64::from(height_px) - 1.0) / 2.0, width_px, height_px, focal_length_m)
+        Self::new(
+            fx,
+            fx,
+            (f64::from(width_px) - 1.0) / 2.0,
+            (f64::from(height_px) - 1.0) / 2.0,
+            width_px,
+            height_px,
+            focal_length_m,
+        )
     }
 
     /// 640x480 with a 120-degree horizontal field of view (the paper's assumption,
@@ -66,7 +74,15 @@ impl PinholeCamera {
     /// simulator's and the simulated pipeline's default camera.
     pub fn wide_120() -> Self {
         let fx = 320.0 / 3f64.sqrt();
-        Self { fx_px: fx, fy_px: fx, cx_px: 319.5, cy_px: 239.5, width_px: 640, height_px: 480, focal_length_m: PAPER_FOCAL_LENGTH_M }
+        Self {
+            fx_px: fx,
+            fy_px: fx,
+            cx_px: 319.5,
+            cy_px: 239.5,
+            width_px: 640,
+            height_px: 480,
+            focal_length_m: PAPER_FOCAL_LENGTH_M,
+        }
     }
 
     /// The paper's Kinect intrinsics, eq. (34): `f k_u = f k_v = 620.7 px`,
@@ -94,7 +110,11 @@ impl PinholeCamera {
         height_px: u32,
         focal_length_m: f64,
     ) -> Result<Self, CameraError> {
-        for (name, v) in [("fx_px", fx_px), ("fy_px", fy_px), ("focal_length_m", focal_length_m)] {
+        for (name, v) in [
+            ("fx_px", fx_px),
+            ("fy_px", fy_px),
+            ("focal_length_m", focal_length_m),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(CameraError::NotPositive(name));
             }
@@ -105,7 +125,15 @@ impl PinholeCamera {
         if !(cx_px.is_finite() && cy_px.is_finite()) {
             return Err(CameraError::NotPositive("principal point"));
         }
-        Ok(Self { fx_px, fy_px, cx_px, cy_px, width_px, height_px, focal_length_m })
+        Ok(Self {
+            fx_px,
+            fy_px,
+            cx_px,
+            cy_px,
+            width_px,
+            height_px,
+            focal_length_m,
+        })
     }
 
     /// Metres on the metric image plane per horizontal pixel, `f / f_x`.
@@ -166,7 +194,11 @@ impl PinholeCamera {
         let bottom = ((f64::from(self.height_px) - 1.0 - self.cy_px) / self.fy_px).atan();
         let az = (p_cam.x / p_cam.z).atan();
         let el = (p_cam.y / p_cam.z).atan();
-        (right - az).min(az + left).min(bottom - el).min(el + top).to_degrees()
+        (right - az)
+            .min(az + left)
+            .min(bottom - el)
+            .min(el + top)
+            .to_degrees()
     }
 }
 
@@ -180,7 +212,11 @@ mod tests {
         let cam = PinholeCamera::from_horizontal_fov(120.0, 640, 480, 0.04).unwrap();
         let edge = Vector3::new(60f64.to_radians().tan(), 0.0, 1.0);
         assert_abs_diff_eq!(cam.fov_margin_deg(&edge), 0.0, epsilon = 0.2);
-        assert_abs_diff_eq!(cam.half_fov_horizontal_rad().to_degrees(), 60.0, epsilon = 0.2);
+        assert_abs_diff_eq!(
+            cam.half_fov_horizontal_rad().to_degrees(),
+            60.0,
+            epsilon = 0.2
+        );
     }
 
     #[test]
@@ -196,8 +232,14 @@ mod tests {
 
     #[test]
     fn invalid_parameters_are_rejected_by_name() {
-        assert_eq!(PinholeCamera::from_horizontal_fov(190.0, 640, 480, 0.04), Err(CameraError::FovTooWide(190.0)));
-        assert_eq!(PinholeCamera::new(f64::NAN, 1.0, 0.0, 0.0, 640, 480, 0.04), Err(CameraError::NotPositive("fx_px")));
+        assert_eq!(
+            PinholeCamera::from_horizontal_fov(190.0, 640, 480, 0.04),
+            Err(CameraError::FovTooWide(190.0))
+        );
+        assert_eq!(
+            PinholeCamera::new(f64::NAN, 1.0, 0.0, 0.0, 640, 480, 0.04),
+            Err(CameraError::NotPositive("fx_px"))
+        );
     }
 
     #[test]

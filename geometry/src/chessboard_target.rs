@@ -21,7 +21,9 @@ pub enum ChessboardError {
     },
     /// Equal inner-corner counts make the board's orientation ambiguous (it looks the
     /// same turned by 90 degrees), so corners could be matched in the wrong order.
-    #[error("{0}x{0} inner corners: a square board is ambiguous under rotation; use unequal counts")]
+    #[error(
+        "{0}x{0} inner corners: a square board is ambiguous under rotation; use unequal counts"
+    )]
     Symmetric(u32),
     /// A length is not finite and positive.
     #[error("{0} must be finite and positive")]
@@ -52,7 +54,10 @@ impl ChessboardTarget {
     /// Checks the description.
     pub fn validate(&self) -> Result<(), ChessboardError> {
         if self.inner_columns < 3 || self.inner_rows < 3 {
-            return Err(ChessboardError::TooSmall { columns: self.inner_columns, rows: self.inner_rows });
+            return Err(ChessboardError::TooSmall {
+                columns: self.inner_columns,
+                rows: self.inner_rows,
+            });
         }
         if self.inner_columns == self.inner_rows {
             return Err(ChessboardError::Symmetric(self.inner_columns));
@@ -86,7 +91,11 @@ impl ChessboardTarget {
         let [cx, cy, cz] = self.centre_m;
         let half_w = f64::from(self.squares_across()) / 2.0;
         let half_h = f64::from(self.squares_down()) / 2.0;
-        Point3::new(cx + (a_squares - half_w) * self.square_m, cy, cz - (b_squares - half_h) * self.square_m)
+        Point3::new(
+            cx + (a_squares - half_w) * self.square_m,
+            cy,
+            cz - (b_squares - half_h) * self.square_m,
+        )
     }
 
     /// Board coordinates `(a, b)` of a world point on the board plane (the inverse of
@@ -100,12 +109,17 @@ impl ChessboardTarget {
 
     /// The inner corners, row by row from the top-left as the desired camera sees them.
     pub fn inner_corners(&self) -> Vec<Point3> {
-        (1..=self.inner_rows).flat_map(|r| (1..=self.inner_columns).map(move |c| (c, r))).map(|(c, r)| self.world_at(f64::from(c), f64::from(r))).collect()
+        (1..=self.inner_rows)
+            .flat_map(|r| (1..=self.inner_columns).map(move |c| (c, r)))
+            .map(|(c, r)| self.world_at(f64::from(c), f64::from(r)))
+            .collect()
     }
 
     /// The inner corners as the simulator's feature points.
     pub fn scene(&self) -> Scene {
-        Scene { points: self.inner_corners() }
+        Scene {
+            points: self.inner_corners(),
+        }
     }
 }
 
@@ -115,7 +129,13 @@ mod tests {
     use approx::assert_abs_diff_eq;
 
     fn board() -> ChessboardTarget {
-        ChessboardTarget { inner_columns: 9, inner_rows: 6, square_m: 0.3, margin_squares: 1.0, centre_m: [0.0, 10.0, 0.2] }
+        ChessboardTarget {
+            inner_columns: 9,
+            inner_rows: 6,
+            square_m: 0.3,
+            margin_squares: 1.0,
+            centre_m: [0.0, 10.0, 0.2],
+        }
     }
 
     #[test]
@@ -127,23 +147,64 @@ mod tests {
             assert_abs_diff_eq!(c2, c, epsilon = 1e-12);
         }
         let centre = b.world_at(5.0, 3.5);
-        assert_abs_diff_eq!(centre.coords, nalgebra::Vector3::new(0.0, 10.0, 0.2), epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            centre.coords,
+            nalgebra::Vector3::new(0.0, 10.0, 0.2),
+            epsilon = 1e-12
+        );
     }
 
     #[test]
     fn inner_corners_run_row_by_row_left_to_right_top_down() {
         let c = board().inner_corners();
         assert_eq!(c.len(), 54);
-        assert!(c[1].x > c[0].x && c[9].z < c[0].z, "{:?} {:?} {:?}", c[0], c[1], c[9]);
+        assert!(
+            c[1].x > c[0].x && c[9].z < c[0].z,
+            "{:?} {:?} {:?}",
+            c[0],
+            c[1],
+            c[9]
+        );
         assert!(c.iter().all(|p| p.y == 10.0));
     }
 
     #[test]
     fn bad_descriptions_are_named() {
-        assert_eq!(ChessboardTarget { inner_columns: 6, ..board() }.validate(), Err(ChessboardError::Symmetric(6)));
-        assert_eq!(ChessboardTarget { inner_rows: 2, ..board() }.validate(), Err(ChessboardError::TooSmall { columns: 9, rows: 2 }));
-        assert_eq!(ChessboardTarget { square_m: -1.0, ..board() }.validate(), Err(ChessboardError::NotPositive("square_m")));
-        assert_eq!(ChessboardTarget { centre_m: [0.0, f64::NAN, 0.0], ..board() }.validate(), Err(ChessboardError::NotFinite("centre_m")));
+        assert_eq!(
+            ChessboardTarget {
+                inner_columns: 6,
+                ..board()
+            }
+            .validate(),
+            Err(ChessboardError::Symmetric(6))
+        );
+        assert_eq!(
+            ChessboardTarget {
+                inner_rows: 2,
+                ..board()
+            }
+            .validate(),
+            Err(ChessboardError::TooSmall {
+                columns: 9,
+                rows: 2
+            })
+        );
+        assert_eq!(
+            ChessboardTarget {
+                square_m: -1.0,
+                ..board()
+            }
+            .validate(),
+            Err(ChessboardError::NotPositive("square_m"))
+        );
+        assert_eq!(
+            ChessboardTarget {
+                centre_m: [0.0, f64::NAN, 0.0],
+                ..board()
+            }
+            .validate(),
+            Err(ChessboardError::NotFinite("centre_m"))
+        );
         assert_eq!(board().validate(), Ok(()));
     }
 }

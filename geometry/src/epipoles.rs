@@ -144,11 +144,23 @@ mod tests {
 
     #[test]
     fn singular_configurations_are_reported_not_infinite() {
-        assert_eq!(closed_form(&Pose2::new(1.0, 0.0, PI / 2.0), F), Err(EpipolesUndefined::DesiredAtInfinity));
-        assert_eq!(by_projection(&Pose2::new(1.0, 0.0, PI / 2.0), F), Err(EpipolesUndefined::DesiredAtInfinity));
+        assert_eq!(
+            closed_form(&Pose2::new(1.0, 0.0, PI / 2.0), F),
+            Err(EpipolesUndefined::DesiredAtInfinity)
+        );
+        assert_eq!(
+            by_projection(&Pose2::new(1.0, 0.0, PI / 2.0), F),
+            Err(EpipolesUndefined::DesiredAtInfinity)
+        );
         // r_o3 = (1, 1, 3pi/4) lies on phi - theta = -pi/2: e_au at infinity.
         let r_o3 = Pose2::new(1.0, 1.0, 3.0 * PI / 4.0);
-        assert!(by_projection(&r_o3, F).is_err() || by_projection(&r_o3, F).unwrap().e_au_m.abs() > 1e10);
-        assert_eq!(closed_form(&Pose2::new(0.0, 0.0, 0.0), F), Err(EpipolesUndefined::NoBaseline));
+        assert!(
+            by_projection(&r_o3, F).is_err()
+                || by_projection(&r_o3, F).unwrap().e_au_m.abs() > 1e10
+        );
+        assert_eq!(
+            closed_form(&Pose2::new(0.0, 0.0, 0.0), F),
+            Err(EpipolesUndefined::NoBaseline)
+        );
     }
 }

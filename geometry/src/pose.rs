@@ -17,12 +17,20 @@ pub struct Pose2 {
 }
 
 /// The desired configuration `r_d = (0, 0, pi/2)` of the paper's Fig. 4.
-pub const DESIRED_POSE: Pose2 = Pose2 { x_m: 0.0, y_m: 0.0, theta_rad: PI / 2.0 };
+pub const DESIRED_POSE: Pose2 = Pose2 {
+    x_m: 0.0,
+    y_m: 0.0,
+    theta_rad: PI / 2.0,
+};
 
 impl Pose2 {
     /// A pose from its three coordinates.
     pub const fn new(x_m: f64, y_m: f64, theta_rad: f64) -> Self {
-        Self { x_m, y_m, theta_rad }
+        Self {
+            x_m,
+            y_m,
+            theta_rad,
+        }
     }
 
     /// Distance from the origin (the desired camera centre), the paper's `d`.

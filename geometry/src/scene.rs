@@ -55,7 +55,11 @@ impl Scene {
         views: &[Pose2],
         margin_deg: f64,
     ) -> Result<Self, SceneError> {
-        if (0..3).any(|i| !(region.min[i].is_finite() && region.max[i].is_finite() && region.min[i] < region.max[i])) {
+        if (0..3).any(|i| {
+            !(region.min[i].is_finite()
+                && region.max[i].is_finite()
+                && region.min[i] < region.max[i])
+        }) {
             return Err(SceneError::BadRegion);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -69,12 +73,19 @@ impl Scene {
                 rng.random_range(region.min[1]..region.max[1]),
                 rng.random_range(region.min[2]..region.max[2]),
             );
-            if views.iter().all(|v| camera.fov_margin_deg(&v.camera_from_world(&p)) >= margin_deg) {
+            if views
+                .iter()
+                .all(|v| camera.fov_margin_deg(&v.camera_from_world(&p)) >= margin_deg)
+            {
                 points.push(p);
             }
         }
         if points.len() < count {
-            return Err(SceneError::TooFewVisible { found: points.len(), wanted: count, draws });
+            return Err(SceneError::TooFewVisible {
+                found: points.len(),
+                wanted: count,
+                draws,
+            });
         }
         Ok(Self { points })
     }
@@ -97,7 +108,10 @@ mod tests {
     #[test]
     fn generated_scenes_are_deterministic_and_visible() {
         let cam = PinholeCamera::from_horizontal_fov(120.0, 640, 480, 0.04).unwrap();
-        let region = Region { min: [-1.0, 5.0, -0.5], max: [1.0, 7.0, 0.5] };
+        let region = Region {
+            min: [-1.0, 5.0, -0.5],
+            max: [1.0, 7.0, 0.5],
+        };
         let views = [DESIRED_POSE, Pose2::new(2.0, 1.0, 0.9)];
         let a = Scene::random_visible(7, 10, &region, &cam, &views, 5.0).unwrap();
         let b = Scene::random_visible(7, 10, &region, &cam, &views, 5.0).unwrap();
@@ -110,7 +124,10 @@ mod tests {
     #[test]
     fn an_impossible_constraint_is_an_error_not_a_hang() {
         let cam = PinholeCamera::paper_kinect();
-        let region = Region { min: [-1.0, -7.0, -0.5], max: [1.0, -5.0, 0.5] };
+        let region = Region {
+            min: [-1.0, -7.0, -0.5],
+            max: [1.0, -5.0, 0.5],
+        };
         let err = Scene::random_visible(1, 3, &region, &cam, &[DESIRED_POSE], 0.0).unwrap_err();
         assert!(matches!(err, SceneError::TooFewVisible { found: 0, .. }));
     }

@@ -99,6 +99,10 @@ impl Default for EpipoleMeasurement {
 impl EpipoleMeasurement {
     /// An invalid measurement with its reason.
     pub fn invalid(header: MessageHeader, status: MeasurementStatus) -> Self {
-        Self { header, status, ..Self::default() }
+        Self {
+            header,
+            status,
+            ..Self::default()
+        }
     }
 }

@@ -14,12 +14,17 @@ pub enum LoopEnd {
 
 /// Runs `waitset` until a signal arrives or `on_event` returns
 /// [`CallbackProgression::Stop`].
-pub fn run_until_signal(waitset: &WaitSet<ipc::Service>, mut on_event: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> CallbackProgression) -> Result<LoopEnd, WaitSetRunError> {
+pub fn run_until_signal(
+    waitset: &WaitSet<ipc::Service>,
+    mut on_event: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> CallbackProgression,
+) -> Result<LoopEnd, WaitSetRunError> {
     loop {
         match waitset.wait_and_process_once(&mut on_event)? {
             WaitSetRunResult::AllEventsHandled => {}
             WaitSetRunResult::StopRequest => return Ok(LoopEnd::Stopped),
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(LoopEnd::Signal),
+            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
+                return Ok(LoopEnd::Signal)
+            }
         }
     }
 }

@@ -42,7 +42,14 @@ impl MessageHeader {
     pub const fn new(sequence: u64) -> Self {
         Self {
             sequence,
-            stamps: StageStamps { capture_ns: 0, vision_in_ns: 0, vision_out_ns: 0, control_in_ns: 0, control_out_ns: 0, drive_applied_ns: 0 },
+            stamps: StageStamps {
+                capture_ns: 0,
+                vision_in_ns: 0,
+                vision_out_ns: 0,
+                control_in_ns: 0,
+                control_out_ns: 0,
+                drive_applied_ns: 0,
+            },
         }
     }
 }

@@ -30,7 +30,9 @@ fn bench_run(c: &mut Criterion) {
         })
     });
     let sc = thirty_second_run();
-    g.bench_function("run_30s_at_1khz", |b| b.iter(|| black_box(simulate(&sc, TABLE1_STARTS[0]).expect("run").summary)));
+    g.bench_function("run_30s_at_1khz", |b| {
+        b.iter(|| black_box(simulate(&sc, TABLE1_STARTS[0]).expect("run").summary))
+    });
     g.finish();
 }
 
@@ -40,8 +42,20 @@ fn bench_sweep(c: &mut Criterion) {
     let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scene");
     sc.sim.feature_noise_px = 0.5;
     sc.sim.epipole_noise_px = 0.5;
-    let cfg = SweepConfig { runs: 1000, ..SweepConfig::default() };
-    g.bench_function("three_step_1000_runs_0.5px", |b| b.iter(|| black_box(sweep(&cfg, std::slice::from_ref(&sc), &|_, _| {}).expect("sweep").strategies[0].successes)));
+    let cfg = SweepConfig {
+        runs: 1000,
+        ..SweepConfig::default()
+    };
+    g.bench_function("three_step_1000_runs_0.5px", |b| {
+        b.iter(|| {
+            black_box(
+                sweep(&cfg, std::slice::from_ref(&sc), &|_, _| {})
+                    .expect("sweep")
+                    .strategies[0]
+                    .successes,
+            )
+        })
+    });
     g.finish();
 }
 
@@ -49,7 +63,8 @@ criterion_group!(benches, bench_run, bench_sweep);
 
 /// Mean time of a finished benchmark, from criterion's own estimates, nanoseconds.
 fn mean_ns(id: &str) -> Option<f64> {
-    let dir = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../target").into());
+    let dir = std::env::var("CARGO_TARGET_DIR")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../target").into());
     let text = std::fs::read_to_string(format!("{dir}/criterion/{id}/new/estimates.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v["mean"]["point_estimate"].as_f64()
@@ -65,10 +80,18 @@ fn main() {
     if let Some(b) = base {
         println!("| bare unicycle, 30,000 steps | {:.3} ms | 1 |", b / 1e6);
         if let Some(r) = run {
-            println!("| closed loop, 30 s at 1 kHz | {:.3} ms | {:.1} |", r / 1e6, r / b);
+            println!(
+                "| closed loop, 30 s at 1 kHz | {:.3} ms | {:.1} |",
+                r / 1e6,
+                r / b
+            );
         }
         if let Some(s) = sweep {
-            println!("| sweep, 1000 three-step runs, 0.5 px | {:.2} s | {:.0} |", s / 1e9, s / b);
+            println!(
+                "| sweep, 1000 three-step runs, 0.5 px | {:.2} s | {:.0} |",
+                s / 1e9,
+                s / b
+            );
         }
     }
 }

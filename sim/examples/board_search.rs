@@ -18,14 +18,24 @@ fn main() {
     for (cols, rows) in [(9, 6), (7, 5), (5, 4)] {
         for y_m in [10.0, 12.0, 14.0] {
             for square_m in [0.45, 0.55, 0.65] {
-                let board = ChessboardTarget { inner_columns: cols, inner_rows: rows, square_m, margin_squares: 0.5, centre_m: [0.0, y_m, 0.0] };
+                let board = ChessboardTarget {
+                    inner_columns: cols,
+                    inner_rows: rows,
+                    square_m,
+                    margin_squares: 0.5,
+                    centre_m: [0.0, y_m, 0.0],
+                };
                 let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scenario");
                 sc.scene = board.scene();
                 sc.sim.record = false;
                 sc.sim.feature_noise_px = 0.3;
                 sc.control.step3.g_t = g_t;
                 let r = vs_sim::simulate(&sc, start).expect("run").summary;
-                let steps: Vec<String> = r.step_durations_s.iter().map(|s| format!("{s:.1}")).collect();
+                let steps: Vec<String> = r
+                    .step_durations_s
+                    .iter()
+                    .map(|s| format!("{s:.1}"))
+                    .collect();
                 println!(
                     "| {cols}x{rows} | {y_m} | {square_m} | {} | {:.1} | {} | {:.1} | {:.2} | {:.1} |",
                     r.converged,

@@ -15,22 +15,50 @@ const VARIANTS: [Variant; 6] = [
         s.control.step3.filter_time_constant_s = 1.0;
         s.control.step3.settle_time_s = 0.5;
     }),
-    ("D as printed (raw norms)", |s| s.control.step3.feature_norm = FeatureNorm::Raw),
-    ("measurement filter, gain 0.3", |s| s.control.measurement_gain = 0.3),
-    ("step-3 steering and heading hold", |s| s.control.step3.lateral_correction = true),
+    ("D as printed (raw norms)", |s| {
+        s.control.step3.feature_norm = FeatureNorm::Raw
+    }),
+    ("measurement filter, gain 0.3", |s| {
+        s.control.measurement_gain = 0.3
+    }),
+    ("step-3 steering and heading hold", |s| {
+        s.control.step3.lateral_correction = true
+    }),
 ];
 
 fn main() {
-    let runs = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(1000);
-    println!("| variant | successes | median time (s) | failures without FOV loss |\n|---|---|---|---|");
+    let runs = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(1000);
+    println!(
+        "| variant | successes | median time (s) | failures without FOV loss |\n|---|---|---|---|"
+    );
     for (name, tweak) in VARIANTS {
         let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scene");
         sc.sim.feature_noise_px = 0.5;
         sc.sim.epipole_noise_px = 0.5;
         tweak(&mut sc);
-        let report = sweep(&SweepConfig { runs, ..SweepConfig::default() }, &[sc], &|_, _| {}).expect("sweep");
+        let report = sweep(
+            &SweepConfig {
+                runs,
+                ..SweepConfig::default()
+            },
+            &[sc],
+            &|_, _| {},
+        )
+        .expect("sweep");
         let s = &report.strategies[0];
-        let other = s.failures.iter().filter(|f| f.outcome != Outcome::FeaturesLost).count();
-        println!("| {name} | {}/{} | {} | {other} |", s.successes, s.runs, s.median_time_s.map_or("-".into(), |t| format!("{t:.1}")));
+        let other = s
+            .failures
+            .iter()
+            .filter(|f| f.outcome != Outcome::FeaturesLost)
+            .count();
+        println!(
+            "| {name} | {}/{} | {} | {other} |",
+            s.successes,
+            s.runs,
+            s.median_time_s.map_or("-".into(), |t| format!("{t:.1}"))
+        );
     }
 }

@@ -18,7 +18,10 @@ pub struct Actuator {
 impl Actuator {
     /// An actuator at rest.
     pub fn new(cfg: ActuatorConfig) -> Self {
-        Self { cfg, ramped: Twist::ZERO }
+        Self {
+            cfg,
+            ramped: Twist::ZERO,
+        }
     }
 
     /// Stops at once (the motor controller brakes): the next command ramps from rest.
@@ -29,14 +32,40 @@ impl Actuator {
     /// Moves one physics step of `dt_s` towards `command` and returns the velocity the
     /// robot actually has. A command with any non-finite component is treated as zero.
     pub fn step(&mut self, command: Twist, dt_s: f64) -> Twist {
-        let target = if command.is_finite() { command } else { Twist::ZERO };
-        let ramp = |cur: f64, tgt: f64, rate: f64, max: f64| tgt.clamp(cur - rate * dt_s, cur + rate * dt_s).clamp(-max, max);
+        let target = if command.is_finite() {
+            command
+        } else {
+            Twist::ZERO
+        };
+        let ramp = |cur: f64, tgt: f64, rate: f64, max: f64| {
+            tgt.clamp(cur - rate * dt_s, cur + rate * dt_s)
+                .clamp(-max, max)
+        };
         self.ramped = Twist::new(
-            ramp(self.ramped.v_m_s, target.v_m_s, self.cfg.accel_max_m_s2, self.cfg.v_max_m_s),
-            ramp(self.ramped.omega_rad_s, target.omega_rad_s, self.cfg.angular_accel_max_rad_s2, self.cfg.omega_max_rad_s),
+            ramp(
+                self.ramped.v_m_s,
+                target.v_m_s,
+                self.cfg.accel_max_m_s2,
+                self.cfg.v_max_m_s,
+            ),
+            ramp(
+                self.ramped.omega_rad_s,
+                target.omega_rad_s,
+                self.cfg.angular_accel_max_rad_s2,
+                self.cfg.omega_max_rad_s,
+            ),
         );
-        let dead = |x: f64, dz: f64| if x.abs() <= dz { 0.0 } else { x - dz.copysign(x) };
-        Twist::new(dead(self.ramped.v_m_s, self.cfg.dead_zone_v_m_s), dead(self.ramped.omega_rad_s, self.cfg.dead_zone_omega_rad_s))
+        let dead = |x: f64, dz: f64| {
+            if x.abs() <= dz {
+                0.0
+            } else {
+                x - dz.copysign(x)
+            }
+        };
+        Twist::new(
+            dead(self.ramped.v_m_s, self.cfg.dead_zone_v_m_s),
+            dead(self.ramped.omega_rad_s, self.cfg.dead_zone_omega_rad_s),
+        )
     }
 }
 
@@ -47,7 +76,11 @@ mod tests {
 
     #[test]
     fn small_commands_do_not_move_the_robot_and_large_ones_lose_the_dead_zone() {
-        let mut a = Actuator::new(ActuatorConfig { accel_max_m_s2: 1e9, angular_accel_max_rad_s2: 1e9, ..ActuatorConfig::default() });
+        let mut a = Actuator::new(ActuatorConfig {
+            accel_max_m_s2: 1e9,
+            angular_accel_max_rad_s2: 1e9,
+            ..ActuatorConfig::default()
+        });
         assert_eq!(a.step(Twist::new(0.004, 0.005), 0.001), Twist::ZERO);
         let out = a.step(Twist::new(0.1, -0.2), 0.001);
         assert_abs_diff_eq!(out.v_m_s, 0.095, epsilon = 1e-12);
@@ -56,7 +89,11 @@ mod tests {
 
     #[test]
     fn acceleration_and_velocity_are_bounded_whatever_is_commanded() {
-        let mut a = Actuator::new(ActuatorConfig { dead_zone_v_m_s: 0.0, dead_zone_omega_rad_s: 0.0, ..ActuatorConfig::default() });
+        let mut a = Actuator::new(ActuatorConfig {
+            dead_zone_v_m_s: 0.0,
+            dead_zone_omega_rad_s: 0.0,
+            ..ActuatorConfig::default()
+        });
         // A NaN anywhere makes the whole command garbage: the drive holds still.
         assert_eq!(a.step(Twist::new(100.0, f64::NAN), 0.001), Twist::ZERO);
         let first = a.step(Twist::new(100.0, 0.0), 0.001);

@@ -41,12 +41,26 @@ pub struct Frame<'a> {
 /// Turns frames into measurements.
 pub trait Estimator {
     /// Estimates the controller's inputs from one frame.
-    fn estimate(&mut self, frame: &Frame<'_>, rng: &mut ChaCha8Rng) -> Result<Measurement, NoMeasurement>;
+    fn estimate(
+        &mut self,
+        frame: &Frame<'_>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Measurement, NoMeasurement>;
 }
 
 /// Step 3's `D` from matched pixel lists, in metric image-plane units.
-pub fn feature_error(camera: &PinholeCamera, current_px: &[nalgebra::Point2<f64>], desired_px: &[nalgebra::Point2<f64>], norm: FeatureNorm) -> Option<FeatureError> {
-    let metric = |pts: &[nalgebra::Point2<f64>]| pts.iter().map(|p| camera.px_to_metric(p)).map(|m| [m.x, m.y]).collect::<Vec<_>>();
+pub fn feature_error(
+    camera: &PinholeCamera,
+    current_px: &[nalgebra::Point2<f64>],
+    desired_px: &[nalgebra::Point2<f64>],
+    norm: FeatureNorm,
+) -> Option<FeatureError> {
+    let metric = |pts: &[nalgebra::Point2<f64>]| {
+        pts.iter()
+            .map(|p| camera.px_to_metric(p))
+            .map(|m| [m.x, m.y])
+            .collect::<Vec<_>>()
+    };
     FeatureError::from_points(&metric(current_px), &metric(desired_px), norm)
 }
 
@@ -63,17 +77,32 @@ pub struct GeometricEstimator {
 }
 
 impl Estimator for GeometricEstimator {
-    fn estimate(&mut self, frame: &Frame<'_>, rng: &mut ChaCha8Rng) -> Result<Measurement, NoMeasurement> {
+    fn estimate(
+        &mut self,
+        frame: &Frame<'_>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Measurement, NoMeasurement> {
         let cam = frame.camera;
         let f = cam.focal_length_m;
         let sigma_m = self.epipole_noise_px * cam.metres_per_px();
-        let mut noise = |sigma: f64| if sigma > 0.0 { Normal::new(0.0, sigma).map(|n| n.sample(rng)).unwrap_or(0.0) } else { 0.0 };
-        let epipoles = epipoles::by_projection(&frame.true_pose, f).ok().map(|e| Epipoles {
-            e_au_m: e.e_au_m + noise(sigma_m),
-            e_du_m: e.e_du_m + noise(sigma_m),
-            desired_centre_behind: e.desired_centre_behind,
-        });
-        let heading = frame.true_pose.heading_error_rad() + noise(self.epipole_noise_px / cam.fx_px);
+        let mut noise = |sigma: f64| {
+            if sigma > 0.0 {
+                Normal::new(0.0, sigma)
+                    .map(|n| n.sample(rng))
+                    .unwrap_or(0.0)
+            } else {
+                0.0
+            }
+        };
+        let epipoles = epipoles::by_projection(&frame.true_pose, f)
+            .ok()
+            .map(|e| Epipoles {
+                e_au_m: e.e_au_m + noise(sigma_m),
+                e_du_m: e.e_du_m + noise(sigma_m),
+                desired_centre_behind: e.desired_centre_behind,
+            });
+        let heading =
+            frame.true_pose.heading_error_rad() + noise(self.epipole_noise_px / cam.fx_px);
         Ok(Measurement {
             epipoles,
             heading_error_rad: Some(heading),
@@ -87,7 +116,9 @@ pub fn add_pixel_noise(points: &mut [nalgebra::Point2<f64>], sigma_px: f64, rng:
     if sigma_px <= 0.0 {
         return;
     }
-    let Ok(n) = Normal::new(0.0, sigma_px) else { return };
+    let Ok(n) = Normal::new(0.0, sigma_px) else {
+        return;
+    };
     for p in points {
         p.x += n.sample(rng);
         p.y += n.sample(rng);

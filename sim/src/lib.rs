@@ -27,5 +27,8 @@ pub use actuator::{Actuator, ActuatorConfig};
 pub use estimator::{Estimator, Frame, GeometricEstimator, NoMeasurement};
 pub use record::{FrameRecord, Outcome, RunResult, RunSummary, Sample};
 pub use run::{simulate, simulate_with, SimError};
-pub use sweep::{sweep, SweepConfig, SweepReport, StrategyReport};
-pub use scenario::{default_camera, paper_scene, Scenario, SimConfig, PAPER_SCENE_REGION, PAPER_SCENE_SEED, TABLE1_STARTS};
+pub use scenario::{
+    default_camera, paper_scene, Scenario, SimConfig, PAPER_SCENE_REGION, PAPER_SCENE_SEED,
+    TABLE1_STARTS,
+};
+pub use sweep::{sweep, StrategyReport, SweepConfig, SweepReport};

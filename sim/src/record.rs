@@ -90,7 +90,9 @@ impl RunSummary {
     /// The sweep's success criterion: final position within `max_position_m`, heading
     /// within `max_heading_rad`, and every feature in view for the whole run.
     pub fn succeeded(&self, max_position_m: f64, max_heading_rad: f64) -> bool {
-        self.position_error_m <= max_position_m && self.heading_error_rad <= max_heading_rad && self.min_fov_margin_deg >= 0.0
+        self.position_error_m <= max_position_m
+            && self.heading_error_rad <= max_heading_rad
+            && self.min_fov_margin_deg >= 0.0
     }
 }
 

@@ -31,7 +31,10 @@ pub enum SimError {
 
 /// Runs one closed loop from `initial` with the exact-geometry estimator.
 pub fn simulate(scenario: &Scenario, initial: Pose2) -> Result<RunResult, SimError> {
-    let mut est = GeometricEstimator { epipole_noise_px: scenario.sim.epipole_noise_px, feature_norm: scenario.control.step3.feature_norm };
+    let mut est = GeometricEstimator {
+        epipole_noise_px: scenario.sim.epipole_noise_px,
+        feature_norm: scenario.control.step3.feature_norm,
+    };
     simulate_with(scenario, initial, &mut est)
 }
 
@@ -39,7 +42,9 @@ pub fn simulate(scenario: &Scenario, initial: Pose2) -> Result<RunResult, SimErr
 /// match the time the simulated robot actually moves between two ticks.
 fn control_ticks(control_dt_s: f64, physics_dt_s: f64) -> Result<u64, SimError> {
     if !(control_dt_s.is_finite() && control_dt_s > 0.0) {
-        return Err(SimError::Timing("control_dt_s must be finite and positive".into()));
+        return Err(SimError::Timing(
+            "control_dt_s must be finite and positive".into(),
+        ));
     }
     let n = (control_dt_s / physics_dt_s).round();
     if n < 1.0 || (n * physics_dt_s - control_dt_s).abs() > 1e-9 {
@@ -50,7 +55,11 @@ fn control_ticks(control_dt_s: f64, physics_dt_s: f64) -> Result<u64, SimError> 
 
 /// Runs one closed loop from `initial`, with `estimator` turning frames into
 /// measurements (the hook where vision replaces the exact geometry).
-pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Estimator) -> Result<RunResult, SimError> {
+pub fn simulate_with(
+    scenario: &Scenario,
+    initial: Pose2,
+    estimator: &mut dyn Estimator,
+) -> Result<RunResult, SimError> {
     let sim = &scenario.sim;
     let cam = &scenario.camera;
     if !(initial.x_m.is_finite() && initial.y_m.is_finite() && initial.theta_rad.is_finite()) {
@@ -58,14 +67,24 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
     }
     let dt = sim.physics_dt_s;
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(SimError::Timing("physics_dt_s must be finite and positive".into()));
+        return Err(SimError::Timing(
+            "physics_dt_s must be finite and positive".into(),
+        ));
     }
     let control_every = control_ticks(sim.control_dt_s, dt)?;
     if !(sim.camera_dt_s.is_finite() && sim.camera_dt_s >= dt) {
-        return Err(SimError::Timing("camera_dt_s must be at least physics_dt_s".into()));
+        return Err(SimError::Timing(
+            "camera_dt_s must be at least physics_dt_s".into(),
+        ));
     }
-    if !(sim.latency_s.is_finite() && sim.latency_s >= 0.0 && sim.max_time_s.is_finite() && sim.max_time_s > 0.0) {
-        return Err(SimError::Timing("latency_s must be >= 0 and max_time_s > 0".into()));
+    if !(sim.latency_s.is_finite()
+        && sim.latency_s >= 0.0
+        && sim.max_time_s.is_finite()
+        && sim.max_time_s > 0.0)
+    {
+        return Err(SimError::Timing(
+            "latency_s must be >= 0 and max_time_s > 0".into(),
+        ));
     }
     let control_dt = control_every as f64 * dt;
     let desired_px: Vec<_> = scenario
@@ -73,7 +92,11 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
         .points
         .iter()
         .enumerate()
-        .map(|(i, p)| cam.project_px(&DESIRED_POSE.camera_from_world(p)).filter(|q| cam.in_image(q)).ok_or(SimError::DesiredNotVisible(i)))
+        .map(|(i, p)| {
+            cam.project_px(&DESIRED_POSE.camera_from_world(p))
+                .filter(|q| cam.in_image(q))
+                .ok_or(SimError::DesiredNotVisible(i))
+        })
         .collect::<Result<_, _>>()?;
 
     let mut controller = Controller::new(scenario.control)?;
@@ -118,11 +141,21 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
                 }
             }
             if sim.record {
-                frames.push(FrameRecord { t_s: t, step: controller.phase().step(), points_px: points_px.iter().map(|q| [q.x, q.y]).collect() });
+                frames.push(FrameRecord {
+                    t_s: t,
+                    step: controller.phase().step(),
+                    points_px: points_px.iter().map(|q| [q.x, q.y]).collect(),
+                });
             }
             let result = if all_visible {
                 add_pixel_noise(&mut points_px, sim.feature_noise_px, &mut rng);
-                let frame = Frame { t_s: t, points_px: &points_px, desired_px: &desired_px, camera: cam, true_pose: pose };
+                let frame = Frame {
+                    t_s: t,
+                    points_px: &points_px,
+                    desired_px: &desired_px,
+                    camera: cam,
+                    true_pose: pose,
+                };
                 estimator.estimate(&frame, &mut rng)
             } else {
                 features_lost = true;
@@ -178,7 +211,11 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
                 break;
             }
             if held_s > sim.max_hold_s && held_s > 0.0 && k > 0 {
-                outcome = if features_lost || last_hold == Some(HoldReason::NoMeasurement) { Outcome::FeaturesLost } else { Outcome::Held };
+                outcome = if features_lost || last_hold == Some(HoldReason::NoMeasurement) {
+                    Outcome::FeaturesLost
+                } else {
+                    Outcome::Held
+                };
                 end_time_s = t;
                 break;
             }
@@ -212,5 +249,9 @@ pub fn simulate_with(scenario: &Scenario, initial: Pose2, estimator: &mut dyn Es
         step_durations_s: step_durations,
         sic_distance_m,
     };
-    Ok(RunResult { summary, trajectory, frames })
+    Ok(RunResult {
+        summary,
+        trajectory,
+        frames,
+    })
 }

@@ -20,7 +20,10 @@ pub const PAPER_SCENE_SEED: u64 = 2;
 
 /// The region the default scene is drawn from, metres: beyond every start, in front
 /// of the desired camera, around the camera's height.
-pub const PAPER_SCENE_REGION: Region = Region { min: [-2.0, 15.0, -4.0], max: [2.0, 19.0, 4.0] };
+pub const PAPER_SCENE_REGION: Region = Region {
+    min: [-2.0, 15.0, -4.0],
+    max: [2.0, 19.0, 4.0],
+};
 
 /// The default scene: ten points drawn (seed [`PAPER_SCENE_SEED`]) from
 /// [`PAPER_SCENE_REGION`], kept only if they are at least 5 degrees inside a
@@ -38,7 +41,14 @@ pub const PAPER_SCENE_REGION: Region = Region { min: [-2.0, 15.0, -4.0], max: [2
 pub fn paper_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
     let mut views = vec![DESIRED_POSE];
     views.extend_from_slice(&TABLE1_STARTS);
-    Scene::random_visible(PAPER_SCENE_SEED, 10, &PAPER_SCENE_REGION, camera, &views, 5.0)
+    Scene::random_visible(
+        PAPER_SCENE_SEED,
+        10,
+        &PAPER_SCENE_REGION,
+        camera,
+        &views,
+        5.0,
+    )
 }
 
 /// Rates, noise and limits of a simulated run.

@@ -98,9 +98,18 @@ pub fn draw_starts(cfg: &SweepConfig, scenario: &Scenario) -> (Vec<Pose2>, usize
 
 /// Runs every scenario (one per strategy) from the same starts. `progress` is called
 /// with (runs done, runs total) as runs finish.
-pub fn sweep(cfg: &SweepConfig, scenarios: &[Scenario], progress: &(dyn Fn(usize, usize) + Sync)) -> Result<SweepReport, SimError> {
+pub fn sweep(
+    cfg: &SweepConfig,
+    scenarios: &[Scenario],
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SweepReport, SimError> {
     let Some(first) = scenarios.first() else {
-        return Ok(SweepReport { config: *cfg, starts_drawn: 0, starts: vec![], strategies: vec![] });
+        return Ok(SweepReport {
+            config: *cfg,
+            starts_drawn: 0,
+            starts: vec![],
+            strategies: vec![],
+        });
     };
     let (starts, drawn) = draw_starts(cfg, first);
     let total = starts.len() * scenarios.len();
@@ -108,7 +117,17 @@ pub fn sweep(cfg: &SweepConfig, scenarios: &[Scenario], progress: &(dyn Fn(usize
     let mut strategies = Vec::new();
     for scenario in scenarios {
         let threads = cfg.threads.max(1);
-        let chunks: Vec<Vec<(usize, Pose2)>> = (0..threads).map(|t| starts.iter().copied().enumerate().skip(t).step_by(threads).collect()).collect();
+        let chunks: Vec<Vec<(usize, Pose2)>> = (0..threads)
+            .map(|t| {
+                starts
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .skip(t)
+                    .step_by(threads)
+                    .collect()
+            })
+            .collect();
         let results: Result<Vec<Vec<(usize, RunSummary)>>, SimError> = std::thread::scope(|s| {
             let handles: Vec<_> = chunks
                 .iter()
@@ -122,29 +141,55 @@ pub fn sweep(cfg: &SweepConfig, scenarios: &[Scenario], progress: &(dyn Fn(usize
                                 sc.sim.record = false;
                                 sc.sim.seed = cfg.seed.wrapping_add(*i as u64);
                                 let r = simulate(&sc, *start).map(|r| (*i, r.summary));
-                                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                                progress(
+                                    done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                                    total,
+                                );
                                 r
                             })
                             .collect::<Result<Vec<_>, _>>()
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(SimError::Timing("a sweep worker panicked".into())))).collect()
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err(SimError::Timing("a sweep worker panicked".into())))
+                })
+                .collect()
         });
         let mut runs: Vec<(usize, RunSummary)> = results?.into_iter().flatten().collect();
         runs.sort_by_key(|(i, _)| *i);
         let ok = |r: &RunSummary| r.succeeded(cfg.max_position_error_m, cfg.max_heading_error_rad);
-        let mut times: Vec<f64> = runs.iter().filter(|(_, r)| ok(r)).map(|(_, r)| r.time_s).collect();
+        let mut times: Vec<f64> = runs
+            .iter()
+            .filter(|(_, r)| ok(r))
+            .map(|(_, r)| r.time_s)
+            .collect();
         times.sort_by(f64::total_cmp);
         let successes = times.len();
         strategies.push(StrategyReport {
             strategy: scenario.control.strategy,
             runs: runs.len(),
             successes,
-            success_rate: if runs.is_empty() { 0.0 } else { successes as f64 / runs.len() as f64 },
+            success_rate: if runs.is_empty() {
+                0.0
+            } else {
+                successes as f64 / runs.len() as f64
+            },
             median_time_s: times.get(times.len() / 2).copied(),
-            failures: runs.into_iter().filter(|(_, r)| !ok(r)).map(|(_, r)| r).collect(),
+            failures: runs
+                .into_iter()
+                .filter(|(_, r)| !ok(r))
+                .map(|(_, r)| r)
+                .collect(),
         });
     }
-    Ok(SweepReport { config: *cfg, starts_drawn: drawn, starts: starts.iter().map(|p| [p.x_m, p.y_m, p.theta_rad]).collect(), strategies })
+    Ok(SweepReport {
+        config: *cfg,
+        starts_drawn: drawn,
+        starts: starts.iter().map(|p| [p.x_m, p.y_m, p.theta_rad]).collect(),
+        strategies,
+    })
 }

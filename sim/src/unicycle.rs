@@ -15,7 +15,10 @@ pub fn step(pose: &Pose2, v_m_s: f64, omega_rad_s: f64, dt_s: f64) -> Pose2 {
     } else {
         let r = v_m_s / omega_rad_s;
         let th1 = pose.theta_rad + dtheta;
-        (r * (th1.sin() - pose.theta_rad.sin()), -r * (th1.cos() - pose.theta_rad.cos()))
+        (
+            r * (th1.sin() - pose.theta_rad.sin()),
+            -r * (th1.cos() - pose.theta_rad.cos()),
+        )
     };
     Pose2::new(pose.x_m + dx, pose.y_m + dy, pose.theta_rad + dtheta)
 }

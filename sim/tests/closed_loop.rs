@@ -41,8 +41,14 @@ fn paper_mode(strategy: Strategy) -> Scenario {
 }
 
 /// Consecutive samples of one phase, with their true epipoles.
-fn pairs(run: &RunResult, phase: Phase) -> impl Iterator<Item = (&vs_sim::Sample, &vs_sim::Sample)> {
-    run.trajectory.windows(2).filter(move |w| w[0].phase == phase && w[1].phase == phase && w[0].hold.is_none()).map(|w| (&w[0], &w[1]))
+fn pairs(
+    run: &RunResult,
+    phase: Phase,
+) -> impl Iterator<Item = (&vs_sim::Sample, &vs_sim::Sample)> {
+    run.trajectory
+        .windows(2)
+        .filter(move |w| w[0].phase == phase && w[1].phase == phase && w[0].hold.is_none())
+        .map(|w| (&w[0], &w[1]))
 }
 
 #[test]
@@ -58,7 +64,12 @@ fn step_one_error_decays_as_eq_10() {
         let rate = ((eb.e_du_m - eb.e_au_m) - err) / (b.t_s - a.t_s);
         // Eq. (11): g = g_x f / cos^2(phi - theta) = g_x (e_au^2 + f^2) / f.
         let g = g_x * (ea.e_au_m * ea.e_au_m + f * f) / f;
-        assert!((rate + g * err).abs() <= 0.02 * (g * err).abs() + 1e-9, "t = {}: rate {rate}, eq. 10 {}", a.t_s, -g * err);
+        assert!(
+            (rate + g * err).abs() <= 0.02 * (g * err).abs() + 1e-9,
+            "t = {}: rate {rate}, eq. 10 {}",
+            a.t_s,
+            -g * err
+        );
         checked += 1;
     }
     assert!(checked > 100, "only {checked} step-1 samples");
@@ -78,11 +89,20 @@ fn step_two_error_dynamics_follow_eqs_28_and_29() {
         let r = a.d_hat_m / a.pose.distance_to_origin_m();
         let sig = signed_power(ea.e_du_m, alpha, c.boundary_layer_m);
         let eq29 = -r * c.g_2 * sig;
-        let eq28 = -c.g_1 * ea.e_au_m - (r - 1.0) * (ea.e_au_m.powi(2) + f * f) / (ea.e_du_m.powi(2) + f * f) * c.g_2 * sig;
+        let eq28 = -c.g_1 * ea.e_au_m
+            - (r - 1.0) * (ea.e_au_m.powi(2) + f * f) / (ea.e_du_m.powi(2) + f * f) * c.g_2 * sig;
         let rate_du = (eb.e_du_m - ea.e_du_m) / dt;
         let rate_au = (eb.e_au_m - ea.e_au_m) / dt;
-        assert!((rate_du - eq29).abs() <= 0.02 * eq29.abs() + 1e-6, "t = {}: de_du {rate_du}, eq. 29 {eq29}", a.t_s);
-        assert!((rate_au - eq28).abs() <= 0.02 * eq28.abs() + 1e-6, "t = {}: de_au {rate_au}, eq. 28 {eq28}", a.t_s);
+        assert!(
+            (rate_du - eq29).abs() <= 0.02 * eq29.abs() + 1e-6,
+            "t = {}: de_du {rate_du}, eq. 29 {eq29}",
+            a.t_s
+        );
+        assert!(
+            (rate_au - eq28).abs() <= 0.02 * eq28.abs() + 1e-6,
+            "t = {}: de_au {rate_au}, eq. 28 {eq28}",
+            a.t_s
+        );
         checked += 1;
     }
     assert!(checked > 100, "only {checked} step-2 samples");
@@ -97,9 +117,21 @@ fn three_step_meets_the_table_1_accuracy_from_every_start_with_a_real_camera() {
         for start in TABLE1_STARTS {
             let r = simulate(&sc, start).unwrap().summary;
             assert!(r.converged, "{start:?}: {r:?}");
-            assert!(r.position_error_m <= 0.01, "{start:?}: {} m", r.position_error_m);
-            assert!(r.heading_error_rad <= 0.3f64.to_radians(), "{start:?}: {} rad", r.heading_error_rad);
-            assert!(r.min_fov_margin_deg > 0.0, "{start:?}: margin {}", r.min_fov_margin_deg);
+            assert!(
+                r.position_error_m <= 0.01,
+                "{start:?}: {} m",
+                r.position_error_m
+            );
+            assert!(
+                r.heading_error_rad <= 0.3f64.to_radians(),
+                "{start:?}: {} rad",
+                r.heading_error_rad
+            );
+            assert!(
+                r.min_fov_margin_deg > 0.0,
+                "{start:?}: margin {}",
+                r.min_fov_margin_deg
+            );
         }
     }
 }
@@ -108,8 +140,15 @@ fn three_step_meets_the_table_1_accuracy_from_every_start_with_a_real_camera() {
 fn baseline_converges_only_from_the_start_facing_beyond_ninety_degrees() {
     let mut sc = paper_mode(Strategy::Baseline);
     sc.sim.record = false;
-    let runs: Vec<_> = TABLE1_STARTS.iter().map(|s| simulate(&sc, *s).unwrap().summary).collect();
-    assert!(runs[0].converged && runs[0].position_error_m < 0.02, "{:?}", runs[0]);
+    let runs: Vec<_> = TABLE1_STARTS
+        .iter()
+        .map(|s| simulate(&sc, *s).unwrap().summary)
+        .collect();
+    assert!(
+        runs[0].converged && runs[0].position_error_m < 0.02,
+        "{:?}",
+        runs[0]
+    );
     for r in &runs[1..] {
         assert!(!r.converged && r.position_error_m > 1.0, "{r:?}");
     }
@@ -124,8 +163,14 @@ fn halving_the_integration_step_changes_the_final_error_by_less_than_a_millimetr
     for start in TABLE1_STARTS {
         let a = simulate(&coarse, start).unwrap().summary;
         let b = simulate(&fine, start).unwrap().summary;
-        let moved = ((a.r#final[0] - b.r#final[0]).powi(2) + (a.r#final[1] - b.r#final[1]).powi(2)).sqrt();
-        assert!(moved < 1e-3, "{start:?}: final poses {:?} and {:?} differ by {moved} m", a.r#final, b.r#final);
+        let moved =
+            ((a.r#final[0] - b.r#final[0]).powi(2) + (a.r#final[1] - b.r#final[1]).powi(2)).sqrt();
+        assert!(
+            moved < 1e-3,
+            "{start:?}: final poses {:?} and {:?} differ by {moved} m",
+            a.r#final,
+            b.r#final
+        );
     }
 }
 
@@ -134,14 +179,34 @@ fn three_step_sic_distance_does_not_depend_on_the_initial_heading() {
     let mut sc = paper_mode(Strategy::ThreeStep);
     sc.sim.record = false;
     let sic: Vec<f64> = (0..14)
-        .map(|i| simulate(&sc, Pose2::new(1.0, 4.0, (120.0 - 5.0 * f64::from(i)).to_radians())).unwrap().summary.sic_distance_m.unwrap())
+        .map(|i| {
+            simulate(
+                &sc,
+                Pose2::new(1.0, 4.0, (120.0 - 5.0 * f64::from(i)).to_radians()),
+            )
+            .unwrap()
+            .summary
+            .sic_distance_m
+            .unwrap()
+        })
         .collect();
-    let (lo, hi) = sic.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+    let (lo, hi) = sic.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+        (lo.min(d), hi.max(d))
+    });
     assert!(hi / lo < 1.01, "SIC distances {sic:?}");
     let mut base = paper_mode(Strategy::Baseline);
     base.sim.record = false;
-    let at = |deg: f64| simulate(&base, Pose2::new(1.0, 4.0, deg.to_radians())).unwrap().summary.sic_distance_m.unwrap_or(f64::INFINITY);
-    assert!(at(85.0) > 1.2 * at(95.0), "baseline SIC should grow below 90 degrees");
+    let at = |deg: f64| {
+        simulate(&base, Pose2::new(1.0, 4.0, deg.to_radians()))
+            .unwrap()
+            .summary
+            .sic_distance_m
+            .unwrap_or(f64::INFINITY)
+    };
+    assert!(
+        at(85.0) > 1.2 * at(95.0),
+        "baseline SIC should grow below 90 degrees"
+    );
 }
 
 #[test]

@@ -16,9 +16,19 @@ fn run(strategy: Strategy, start: Pose2, tweak: impl FnOnce(&mut Scenario)) -> R
 
 fn assert_safe(r: &RunResult, sc_limits: (f64, f64)) {
     for s in &r.trajectory {
-        assert!(s.command.is_finite(), "non-finite command at t = {}: {:?}", s.t_s, s.command);
+        assert!(
+            s.command.is_finite(),
+            "non-finite command at t = {}: {:?}",
+            s.t_s,
+            s.command
+        );
         // Limits plus the dead-zone pre-compensation.
-        assert!(s.command.v_m_s.abs() <= sc_limits.0 + 0.01 && s.command.omega_rad_s.abs() <= sc_limits.1 + 0.02, "{:?}", s.command);
+        assert!(
+            s.command.v_m_s.abs() <= sc_limits.0 + 0.01
+                && s.command.omega_rad_s.abs() <= sc_limits.1 + 0.02,
+            "{:?}",
+            s.command
+        );
         assert!(s.d_hat_m.is_finite() && s.d_hat_m > 0.0);
     }
 }
@@ -34,8 +44,16 @@ fn y_zero_is_left_by_the_homography_rotation_and_a_forward_advance() {
     let r = run(Strategy::ThreeStep, Pose2::new(1.0, 0.0, 0.4 * PI), |_| {});
     assert_safe(&r, limits());
     let phases: Vec<Phase> = r.trajectory.iter().map(|s| s.phase).collect();
-    assert!(phases.contains(&Phase::OrientHomography) && phases.contains(&Phase::Advance), "{:?}", r.summary);
-    assert!(r.summary.converged && r.summary.position_error_m < 0.01, "{:?}", r.summary);
+    assert!(
+        phases.contains(&Phase::OrientHomography) && phases.contains(&Phase::Advance),
+        "{:?}",
+        r.summary
+    );
+    assert!(
+        r.summary.converged && r.summary.position_error_m < 0.01,
+        "{:?}",
+        r.summary
+    );
 }
 
 #[test]
@@ -44,7 +62,11 @@ fn the_papers_r_o3_on_the_step_one_singularity_converges() {
     let r = run(Strategy::ThreeStep, Pose2::new(1.0, 1.0, 0.75 * PI), |_| {});
     assert_safe(&r, limits());
     assert_eq!(r.trajectory[1].phase, Phase::OrientHomography);
-    assert!(r.summary.converged && r.summary.position_error_m < 0.01, "{:?}", r.summary);
+    assert!(
+        r.summary.converged && r.summary.position_error_m < 0.01,
+        "{:?}",
+        r.summary
+    );
 }
 
 #[test]
@@ -63,14 +85,20 @@ fn a_robot_already_on_the_axis_skips_straight_to_the_pure_rotation() {
     let r = run(Strategy::ThreeStep, Pose2::new(0.0, 3.0, 0.4 * PI), |_| {});
     assert_safe(&r, limits());
     assert!(!r.trajectory.iter().any(|s| s.phase == Phase::ZeroEpipoles));
-    assert!(r.summary.converged && r.summary.position_error_m < 0.01, "{:?}", r.summary);
+    assert!(
+        r.summary.converged && r.summary.position_error_m < 0.01,
+        "{:?}",
+        r.summary
+    );
 }
 
 #[test]
 fn an_initial_distance_estimate_below_the_true_distance_stays_safe() {
     // Remark 4(3) asks for d_hat0 > d0; the paper itself uses 3 m from d0 = 4.47 m.
     for d_hat0 in [3.0, 0.5] {
-        let r = run(Strategy::ThreeStep, Pose2::new(2.0, 4.0, 0.7 * PI), |sc| sc.control.step2.d_hat0_m = d_hat0);
+        let r = run(Strategy::ThreeStep, Pose2::new(2.0, 4.0, 0.7 * PI), |sc| {
+            sc.control.step2.d_hat0_m = d_hat0
+        });
         assert_safe(&r, limits());
     }
 }
@@ -79,7 +107,9 @@ fn an_initial_distance_estimate_below_the_true_distance_stays_safe() {
 fn inconsistent_timing_is_rejected_with_the_reason() {
     let mut sc = Scenario::paper(Strategy::ThreeStep).unwrap();
     sc.sim.control_dt_s = 0.0033;
-    let err = vs_sim::simulate(&sc, Pose2::new(2.0, 1.0, 1.0)).unwrap_err().to_string();
+    let err = vs_sim::simulate(&sc, Pose2::new(2.0, 1.0, 1.0))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("whole multiple"), "{err}");
     sc.sim.control_dt_s = f64::NAN;
     assert!(vs_sim::simulate(&sc, Pose2::new(2.0, 1.0, 1.0)).is_err());

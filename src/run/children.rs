@@ -63,13 +63,25 @@ impl Supervised {
     /// appended to `logs/NAME.log`.
     pub fn start(spec: ChildSpec, log_dir: &Path, ready: &Sender<ReadyReport>) -> Result<Self> {
         let log_path = log_dir.join(format!("{}.log", spec.name));
-        let mut s = Self { spec, child: None, started_at: Instant::now(), restarts: 0, backoff: Duration::ZERO, restart_due: None, log_path };
+        let mut s = Self {
+            spec,
+            child: None,
+            started_at: Instant::now(),
+            restarts: 0,
+            backoff: Duration::ZERO,
+            restart_due: None,
+            log_path,
+        };
         s.spawn(ready)?;
         Ok(s)
     }
 
     fn spawn(&mut self, ready: &Sender<ReadyReport>) -> Result<()> {
-        let log = std::fs::OpenOptions::new().create(true).append(true).open(&self.log_path).with_context(|| format!("open {}", self.log_path.display()))?;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&self.log_path)
+            .with_context(|| format!("open {}", self.log_path.display()))?;
         let mut command = Command::new(&self.spec.program);
         command
             .args(&self.spec.args)
@@ -90,7 +102,7 @@ impl Supervised {
             })
         }
         .spawn()
-            .with_context(|| format!("start {} ({})", self.spec.name, self.spec.program.display()))?;
+        .with_context(|| format!("start {} ({})", self.spec.name, self.spec.program.display()))?;
         let stdout = child.stdout.take().context("child stdout")?;
         let (name, generation, tx) = (self.spec.name, self.restarts, ready.clone());
         std::thread::spawn(move || {
@@ -158,7 +170,9 @@ impl Supervised {
     /// kills it. Returns whether it exited by itself.
     pub fn wait_or_kill(&mut self, timeout: Duration) -> bool {
         self.restart_due = None;
-        let Some(child) = self.child.as_mut() else { return true };
+        let Some(child) = self.child.as_mut() else {
+            return true;
+        };
         let until = Instant::now() + timeout;
         while Instant::now() < until {
             if let Ok(Some(_)) = child.try_wait() {

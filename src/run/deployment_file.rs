@@ -50,13 +50,43 @@ impl Default for SupervisorConfig {
 
 impl SupervisorConfig {
     fn validate(&self) -> Result<(), InvalidKey> {
-        check_range("supervisor.ready_timeout_s", self.ready_timeout_s, 0.1, 600.0)?;
-        check_range("supervisor.restart_backoff_initial_ms", self.restart_backoff_initial_ms as f64, 0.0, 60_000.0)?;
-        check_range("supervisor.restart_backoff_max_ms", self.restart_backoff_max_ms as f64, self.restart_backoff_initial_ms as f64, 600_000.0)?;
-        check_range("supervisor.restart_backoff_reset_s", self.restart_backoff_reset_s, 0.0, 3600.0)?;
+        check_range(
+            "supervisor.ready_timeout_s",
+            self.ready_timeout_s,
+            0.1,
+            600.0,
+        )?;
+        check_range(
+            "supervisor.restart_backoff_initial_ms",
+            self.restart_backoff_initial_ms as f64,
+            0.0,
+            60_000.0,
+        )?;
+        check_range(
+            "supervisor.restart_backoff_max_ms",
+            self.restart_backoff_max_ms as f64,
+            self.restart_backoff_initial_ms as f64,
+            600_000.0,
+        )?;
+        check_range(
+            "supervisor.restart_backoff_reset_s",
+            self.restart_backoff_reset_s,
+            0.0,
+            3600.0,
+        )?;
         check_range("supervisor.max_run_s", self.max_run_s, 0.1, 86_400.0)?;
-        check_range("supervisor.progress_interval_s", self.progress_interval_s, 0.05, 3600.0)?;
-        check_range("supervisor.stop_timeout_ms", self.stop_timeout_ms as f64, 0.0, 10_000.0)
+        check_range(
+            "supervisor.progress_interval_s",
+            self.progress_interval_s,
+            0.05,
+            3600.0,
+        )?;
+        check_range(
+            "supervisor.stop_timeout_ms",
+            self.stop_timeout_ms as f64,
+            0.0,
+            10_000.0,
+        )
     }
 }
 
@@ -115,21 +145,43 @@ mod tests {
         let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
         assert_eq!(f.drive.backend, vs_drive::DriveBackend::Serial);
         assert_eq!(f.drive.serial.unwrap().base.ticks_per_revolution, 4096.0);
-        let missing = vs_deployment::parse::<DeploymentFile>("[drive]\nbackend = \"serial\"\n", "t.toml").unwrap_err().to_string();
+        let missing =
+            vs_deployment::parse::<DeploymentFile>("[drive]\nbackend = \"serial\"\n", "t.toml")
+                .unwrap_err()
+                .to_string();
         assert!(missing.contains("`drive.serial` is required"), "{missing}");
     }
 
     #[test]
     fn errors_name_the_key() {
-        let unknown = vs_deployment::parse::<DeploymentFile>("[camera]\nrate = 30\n", "t.toml").unwrap_err().to_string();
-        assert!(unknown.contains("unknown field `rate`") && unknown.contains("t.toml"), "{unknown}");
-        let section = vs_deployment::parse::<DeploymentFile>("[camra]\n", "t.toml").unwrap_err().to_string();
+        let unknown = vs_deployment::parse::<DeploymentFile>("[camera]\nrate = 30\n", "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            unknown.contains("unknown field `rate`") && unknown.contains("t.toml"),
+            "{unknown}"
+        );
+        let section = vs_deployment::parse::<DeploymentFile>("[camra]\n", "t.toml")
+            .unwrap_err()
+            .to_string();
         assert!(section.contains("unknown field `camra`"), "{section}");
-        let range = vs_deployment::parse::<DeploymentFile>("[control]\nrate_hz = 5000.0\n", "t.toml").unwrap_err().to_string();
-        assert!(range.contains("`control.rate_hz` must be in [1, 1000], got 5000"), "{range}");
-        let nested = vs_deployment::parse::<DeploymentFile>("[control.law.step2]\ng_2 = -1.0\n", "t.toml").unwrap_err().to_string();
+        let range =
+            vs_deployment::parse::<DeploymentFile>("[control]\nrate_hz = 5000.0\n", "t.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            range.contains("`control.rate_hz` must be in [1, 1000], got 5000"),
+            "{range}"
+        );
+        let nested =
+            vs_deployment::parse::<DeploymentFile>("[control.law.step2]\ng_2 = -1.0\n", "t.toml")
+                .unwrap_err()
+                .to_string();
         assert!(nested.contains("control.law.step2.g_2"), "{nested}");
-        let typed = vs_deployment::parse::<DeploymentFile>("[drive]\ndeadline_ms = \"soon\"\n", "t.toml").unwrap_err().to_string();
+        let typed =
+            vs_deployment::parse::<DeploymentFile>("[drive]\ndeadline_ms = \"soon\"\n", "t.toml")
+                .unwrap_err()
+                .to_string();
         assert!(typed.contains("deadline_ms"), "{typed}");
     }
 }

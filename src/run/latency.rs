@@ -13,7 +13,9 @@ const STAGES: [(&str, Span); 6] = [
     ("vision", |s| (s.vision_in_ns, s.vision_out_ns)),
     ("vision_to_control", |s| (s.vision_out_ns, s.control_in_ns)),
     ("control", |s| (s.control_in_ns, s.control_out_ns)),
-    ("control_to_drive", |s| (s.control_out_ns, s.drive_applied_ns)),
+    ("control_to_drive", |s| {
+        (s.control_out_ns, s.drive_applied_ns)
+    }),
     ("end_to_end", |s| (s.capture_ns, s.drive_applied_ns)),
 ];
 
@@ -47,8 +49,17 @@ impl Default for StageLatency {
 impl StageLatency {
     /// Empty histograms.
     pub fn new() -> Self {
-        let histograms = STAGES.iter().map(|_| Histogram::new_with_bounds(1, 100_000_000, 3).expect("static histogram bounds are valid")).collect();
-        Self { histograms, last_capture_ns: 0 }
+        let histograms = STAGES
+            .iter()
+            .map(|_| {
+                Histogram::new_with_bounds(1, 100_000_000, 3)
+                    .expect("static histogram bounds are valid")
+            })
+            .collect();
+        Self {
+            histograms,
+            last_capture_ns: 0,
+        }
     }
 
     /// Records the stamps of a drive state once per camera frame: the first state that
@@ -56,7 +67,14 @@ impl StageLatency {
     /// commands computed from the same frame until the next arrives; only the first
     /// command after a frame measures the pipeline.)
     pub fn record(&mut self, stamps: &StageStamps) {
-        let all = [stamps.capture_ns, stamps.vision_in_ns, stamps.vision_out_ns, stamps.control_in_ns, stamps.control_out_ns, stamps.drive_applied_ns];
+        let all = [
+            stamps.capture_ns,
+            stamps.vision_in_ns,
+            stamps.vision_out_ns,
+            stamps.control_in_ns,
+            stamps.control_out_ns,
+            stamps.drive_applied_ns,
+        ];
         if all.contains(&0) || stamps.capture_ns == self.last_capture_ns {
             return;
         }
@@ -91,10 +109,20 @@ mod tests {
     #[test]
     fn each_frame_is_counted_once_per_stage() {
         let mut l = StageLatency::new();
-        let s = StageStamps { capture_ns: 1_000_000, vision_in_ns: 2_000_000, vision_out_ns: 7_000_000, control_in_ns: 8_000_000, control_out_ns: 9_000_000, drive_applied_ns: 10_000_000 };
+        let s = StageStamps {
+            capture_ns: 1_000_000,
+            vision_in_ns: 2_000_000,
+            vision_out_ns: 7_000_000,
+            control_in_ns: 8_000_000,
+            control_out_ns: 9_000_000,
+            drive_applied_ns: 10_000_000,
+        };
         l.record(&s);
         l.record(&s); // the same frame again
-        l.record(&StageStamps { drive_applied_ns: 0, ..s }); // incomplete
+        l.record(&StageStamps {
+            drive_applied_ns: 0,
+            ..s
+        }); // incomplete
         let f = l.figures();
         assert_eq!(f[1].stage, "vision");
         assert_eq!(f[1].count, 1);

@@ -36,8 +36,15 @@ fn main() {
     sc.scene = s.target.scene();
     sc.control.step3.g_t = 3000.0;
     let run = vs_sim::simulate(&sc, s.initial_pose.pose()).expect("run");
-    let every = ((1.0 / 30.0) / (run.trajectory[1].t_s - run.trajectory[0].t_s)).round().max(1.0) as usize;
-    let poses: Vec<_> = run.trajectory.iter().step_by(every).map(|x| x.pose).collect();
+    let every = ((1.0 / 30.0) / (run.trajectory[1].t_s - run.trajectory[0].t_s))
+        .round()
+        .max(1.0) as usize;
+    let poses: Vec<_> = run
+        .trajectory
+        .iter()
+        .step_by(every)
+        .map(|x| x.pose)
+        .collect();
     let mut noise = PixelNoise::new(1.0, 7);
     let frames: Vec<Vec<u8>> = poses
         .iter()
@@ -51,14 +58,34 @@ fn main() {
         })
         .collect();
     let c = s.camera;
-    let cal = CameraCalibration { k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0), distortion: vec![0.0; 5] };
-    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
+    let cal = CameraCalibration {
+        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
+        distortion: vec![0.0; 5],
+    };
+    let board = BoardSize {
+        columns: s.target.inner_columns,
+        rows: s.target.inner_rows,
+    };
     let mut desired = vec![0u8; w * h];
     r.render_gray(&DESIRED_POSE, &mut desired);
-    let desired = Mat::from_slice(&desired).expect("mat").reshape(1, h as i32).expect("reshape").try_clone().expect("clone");
+    let desired = Mat::from_slice(&desired)
+        .expect("mat")
+        .reshape(1, h as i32)
+        .expect("reshape")
+        .try_clone()
+        .expect("clone");
     let mut ours_ms = Vec::new();
     let mut tracked = 0;
-    let mut fp = FrameProcessor::new(cal, board, &desired, FrameConfig { detection_downscale: 1, ..FrameConfig::default() }).expect("processor");
+    let mut fp = FrameProcessor::new(
+        cal,
+        board,
+        &desired,
+        FrameConfig {
+            detection_downscale: 1,
+            ..FrameConfig::default()
+        },
+    )
+    .expect("processor");
     for f in &frames {
         let t = Instant::now();
         let m = fp.process_buffer(f, w, h, 3);
@@ -69,20 +96,41 @@ fn main() {
     let mut cv_found = 0;
     for f in frames.iter().step_by(4) {
         let t = Instant::now();
-        let rgb = Mat::from_slice(f).expect("mat").reshape(3, h as i32).expect("reshape").try_clone().expect("clone");
+        let rgb = Mat::from_slice(f)
+            .expect("mat")
+            .reshape(3, h as i32)
+            .expect("reshape")
+            .try_clone()
+            .expect("clone");
         let mut gray = Mat::default();
         imgproc::cvt_color(&rgb, &mut gray, imgproc::COLOR_RGB2GRAY, 0).expect("gray");
         let mut corners = Vector::<Point2f>::new();
-        let found = calib3d::find_chessboard_corners(&gray, Size::new(board.columns as i32, board.rows as i32), &mut corners, calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE).expect("detect");
+        let found = calib3d::find_chessboard_corners(
+            &gray,
+            Size::new(board.columns as i32, board.rows as i32),
+            &mut corners,
+            calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE,
+        )
+        .expect("detect");
         if found {
             let crit = opencv::core::TermCriteria::new(3, 30, 0.01).expect("criteria");
-            imgproc::corner_sub_pix(&gray, &mut corners, Size::new(11, 11), Size::new(-1, -1), crit).expect("refine");
+            imgproc::corner_sub_pix(
+                &gray,
+                &mut corners,
+                Size::new(11, 11),
+                Size::new(-1, -1),
+                crit,
+            )
+            .expect("refine");
             cv_found += 1;
         }
         cv_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let (a, b) = (stats(ours_ms.clone()), stats(cv_ms.clone()));
-    println!("{} rendered frames along a run, {tracked} tracked", frames.len());
+    println!(
+        "{} rendered frames along a run, {tracked} tracked",
+        frames.len()
+    );
     println!("| pipeline | median | p99 | max |\n|---|---|---|---|");
     println!("| ours (full-resolution detection, tracking, homography) | {:.2} ms | {:.2} ms | {:.2} ms |", a.0, a.1, a.2);
     println!("| OpenCV default detection + cornerSubPix (every 4th frame, {cv_found} of {} found) | {:.2} ms | {:.2} ms | {:.2} ms |", cv_ms.len(), b.0, b.1, b.2);

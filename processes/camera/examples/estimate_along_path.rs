@@ -17,11 +17,19 @@ fn image(r: &Renderer, pose: &Pose2) -> opencv::core::Mat {
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
     r.render_gray(pose, &mut px);
-    opencv::core::Mat::from_slice(&px).unwrap().reshape(1, h as i32).unwrap().try_clone().unwrap()
+    opencv::core::Mat::from_slice(&px)
+        .unwrap()
+        .reshape(1, h as i32)
+        .unwrap()
+        .try_clone()
+        .unwrap()
 }
 
 fn main() {
-    let args: Vec<f64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     let s = SceneConfig::default();
     let start = match args.as_slice() {
         [x, y, t] => Pose2::new(*x, *y, t * std::f64::consts::PI),
@@ -33,13 +41,26 @@ fn main() {
     let run = vs_sim::simulate(&sc, start).unwrap();
     let r = Renderer::new(s.camera, s.target);
     let c = s.camera;
-    let cal = CameraCalibration { k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0), distortion: vec![0.0; 5] };
-    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
+    let cal = CameraCalibration {
+        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
+        distortion: vec![0.0; 5],
+    };
+    let board = BoardSize {
+        columns: s.target.inner_columns,
+        rows: s.target.inner_rows,
+    };
     let planar = std::env::var("PLANAR").map_or(true, |v| v != "0");
-    let cfg = FrameConfig { detection_downscale: 1, tracking_rms_px: 0.0, planar_motion: planar, ..FrameConfig::default() };
+    let cfg = FrameConfig {
+        detection_downscale: 1,
+        tracking_rms_px: 0.0,
+        planar_motion: planar,
+        ..FrameConfig::default()
+    };
     let mut fp = FrameProcessor::new(cal, board, &image(&r, &DESIRED_POSE), cfg).unwrap();
     println!("planar-motion fit: {planar} (PLANAR=0 for the general decomposition)");
-    println!("| t (s) | phase | pose | e_au true / est | e_du true / est | heading true / est (deg) |");
+    println!(
+        "| t (s) | phase | pose | e_au true / est | e_du true / est | heading true / est (deg) |"
+    );
     println!("|---|---|---|---|---|---|");
     let (mut worst_heading, mut worst_e_du) = (0f64, 0f64);
     let every = (run.trajectory.len() / 40).max(1);
@@ -50,7 +71,11 @@ fn main() {
         let fmt = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:+.5}"));
         match est {
             Ok(m) => {
-                worst_heading = worst_heading.max((m.heading_error_rad - p.heading_error_rad()).abs().to_degrees());
+                worst_heading = worst_heading.max(
+                    (m.heading_error_rad - p.heading_error_rad())
+                        .abs()
+                        .to_degrees(),
+                );
                 if let (Some(t), Some(e)) = (truth, m.e_du_m) {
                     if p.y_m > 1.0 {
                         worst_e_du = worst_e_du.max((e - t.e_du_m).abs());
@@ -71,7 +96,14 @@ fn main() {
                 m.heading_error_rad.to_degrees()
             )
             }
-            Err(e) => println!("| {:.1} | {:?} | ({:.2}, {:.2}, {:.1}) | {e} | | |", sample.t_s, sample.phase, p.x_m, p.y_m, p.theta_rad.to_degrees()),
+            Err(e) => println!(
+                "| {:.1} | {:?} | ({:.2}, {:.2}, {:.1}) | {e} | | |",
+                sample.t_s,
+                sample.phase,
+                p.x_m,
+                p.y_m,
+                p.theta_rad.to_degrees()
+            ),
         }
     }
     println!("worst heading error {worst_heading:.2} deg; worst e_du error {worst_e_du:.2e} m (where y > 1 m)");

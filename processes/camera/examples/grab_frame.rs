@@ -15,9 +15,20 @@ fn main() {
         eprintln!("usage: grab_frame PREFIX OUT.png");
         std::process::exit(2);
     };
-    let node = NodeBuilder::new().config(&config_with_prefix(prefix).expect("prefix")).create::<ipc::Service>().expect("node");
-    let frames = open_image_frames(&node).expect("frames").subscriber_builder().create().expect("subscribe");
-    let states = open_drive_state(&node).expect("states").subscriber_builder().create().expect("subscribe");
+    let node = NodeBuilder::new()
+        .config(&config_with_prefix(prefix).expect("prefix"))
+        .create::<ipc::Service>()
+        .expect("node");
+    let frames = open_image_frames(&node)
+        .expect("frames")
+        .subscriber_builder()
+        .create()
+        .expect("subscribe");
+    let states = open_drive_state(&node)
+        .expect("states")
+        .subscriber_builder()
+        .create()
+        .expect("subscribe");
     let until = Instant::now() + Duration::from_secs(5);
     while Instant::now() < until {
         if let Some(f) = frames.receive().expect("receive") {
@@ -26,9 +37,15 @@ fn main() {
                 pose = Some(s.true_pose);
             }
             let (w, h) = (f.width_px as usize, f.height_px as usize);
-            let rgb = Mat::from_slice(&f.pixels[..3 * w * h]).expect("mat").reshape(3, h as i32).expect("reshape").try_clone().expect("clone");
+            let rgb = Mat::from_slice(&f.pixels[..3 * w * h])
+                .expect("mat")
+                .reshape(3, h as i32)
+                .expect("reshape")
+                .try_clone()
+                .expect("clone");
             let mut bgr = Mat::default();
-            opencv::imgproc::cvt_color(&rgb, &mut bgr, opencv::imgproc::COLOR_RGB2BGR, 0).expect("convert");
+            opencv::imgproc::cvt_color(&rgb, &mut bgr, opencv::imgproc::COLOR_RGB2BGR, 0)
+                .expect("convert");
             opencv::imgcodecs::imwrite(out, &bgr, &Vector::new()).expect("write");
             println!("frame {} saved; drive pose {pose:?}", f.header.sequence);
             return;

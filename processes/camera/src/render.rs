@@ -46,9 +46,18 @@ fn coverage(p: f64, w: f64, lo: f64, hi: f64) -> f64 {
 impl Renderer {
     /// A renderer for `target` seen through `camera`.
     pub fn new(camera: PinholeCamera, target: ChessboardTarget) -> Self {
-        let ray_x = (0..camera.width_px).map(|u| (f64::from(u) - camera.cx_px) / camera.fx_px).collect();
-        let ray_y = (0..camera.height_px).map(|v| (f64::from(v) - camera.cy_px) / camera.fy_px).collect();
-        Self { camera, target, ray_x, ray_y }
+        let ray_x = (0..camera.width_px)
+            .map(|u| (f64::from(u) - camera.cx_px) / camera.fx_px)
+            .collect();
+        let ray_y = (0..camera.height_px)
+            .map(|v| (f64::from(v) - camera.cy_px) / camera.fy_px)
+            .collect();
+        Self {
+            camera,
+            target,
+            ray_x,
+            ray_y,
+        }
     }
 
     /// The camera.
@@ -58,7 +67,10 @@ impl Renderer {
 
     /// Width and height, pixels.
     pub fn size_px(&self) -> (usize, usize) {
-        (self.camera.width_px as usize, self.camera.height_px as usize)
+        (
+            self.camera.width_px as usize,
+            self.camera.height_px as usize,
+        )
     }
 
     /// Gray level of the pixel whose normalised ray is `(rx, ry)`.
@@ -75,7 +87,10 @@ impl Renderer {
             return BACKGROUND_GRAY; // the plane is behind the camera along this ray
         }
         let sq = board.square_m;
-        let (w_sq, h_sq) = (f64::from(board.squares_across()), f64::from(board.squares_down()));
+        let (w_sq, h_sq) = (
+            f64::from(board.squares_across()),
+            f64::from(board.squares_down()),
+        );
         let a = (pose.x_m + t * dir_x - board.centre_m[0]) / sq + w_sq / 2.0;
         let b = (board.centre_m[2] + t * ry) / sq + h_sq / 2.0;
         // Footprint of one pixel on the board, squares (derivatives of a and b).
@@ -106,17 +121,30 @@ impl Renderer {
         let m = t.margin_squares;
         let (wa, hb) = (f64::from(t.squares_across()), f64::from(t.squares_down()));
         let corners = [(-m, -m), (wa + m, -m), (-m, hb + m), (wa + m, hb + m)];
-        let mut rect = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let mut rect = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for (a, b) in corners {
             let p = pose.camera_from_world(&t.world_at(a, b));
             if !(p.z > 1e-6) {
                 return (0, w, 0, h);
             }
-            let (u, v) = (self.camera.fx_px * p.x / p.z + self.camera.cx_px, self.camera.fy_px * p.y / p.z + self.camera.cy_px);
+            let (u, v) = (
+                self.camera.fx_px * p.x / p.z + self.camera.cx_px,
+                self.camera.fy_px * p.y / p.z + self.camera.cy_px,
+            );
             rect = (rect.0.min(u), rect.1.max(u), rect.2.min(v), rect.3.max(v));
         }
         let clamp = |x: f64, hi: usize| x.clamp(0.0, hi as f64) as usize;
-        (clamp(rect.0.floor() - 2.0, w), clamp(rect.1.ceil() + 3.0, w), clamp(rect.2.floor() - 2.0, h), clamp(rect.3.ceil() + 3.0, h))
+        (
+            clamp(rect.0.floor() - 2.0, w),
+            clamp(rect.1.ceil() + 3.0, w),
+            clamp(rect.2.floor() - 2.0, h),
+            clamp(rect.3.ceil() + 3.0, h),
+        )
     }
 
     /// Renders 8-bit gray into `out` (row-major, `width * height` bytes).
@@ -139,13 +167,20 @@ impl Renderer {
     /// board's rectangle pixel by pixel.
     fn render(&self, pose: &Pose2, out: &mut [u8], channels: usize) {
         let (w, h) = self.size_px();
-        assert_eq!(out.len(), channels * w * h, "buffer size for {channels} channel(s)");
+        assert_eq!(
+            out.len(),
+            channels * w * h,
+            "buffer size for {channels} channel(s)"
+        );
         out.fill(BACKGROUND_GRAY as u8);
         let (u0, u1, v0, v1) = self.board_rect(pose);
         for v in v0..v1 {
             let row = &mut out[channels * w * v..channels * w * (v + 1)];
             for u in u0..u1 {
-                let g = self.shade(pose, self.ray_x[u], self.ray_y[v]).round().clamp(0.0, 255.0) as u8;
+                let g = self
+                    .shade(pose, self.ray_x[u], self.ray_y[v])
+                    .round()
+                    .clamp(0.0, 255.0) as u8;
                 row[channels * u..channels * (u + 1)].fill(g);
             }
         }
@@ -179,9 +214,15 @@ mod tests {
         // Facing the board, it is there, partly clipped at the image border when the
         // robot stands close and off to the side.
         r.render_gray(&Pose2::new(3.0, 11.0, std::f64::consts::FRAC_PI_2), &mut px);
-        let board_px = px.iter().filter(|&&p| f64::from(p) != BACKGROUND_GRAY).count();
+        let board_px = px
+            .iter()
+            .filter(|&&p| f64::from(p) != BACKGROUND_GRAY)
+            .count();
         assert!(board_px > 1000, "{board_px} board pixels");
-        assert!((0..h).any(|v| f64::from(px[v * w]) != BACKGROUND_GRAY), "the board reaches the left image border");
+        assert!(
+            (0..h).any(|v| f64::from(px[v * w]) != BACKGROUND_GRAY),
+            "the board reaches the left image border"
+        );
     }
 
     /// Shading only the board's rectangle gives the same image as shading every pixel.
@@ -190,10 +231,22 @@ mod tests {
         let s = vs_deployment::SceneConfig::default();
         let r = Renderer::new(s.camera, s.target);
         let (w, h) = r.size_px();
-        for pose in [vs_geometry::DESIRED_POSE, s.initial_pose.pose(), Pose2::new(3.0, 11.0, 1.2), Pose2::new(0.0, 13.9, 0.1)] {
+        for pose in [
+            vs_geometry::DESIRED_POSE,
+            s.initial_pose.pose(),
+            Pose2::new(3.0, 11.0, 1.2),
+            Pose2::new(0.0, 13.9, 0.1),
+        ] {
             let mut fast = vec![0u8; w * h];
             r.render_gray(&pose, &mut fast);
-            let full: Vec<u8> = (0..h).flat_map(|v| (0..w).map(move |u| (u, v))).map(|(u, v)| r.shade(&pose, r.ray_x[u], r.ray_y[v]).round().clamp(0.0, 255.0) as u8).collect();
+            let full: Vec<u8> = (0..h)
+                .flat_map(|v| (0..w).map(move |u| (u, v)))
+                .map(|(u, v)| {
+                    r.shade(&pose, r.ray_x[u], r.ray_y[v])
+                        .round()
+                        .clamp(0.0, 255.0) as u8
+                })
+                .collect();
             assert!(fast == full, "{pose:?}");
         }
     }

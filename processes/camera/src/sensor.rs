@@ -22,7 +22,9 @@ impl PixelNoise {
     pub fn new(std_gray: f64, seed: u64) -> Option<Self> {
         let normal = Normal::new(0.0, std_gray).ok().filter(|_| std_gray > 0.0)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let table = (0..NOISE_TABLE_LEN).map(|_| normal.sample(&mut rng).round().clamp(-255.0, 255.0) as i16).collect();
+        let table = (0..NOISE_TABLE_LEN)
+            .map(|_| normal.sample(&mut rng).round().clamp(-255.0, 255.0) as i16)
+            .collect();
         Some(Self { table, rng })
     }
 
@@ -39,11 +41,25 @@ impl PixelNoise {
 }
 
 /// Gaussian blur of an 8-bit gray image in `gray` (`width * height` bytes), in place.
-pub fn blur_gray(gray: &mut [u8], width: usize, height: usize, sigma_px: f64) -> opencv::Result<()> {
-    let src = Mat::from_slice(gray)?.reshape(1, height as i32)?.try_clone()?;
+pub fn blur_gray(
+    gray: &mut [u8],
+    width: usize,
+    height: usize,
+    sigma_px: f64,
+) -> opencv::Result<()> {
+    let src = Mat::from_slice(gray)?
+        .reshape(1, height as i32)?
+        .try_clone()?;
     debug_assert_eq!(src.typ(), CV_8UC1);
     let mut dst = Mat::default();
-    opencv::imgproc::gaussian_blur(&src, &mut dst, Size::new(0, 0), sigma_px, sigma_px, BORDER_REFLECT_101)?;
+    opencv::imgproc::gaussian_blur(
+        &src,
+        &mut dst,
+        Size::new(0, 0),
+        sigma_px,
+        sigma_px,
+        BORDER_REFLECT_101,
+    )?;
     gray.copy_from_slice(dst.data_bytes()?);
     debug_assert_eq!(width * height, gray.len());
     Ok(())
@@ -60,7 +76,11 @@ mod tests {
         noise.apply(&mut px);
         let n = px.len() as f64;
         let mean = px.iter().map(|&p| f64::from(p)).sum::<f64>() / n;
-        let var = px.iter().map(|&p| (f64::from(p) - mean).powi(2)).sum::<f64>() / n;
+        let var = px
+            .iter()
+            .map(|&p| (f64::from(p) - mean).powi(2))
+            .sum::<f64>()
+            / n;
         assert!((mean - 128.0).abs() < 0.1, "{mean}");
         assert!((var.sqrt() - 4.0).abs() < 0.2, "{}", var.sqrt());
         assert!(PixelNoise::new(0.0, 3).is_none());

@@ -15,7 +15,12 @@ fn image(r: &Renderer, pose: &Pose2) -> Mat {
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
     r.render_gray(pose, &mut px);
-    let m = Mat::from_slice(&px).unwrap().reshape(1, h as i32).unwrap().try_clone().unwrap();
+    let m = Mat::from_slice(&px)
+        .unwrap()
+        .reshape(1, h as i32)
+        .unwrap()
+        .try_clone()
+        .unwrap();
     assert_eq!(m.typ(), CV_8UC1);
     m
 }
@@ -26,14 +31,23 @@ fn scene() -> SceneConfig {
 
 fn calibration(s: &SceneConfig) -> CameraCalibration {
     let c = s.camera;
-    CameraCalibration { k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0), distortion: vec![0.0; 5] }
+    CameraCalibration {
+        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
+        distortion: vec![0.0; 5],
+    }
 }
 
 /// The renderer and a full-resolution per-frame processor against the desired view.
 fn renderer_and_processor(s: &SceneConfig) -> (Renderer, FrameProcessor) {
     let r = Renderer::new(s.camera, s.target);
-    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
-    let cfg = FrameConfig { detection_downscale: 1, ..FrameConfig::default() };
+    let board = BoardSize {
+        columns: s.target.inner_columns,
+        rows: s.target.inner_rows,
+    };
+    let cfg = FrameConfig {
+        detection_downscale: 1,
+        ..FrameConfig::default()
+    };
     let fp = FrameProcessor::new(calibration(s), board, &image(&r, &DESIRED_POSE), cfg).unwrap();
     (r, fp)
 }
@@ -45,13 +59,29 @@ fn renderer_and_processor(s: &SceneConfig) -> (Renderer, FrameProcessor) {
 fn rendered_corners_are_where_they_project() {
     let s = scene();
     let r = Renderer::new(s.camera, s.target);
-    let board = BoardSize { columns: s.target.inner_columns, rows: s.target.inner_rows };
-    for pose in [DESIRED_POSE, s.initial_pose.pose(), Pose2::new(0.0, 4.9, 95f64.to_radians())] {
-        let found = find_corners(&image(&r, &pose), board).unwrap_or_else(|e| panic!("{pose:?}: {e}"));
-        let truth: Vec<_> = s.target.inner_corners().iter().map(|p| s.camera.project_px(&pose.camera_from_world(p)).unwrap()).collect();
+    let board = BoardSize {
+        columns: s.target.inner_columns,
+        rows: s.target.inner_rows,
+    };
+    for pose in [
+        DESIRED_POSE,
+        s.initial_pose.pose(),
+        Pose2::new(0.0, 4.9, 95f64.to_radians()),
+    ] {
+        let found =
+            find_corners(&image(&r, &pose), board).unwrap_or_else(|e| panic!("{pose:?}: {e}"));
+        let truth: Vec<_> = s
+            .target
+            .inner_corners()
+            .iter()
+            .map(|p| s.camera.project_px(&pose.camera_from_world(p)).unwrap())
+            .collect();
         let mut worst = 0f64;
         for t in &truth {
-            let d = found.iter().map(|f| (f - t).norm()).fold(f64::INFINITY, f64::min);
+            let d = found
+                .iter()
+                .map(|f| (f - t).norm())
+                .fold(f64::INFINITY, f64::min);
             worst = worst.max(d);
         }
         eprintln!("{pose:?}: worst corner error {worst:.3} px");
@@ -70,7 +100,13 @@ fn the_frame_pipeline_recovers_the_start_geometry() {
     let start = s.initial_pose.pose();
     let m = fp.process(&image(&r, &start)).unwrap();
     let truth = epipoles::closed_form(&start, s.camera.focal_length_m).unwrap();
-    eprintln!("e_au {:?} e_du {:?} heading {}; truth {truth:?} heading {}", m.e_au_m, m.e_du_m, m.heading_error_rad, start.heading_error_rad());
+    eprintln!(
+        "e_au {:?} e_du {:?} heading {}; truth {truth:?} heading {}",
+        m.e_au_m,
+        m.e_du_m,
+        m.heading_error_rad,
+        start.heading_error_rad()
+    );
     assert!((m.heading_error_rad - start.heading_error_rad()).abs() < 1f64.to_radians());
     assert!((m.e_au_m.unwrap() - truth.e_au_m).abs() < 0.1 * truth.e_au_m.abs());
     assert!((m.e_du_m.unwrap() - truth.e_du_m).abs() < 0.1 * truth.e_du_m.abs());
@@ -90,12 +126,25 @@ fn tracking_survives_a_fast_rotation() {
     let start = s.initial_pose.pose();
     let mut tracked = 0;
     for k in 0..12 {
-        let pose = Pose2::new(start.x_m, start.y_m, start.theta_rad + f64::from(k) * 2.0 / 30.0);
+        let pose = Pose2::new(
+            start.x_m,
+            start.y_m,
+            start.theta_rad + f64::from(k) * 2.0 / 30.0,
+        );
         let m = fp.process(&image(&r, &pose)).unwrap();
         tracked += usize::from(m.tracked);
-        let err = (m.heading_error_rad - pose.heading_error_rad()).abs().to_degrees();
-        eprintln!("frame {k}: heading error {err:.2} deg, tracked {}", m.tracked);
-        assert!(err < 2.0, "frame {k}: heading off by {err} degrees (tracked: {})", m.tracked);
+        let err = (m.heading_error_rad - pose.heading_error_rad())
+            .abs()
+            .to_degrees();
+        eprintln!(
+            "frame {k}: heading error {err:.2} deg, tracked {}",
+            m.tracked
+        );
+        assert!(
+            err < 2.0,
+            "frame {k}: heading off by {err} degrees (tracked: {})",
+            m.tracked
+        );
     }
     eprintln!("{tracked} of 12 frames tracked");
 }

@@ -316,7 +316,10 @@ impl Default for ControlConfig {
 impl ControlConfig {
     /// The defaults with another strategy. The baseline's step 3 is proportional only.
     pub fn for_strategy(strategy: Strategy) -> Self {
-        let mut c = Self { strategy, ..Self::default() };
+        let mut c = Self {
+            strategy,
+            ..Self::default()
+        };
         if strategy == Strategy::Baseline {
             c.step3.g_i = 0.0;
         }
@@ -331,7 +334,10 @@ impl ControlConfig {
             ("step1.tolerance_m", self.step1.tolerance_m),
             ("step1.max_epipole_m", self.step1.max_epipole_m),
             ("step1.g_r", self.step1.g_r),
-            ("step1.homography_tolerance_rad", self.step1.homography_tolerance_rad),
+            (
+                "step1.homography_tolerance_rad",
+                self.step1.homography_tolerance_rad,
+            ),
             ("step2.g_1", self.step2.g_1),
             ("step2.g_2", self.step2.g_2),
             ("step2.d_hat0_m", self.step2.d_hat0_m),
@@ -341,22 +347,40 @@ impl ControlConfig {
             ("step3.g_t", self.step3.g_t),
             ("step3.relative_tolerance", self.step3.relative_tolerance),
             ("step3.settle_speed_m_s", self.step3.settle_speed_m_s),
-            ("step3.lateral_max_epipole_m", self.step3.lateral_max_epipole_m),
+            (
+                "step3.lateral_max_epipole_m",
+                self.step3.lateral_max_epipole_m,
+            ),
             ("limits.v_max_m_s", self.limits.v_max_m_s),
             ("limits.omega_max_rad_s", self.limits.omega_max_rad_s),
             ("measurement_timeout_s", self.measurement_timeout_s),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError { key, reason: format!("must be finite and positive, got {v}") });
+                return Err(ConfigError {
+                    key,
+                    reason: format!("must be finite and positive, got {v}"),
+                });
             }
         }
         let non_negative: [(&'static str, f64); 15] = [
-            ("step3.lateral_min_distance_m", self.step3.lateral_min_distance_m),
-            ("step3.heading_hold_gain_per_s", self.step3.heading_hold_gain_per_s),
+            (
+                "step3.lateral_min_distance_m",
+                self.step3.lateral_min_distance_m,
+            ),
+            (
+                "step3.heading_hold_gain_per_s",
+                self.step3.heading_hold_gain_per_s,
+            ),
             ("step3.integral_limit_m_s", self.step3.integral_limit_m_s),
-            ("step3.law_filter_time_constant_s", self.step3.law_filter_time_constant_s),
-            ("step2.exit_filter_time_constant_s", self.step2.exit_filter_time_constant_s),
+            (
+                "step3.law_filter_time_constant_s",
+                self.step3.law_filter_time_constant_s,
+            ),
+            (
+                "step2.exit_filter_time_constant_s",
+                self.step2.exit_filter_time_constant_s,
+            ),
             ("step2.braking_fraction", self.step2.braking_fraction),
             ("step1.advance_speed_m_s", self.step1.advance_speed_m_s),
             ("step2.boundary_layer_m", self.step2.boundary_layer_m),
@@ -364,26 +388,52 @@ impl ControlConfig {
             ("step2.e_tilde_m", self.step2.e_tilde_m),
             ("step3.g_i", self.step3.g_i),
             ("step3.settle_time_s", self.step3.settle_time_s),
-            ("step3.filter_time_constant_s", self.step3.filter_time_constant_s),
+            (
+                "step3.filter_time_constant_s",
+                self.step3.filter_time_constant_s,
+            ),
             ("limits.dead_zone_v_m_s", self.limits.dead_zone_v_m_s),
-            ("limits.dead_zone_omega_rad_s", self.limits.dead_zone_omega_rad_s),
+            (
+                "limits.dead_zone_omega_rad_s",
+                self.limits.dead_zone_omega_rad_s,
+            ),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError { key, reason: format!("must be finite and non-negative, got {v}") });
+                return Err(ConfigError {
+                    key,
+                    reason: format!("must be finite and non-negative, got {v}"),
+                });
             }
         }
-        for (key, v) in [("limits.accel_max_m_s2", self.limits.accel_max_m_s2), ("limits.angular_accel_max_rad_s2", self.limits.angular_accel_max_rad_s2)] {
+        for (key, v) in [
+            ("limits.accel_max_m_s2", self.limits.accel_max_m_s2),
+            (
+                "limits.angular_accel_max_rad_s2",
+                self.limits.angular_accel_max_rad_s2,
+            ),
+        ] {
             if !(v > 0.0) {
-                return Err(ConfigError { key, reason: format!("must be positive (use a large value for no limit), got {v}") });
+                return Err(ConfigError {
+                    key,
+                    reason: format!("must be positive (use a large value for no limit), got {v}"),
+                });
             }
         }
         if !(self.measurement_gain > 0.0 && self.measurement_gain <= 1.0) {
-            return Err(ConfigError { key: "measurement_gain", reason: format!("must lie in (0, 1], got {}", self.measurement_gain) });
+            return Err(ConfigError {
+                key: "measurement_gain",
+                reason: format!("must lie in (0, 1], got {}", self.measurement_gain),
+            });
         }
         let exponent = self.step2.beta / self.step2.gamma;
         if !(exponent.is_finite() && exponent > 0.0 && exponent < 1.0) {
-            return Err(ConfigError { key: "step2.beta", reason: format!("beta/gamma must lie in (0, 1) for finite-time convergence, got {exponent}") });
+            return Err(ConfigError {
+                key: "step2.beta",
+                reason: format!(
+                    "beta/gamma must lie in (0, 1) for finite-time convergence, got {exponent}"
+                ),
+            });
         }
         if self.step2.e_tilde_m <= self.step2.singular_e_au_m {
             return Err(ConfigError { key: "step2.e_tilde_m", reason: "must exceed step2.singular_e_au_m, or the preliminary manoeuvre ends inside the singular band".into() });
@@ -400,10 +450,19 @@ mod tests {
     fn defaults_are_the_papers_values_and_valid() {
         let c = ControlConfig::default();
         assert_eq!((c.step1.g_x, c.step2.g_1, c.step2.g_2), (30.0, 0.6, 0.4));
-        assert_eq!((c.step2.beta, c.step2.gamma, c.step2.d_hat0_m), (4.0, 9.0, 3.0));
-        assert_eq!((c.step3.g_t, c.step3.g_i, c.focal_length_m), (1000.0, 10.0, 0.04));
+        assert_eq!(
+            (c.step2.beta, c.step2.gamma, c.step2.d_hat0_m),
+            (4.0, 9.0, 3.0)
+        );
+        assert_eq!(
+            (c.step3.g_t, c.step3.g_i, c.focal_length_m),
+            (1000.0, 10.0, 0.04)
+        );
         c.validate().unwrap();
-        assert_eq!(ControlConfig::for_strategy(Strategy::Baseline).step3.g_i, 0.0);
+        assert_eq!(
+            ControlConfig::for_strategy(Strategy::Baseline).step3.g_i,
+            0.0
+        );
     }
 
     #[test]

@@ -67,13 +67,15 @@ pub struct Controller {
 /// First-order low-pass with time constant `tau_s` (0: no filtering); starts at the
 /// first sample.
 fn low_pass(state: &mut Option<f64>, x: f64, dt_s: f64, tau_s: f64) -> f64 {
-    let alpha = if tau_s > 0.0 { (dt_s / tau_s).min(1.0) } else { 1.0 };
+    let alpha = if tau_s > 0.0 {
+        (dt_s / tau_s).min(1.0)
+    } else {
+        1.0
+    };
     let y = state.map_or(x, |p| p + alpha * (x - p));
     *state = Some(y);
     y
 }
-
-
 
 /// Maximum phase changes in one tick; each handover is immediate, so a measurement
 /// that satisfies several exit conditions at once does not cost a tick per step.
@@ -126,20 +128,28 @@ impl Controller {
 
     /// A new valid measurement (one camera frame).
     pub fn on_measurement(&mut self, m: Measurement) {
-        let finite = m.epipoles.is_none_or(|e| e.e_au_m.is_finite() && e.e_du_m.is_finite())
+        let finite = m
+            .epipoles
+            .is_none_or(|e| e.e_au_m.is_finite() && e.e_du_m.is_finite())
             && m.heading_error_rad.is_none_or(f64::is_finite)
-            && m.features.is_none_or(|f| f.d_m2.is_finite() && f.desired_norm_sq_m2.is_finite());
+            && m.features
+                .is_none_or(|f| f.d_m2.is_finite() && f.desired_norm_sq_m2.is_finite());
         if !finite {
             self.on_invalid_measurement();
             return;
         }
         let k = self.cfg.measurement_gain;
         self.estimate = match (self.estimate, m.epipoles) {
-            (Some(pred), Some(meas)) if self.cfg.predict_epipoles && pred.desired_centre_behind == meas.desired_centre_behind => Some(Epipoles {
-                e_au_m: pred.e_au_m + k * (meas.e_au_m - pred.e_au_m),
-                e_du_m: pred.e_du_m + k * (meas.e_du_m - pred.e_du_m),
-                desired_centre_behind: meas.desired_centre_behind,
-            }),
+            (Some(pred), Some(meas))
+                if self.cfg.predict_epipoles
+                    && pred.desired_centre_behind == meas.desired_centre_behind =>
+            {
+                Some(Epipoles {
+                    e_au_m: pred.e_au_m + k * (meas.e_au_m - pred.e_au_m),
+                    e_du_m: pred.e_du_m + k * (meas.e_du_m - pred.e_du_m),
+                    desired_centre_behind: meas.desired_centre_behind,
+                })
+            }
             (_, meas) => meas,
         };
         self.latest = Some(m);
@@ -176,10 +186,18 @@ impl Controller {
         let acted_on = self.estimate;
         if let Some(e) = self.estimate {
             let f = self.cfg.focal_length_m;
-            self.d_hat_m = (self.d_hat_m + dt_s * laws::distance_estimate_rate_m_s(&e, intended.v_m_s, f))
-                .max(self.cfg.step2.d_hat_min_m);
+            self.d_hat_m = (self.d_hat_m
+                + dt_s * laws::distance_estimate_rate_m_s(&e, intended.v_m_s, f))
+            .max(self.cfg.step2.d_hat_min_m);
             if self.cfg.predict_epipoles {
-                self.estimate = Some(predict(&e, self.d_hat_m, intended.v_m_s, intended.omega_rad_s, f, dt_s));
+                self.estimate = Some(predict(
+                    &e,
+                    self.d_hat_m,
+                    intended.v_m_s,
+                    intended.omega_rad_s,
+                    f,
+                    dt_s,
+                ));
             }
         }
         ControlOutput {
@@ -198,7 +216,11 @@ impl Controller {
             command: Twist::ZERO,
             intended: Twist::ZERO,
             phase: self.phase,
-            hold: if self.phase == Phase::Done { None } else { Some(reason) },
+            hold: if self.phase == Phase::Done {
+                None
+            } else {
+                Some(reason)
+            },
             d_hat_m: self.d_hat_m,
             epipoles: self.estimate,
         }
@@ -232,7 +254,10 @@ impl Controller {
     fn law_sign(&self, e: Epipoles) -> Epipoles {
         match self.cfg.step2.cos_sign {
             CosSignSource::Cheirality => e,
-            CosSignSource::EpipoleProduct => Epipoles { desired_centre_behind: e.e_au_m * e.e_du_m >= 0.0, ..e },
+            CosSignSource::EpipoleProduct => Epipoles {
+                desired_centre_behind: e.e_au_m * e.e_du_m >= 0.0,
+                ..e
+            },
         }
     }
 
@@ -263,7 +288,12 @@ impl Controller {
                     Some(e) => {
                         // The exit is decided on a low-passed difference, as in step 2:
                         // with 0.5 px of noise a single frame rarely falls inside 2e-5 m.
-                        let diff = low_pass(&mut self.step1_diff_filtered_m, e.e_du_m - e.e_au_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
+                        let diff = low_pass(
+                            &mut self.step1_diff_filtered_m,
+                            e.e_du_m - e.e_au_m,
+                            dt_s,
+                            self.cfg.step2.exit_filter_time_constant_s,
+                        );
                         if diff.abs() < self.cfg.step1.tolerance_m {
                             self.enter_step2(&e);
                         } else {
@@ -290,7 +320,10 @@ impl Controller {
                     }
                     let h = m.heading_error_rad.ok_or(HoldReason::MissingRotation)?;
                     let hold_heading = laws::homography_rotation(h, self.cfg.step1.g_r);
-                    return Ok(Twist::new(self.cfg.step1.advance_speed_m_s, hold_heading.omega_rad_s));
+                    return Ok(Twist::new(
+                        self.cfg.step1.advance_speed_m_s,
+                        hold_heading.omega_rad_s,
+                    ));
                 }
                 Phase::Preliminary => {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;
@@ -298,14 +331,24 @@ impl Controller {
                         self.phase = Phase::ZeroEpipoles;
                         continue;
                     }
-                    return Ok(laws::preliminary_manoeuvre(&e, self.e_tilde_m, self.cfg.step2.g_1, f));
+                    return Ok(laws::preliminary_manoeuvre(
+                        &e,
+                        self.e_tilde_m,
+                        self.cfg.step2.g_1,
+                        f,
+                    ));
                 }
                 Phase::ZeroEpipoles => {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;
                     // As for the end of the pure rotation: one noisy frame below the
                     // tolerance must not end the phase (measured: 1.8 cm of lateral
                     // offset left at 0.5 px of noise).
-                    let filtered = low_pass(&mut self.zero_e_du_filtered_m, e.e_du_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
+                    let filtered = low_pass(
+                        &mut self.zero_e_du_filtered_m,
+                        e.e_du_m,
+                        dt_s,
+                        self.cfg.step2.exit_filter_time_constant_s,
+                    );
                     if filtered.abs() < self.cfg.step2.e_du_tolerance_m {
                         self.phase = Phase::AlignRotation;
                         self.align_e_au_filtered_m = None;
@@ -320,7 +363,10 @@ impl Controller {
                     let law = laws::zero_epipoles(&self.law_sign(e), self.d_hat_m, &self.gains, f);
                     let braking = self.cfg.step2.braking_fraction * self.cfg.limits.accel_max_m_s2;
                     if braking > 0.0 {
-                        return Ok(laws::scale_to_speed(law, laws::braking_speed_limit_m_s(&e, self.d_hat_m, braking, f)));
+                        return Ok(laws::scale_to_speed(
+                            law,
+                            laws::braking_speed_limit_m_s(&e, self.d_hat_m, braking, f),
+                        ));
                     }
                     return Ok(law);
                 }
@@ -331,7 +377,12 @@ impl Controller {
                     // one-sided heading bias (0.1 degrees at 0.5 px of noise), which step
                     // 3's straight drive turns into a lateral error. The filter's lag errs
                     // on the safe side.
-                    let filtered = low_pass(&mut self.align_e_au_filtered_m, e.e_au_m, dt_s, self.cfg.step2.exit_filter_time_constant_s);
+                    let filtered = low_pass(
+                        &mut self.align_e_au_filtered_m,
+                        e.e_au_m,
+                        dt_s,
+                        self.cfg.step2.exit_filter_time_constant_s,
+                    );
                     if filtered.abs() < self.cfg.step2.e_au_tolerance_m {
                         self.enter_step3();
                         continue;
@@ -361,7 +412,12 @@ impl Controller {
         let fe = m.features.ok_or(HoldReason::MissingFeatures)?;
         let c = self.cfg.step3;
         let previous_law_d = self.law_d_m2;
-        let d = low_pass(&mut self.law_d_m2, fe.d_m2, dt_s, c.law_filter_time_constant_s);
+        let d = low_pass(
+            &mut self.law_d_m2,
+            fe.d_m2,
+            dt_s,
+            c.law_filter_time_constant_s,
+        );
         let last_v = self.limiter.last().v_m_s;
         if previous_law_d.is_some_and(|p| p.signum() != d.signum()) {
             self.integral_d_m2_s = 0.0;
@@ -372,11 +428,18 @@ impl Controller {
             let bound = c.integral_limit_m_s / c.g_i;
             self.integral_d_m2_s = self.integral_d_m2_s.clamp(-bound, bound);
         }
-        let filtered = low_pass(&mut self.filtered_d_m2, fe.d_m2, dt_s, c.filter_time_constant_s);
+        let filtered = low_pass(
+            &mut self.filtered_d_m2,
+            fe.d_m2,
+            dt_s,
+            c.filter_time_constant_s,
+        );
         // At rest as well as close: with pixel noise the filtered D can dip below the
         // tolerance for a moment while the robot still rolls in at the integral's
         // clamped speed (measured: stops 2 cm short in 0.8% of noisy sweep runs).
-        if filtered.abs() < c.relative_tolerance * fe.desired_norm_sq_m2 && last_v.abs() < c.settle_speed_m_s {
+        if filtered.abs() < c.relative_tolerance * fe.desired_norm_sq_m2
+            && last_v.abs() < c.settle_speed_m_s
+        {
             self.settled_s += dt_s;
             if self.settled_s >= c.settle_time_s {
                 self.phase = Phase::Done;
@@ -389,9 +452,20 @@ impl Controller {
         let omega = if !c.lateral_correction {
             0.0
         } else if self.d_hat_m >= c.lateral_min_distance_m {
-            self.estimate.and_then(|e| laws::approach_steering(&e, law.v_m_s, self.d_hat_m, self.cfg.focal_length_m, c.lateral_max_epipole_m)).unwrap_or(0.0)
+            self.estimate
+                .and_then(|e| {
+                    laws::approach_steering(
+                        &e,
+                        law.v_m_s,
+                        self.d_hat_m,
+                        self.cfg.focal_length_m,
+                        c.lateral_max_epipole_m,
+                    )
+                })
+                .unwrap_or(0.0)
         } else {
-            m.heading_error_rad.map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
+            m.heading_error_rad
+                .map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
         };
         Ok(Twist::new(law.v_m_s, omega))
     }

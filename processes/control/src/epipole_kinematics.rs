@@ -24,7 +24,10 @@ pub fn interaction_matrix(e: &Epipoles, distance_m: f64, f_m: f64) -> [[f64; 2];
     let sqrt_e = big_e.sqrt();
     [
         [-c * e.e_au_m * sqrt_e / (distance_m * f_m), big_e / f_m],
-        [-c * e.e_au_m * (e.e_du_m * e.e_du_m + f_m * f_m) / (distance_m * f_m * sqrt_e), 0.0],
+        [
+            -c * e.e_au_m * (e.e_du_m * e.e_du_m + f_m * f_m) / (distance_m * f_m * sqrt_e),
+            0.0,
+        ],
     ]
 }
 
@@ -45,7 +48,14 @@ pub fn distance_rate_m_s(e: &Epipoles, v_m_s: f64, f_m: f64) -> f64 {
 /// turns its unbounded gain near zero into a limit cycle. Predicting between frames
 /// removes the hold. The cheirality bit cannot change without an epipole passing
 /// through infinity, so it is carried over.
-pub fn predict(e: &Epipoles, d_hat_m: f64, v_m_s: f64, omega_rad_s: f64, f_m: f64, dt_s: f64) -> Epipoles {
+pub fn predict(
+    e: &Epipoles,
+    d_hat_m: f64,
+    v_m_s: f64,
+    omega_rad_s: f64,
+    f_m: f64,
+    dt_s: f64,
+) -> Epipoles {
     let h = interaction_matrix(e, d_hat_m, f_m);
     Epipoles {
         e_au_m: e.e_au_m + dt_s * (h[0][0] * v_m_s + h[0][1] * omega_rad_s),

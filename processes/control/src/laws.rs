@@ -82,7 +82,8 @@ pub fn zero_epipoles(e: &Epipoles, d_hat_m: f64, gains: &ZeroEpipoleGains, f_m: 
     let sig = signed_power(e.e_du_m, gains.exponent, gains.boundary_layer_m);
     let big_e_au = e.e_au_m * e.e_au_m + f_m * f_m;
     let big_e_du = e.e_du_m * e.e_du_m + f_m * f_m;
-    let v = e.cos_sign() * d_hat_m * f_m * big_e_au.sqrt() / (e.e_au_m * big_e_du) * gains.g_2 * sig;
+    let v =
+        e.cos_sign() * d_hat_m * f_m * big_e_au.sqrt() / (e.e_au_m * big_e_du) * gains.g_2 * sig;
     let omega = -f_m / big_e_au * gains.g_1 * e.e_au_m + f_m / big_e_du * gains.g_2 * sig;
     Twist::new(v, omega)
 }
@@ -176,14 +177,28 @@ pub fn approach(d_m2: f64, integral_d_m2_s: f64, g_t: f64, g_i: f64) -> Twist {
 /// the correction then weakens as the goal nears, and the robot drives straight.
 /// `None` (no steering) when an epipole exceeds `max_epipole_m` or `d_hat` is not
 /// positive.
-pub fn approach_steering(e: &Epipoles, v_m_s: f64, d_hat_m: f64, f: f64, max_epipole_m: f64) -> Option<f64> {
-    if !(d_hat_m > 0.0) || e.e_au_m.abs() > max_epipole_m || e.e_du_m.abs() > max_epipole_m || !e.desired_centre_behind {
+pub fn approach_steering(
+    e: &Epipoles,
+    v_m_s: f64,
+    d_hat_m: f64,
+    f: f64,
+    max_epipole_m: f64,
+) -> Option<f64> {
+    if !(d_hat_m > 0.0)
+        || e.e_au_m.abs() > max_epipole_m
+        || e.e_du_m.abs() > max_epipole_m
+        || !e.desired_centre_behind
+    {
         return None;
     }
     let delta = (e.e_au_m - e.e_du_m) / f;
     let beta = e.e_du_m / f;
     let rate = v_m_s.abs() / d_hat_m;
-    Some(if v_m_s < 0.0 { -rate * (5.0 * delta + 9.0 * beta) } else { -rate * (3.0 * delta - beta) })
+    Some(if v_m_s < 0.0 {
+        -rate * (5.0 * delta + 9.0 * beta)
+    } else {
+        -rate * (3.0 * delta - beta)
+    })
 }
 
 #[cfg(test)]
@@ -194,17 +209,33 @@ mod tests {
     use proptest::prelude::*;
 
     const F: f64 = 0.04;
-    const GAINS: ZeroEpipoleGains = ZeroEpipoleGains { g_1: 0.6, g_2: 0.4, exponent: 4.0 / 9.0, boundary_layer_m: 0.0 };
+    const GAINS: ZeroEpipoleGains = ZeroEpipoleGains {
+        g_1: 0.6,
+        g_2: 0.4,
+        exponent: 4.0 / 9.0,
+        boundary_layer_m: 0.0,
+    };
 
     fn epipoles(e_au: f64, e_du: f64, behind: bool) -> Epipoles {
-        Epipoles { e_au_m: e_au, e_du_m: e_du, desired_centre_behind: behind }
+        Epipoles {
+            e_au_m: e_au,
+            e_du_m: e_du,
+            desired_centre_behind: behind,
+        }
     }
 
     #[test]
     fn signed_power_keeps_the_sign_and_is_continuous_at_the_boundary() {
-        assert_relative_eq!(signed_power(-0.008, 4.0 / 9.0, 0.0), -(0.008f64.powf(4.0 / 9.0)));
+        assert_relative_eq!(
+            signed_power(-0.008, 4.0 / 9.0, 0.0),
+            -(0.008f64.powf(4.0 / 9.0))
+        );
         let lin = 1e-4;
-        assert_relative_eq!(signed_power(lin * (1.0 - 1e-12), 0.5, lin), signed_power(lin, 0.5, lin), max_relative = 1e-9);
+        assert_relative_eq!(
+            signed_power(lin * (1.0 - 1e-12), 0.5, lin),
+            signed_power(lin, 0.5, lin),
+            max_relative = 1e-9
+        );
         assert_eq!(signed_power(0.0, 0.5, lin), 0.0);
     }
 
@@ -239,7 +270,8 @@ mod tests {
         let e = epipoles(0.05, 0.01, true);
         let u = zero_epipoles(&e, 2.0, &GAINS, F);
         let sig = signed_power(0.01, GAINS.exponent, 0.0);
-        let printed_omega = -F / (0.05f64.powi(2) + F * F) * GAINS.g_1 * 0.05 + F / (0.05f64.powi(2) + F * F) * GAINS.g_2 * sig;
+        let printed_omega = -F / (0.05f64.powi(2) + F * F) * GAINS.g_1 * 0.05
+            + F / (0.05f64.powi(2) + F * F) * GAINS.g_2 * sig;
         let h = interaction_matrix(&e, 2.0, F);
         let q1 = -GAINS.g_1 * 0.05;
         let corrected = h[0][0] * u.v_m_s + h[0][1] * u.omega_rad_s;
@@ -262,24 +294,45 @@ mod tests {
     /// fades, and the heading is back.
     #[test]
     fn approach_steering_removes_the_offset() {
-        let mut pose = vs_geometry::Pose2::new(0.02, 5.0, std::f64::consts::FRAC_PI_2 + 0.3f64.to_radians());
+        let mut pose =
+            vs_geometry::Pose2::new(0.02, 5.0, std::f64::consts::FRAC_PI_2 + 0.3f64.to_radians());
         let dt = 1e-3;
         let v = -0.3;
         let mut steered_until_y = f64::NAN;
         while pose.y_m > 0.3 {
             let e = vs_geometry::epipoles::closed_form(&pose, F).unwrap();
-            let omega = approach_steering(&e, v, pose.y_m, F, F * 5f64.to_radians().tan()).unwrap_or(0.0);
+            let omega =
+                approach_steering(&e, v, pose.y_m, F, F * 5f64.to_radians().tan()).unwrap_or(0.0);
             if omega != 0.0 {
                 steered_until_y = pose.y_m;
             }
             let (s, c) = pose.theta_rad.sin_cos();
-            pose = vs_geometry::Pose2::new(pose.x_m + v * c * dt, pose.y_m + v * s * dt, pose.theta_rad + omega * dt);
+            pose = vs_geometry::Pose2::new(
+                pose.x_m + v * c * dt,
+                pose.y_m + v * s * dt,
+                pose.theta_rad + omega * dt,
+            );
         }
-        assert!(pose.x_m.abs() < 2e-3, "offset left: {} m (steered down to y = {steered_until_y})", pose.x_m);
-        assert!(pose.heading_error_rad().abs() < 0.1f64.to_radians(), "heading error {}", pose.heading_error_rad().to_degrees());
+        assert!(
+            pose.x_m.abs() < 2e-3,
+            "offset left: {} m (steered down to y = {steered_until_y})",
+            pose.x_m
+        );
+        assert!(
+            pose.heading_error_rad().abs() < 0.1f64.to_radians(),
+            "heading error {}",
+            pose.heading_error_rad().to_degrees()
+        );
         // Driving away, heading damping only.
-        let e = Epipoles { e_au_m: 2e-4, e_du_m: 1e-4, desired_centre_behind: true };
-        assert!(approach_steering(&e, 0.2, 3.0, F, 0.01).unwrap() < 0.0, "turns back towards delta = 0");
+        let e = Epipoles {
+            e_au_m: 2e-4,
+            e_du_m: 1e-4,
+            desired_centre_behind: true,
+        };
+        assert!(
+            approach_steering(&e, 0.2, 3.0, F, 0.01).unwrap() < 0.0,
+            "turns back towards delta = 0"
+        );
         assert!(approach_steering(&Epipoles { e_au_m: 0.02, ..e }, -0.2, 3.0, F, 0.01).is_none());
     }
 

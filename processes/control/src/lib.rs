@@ -37,7 +37,10 @@ pub mod phase;
 pub mod process_config;
 pub mod twist;
 
-pub use config::{ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config, Strategy};
+pub use config::{
+    ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config,
+    Strategy,
+};
 pub use controller::{ControlOutput, Controller};
 pub use measurement::{FeatureError, FeatureNorm, Measurement};
 pub use phase::{HoldReason, Phase};

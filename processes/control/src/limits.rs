@@ -13,7 +13,10 @@ pub struct VelocityLimiter {
 impl VelocityLimiter {
     /// A limiter starting from rest.
     pub fn new(limits: LimitsConfig) -> Self {
-        Self { limits, last: Twist::ZERO }
+        Self {
+            limits,
+            last: Twist::ZERO,
+        }
     }
 
     /// The last limited command (before dead-zone compensation).
@@ -50,8 +53,12 @@ impl VelocityLimiter {
         let dv = self.limits.accel_max_m_s2 * dt_s;
         let dw = self.limits.angular_accel_max_rad_s2 * dt_s;
         let next = Twist::new(
-            target.v_m_s.clamp(self.last.v_m_s - dv, self.last.v_m_s + dv),
-            target.omega_rad_s.clamp(self.last.omega_rad_s - dw, self.last.omega_rad_s + dw),
+            target
+                .v_m_s
+                .clamp(self.last.v_m_s - dv, self.last.v_m_s + dv),
+            target
+                .omega_rad_s
+                .clamp(self.last.omega_rad_s - dw, self.last.omega_rad_s + dw),
         );
         self.last = next;
         next
@@ -62,7 +69,10 @@ impl VelocityLimiter {
     /// stopped short of zero epipoles "due to the actuator deadzone" (Section 5.2).
     pub fn compensate_dead_zone(&self, cmd: Twist) -> Twist {
         let lift = |x: f64, dz: f64| if x == 0.0 { 0.0 } else { x + dz.copysign(x) };
-        Twist::new(lift(cmd.v_m_s, self.limits.dead_zone_v_m_s), lift(cmd.omega_rad_s, self.limits.dead_zone_omega_rad_s))
+        Twist::new(
+            lift(cmd.v_m_s, self.limits.dead_zone_v_m_s),
+            lift(cmd.omega_rad_s, self.limits.dead_zone_omega_rad_s),
+        )
     }
 }
 
@@ -73,7 +83,11 @@ mod tests {
 
     #[test]
     fn saturation_keeps_the_velocity_ratio() {
-        let mut l = VelocityLimiter::new(LimitsConfig { accel_max_m_s2: 1e9, angular_accel_max_rad_s2: 1e9, ..LimitsConfig::default() });
+        let mut l = VelocityLimiter::new(LimitsConfig {
+            accel_max_m_s2: 1e9,
+            angular_accel_max_rad_s2: 1e9,
+            ..LimitsConfig::default()
+        });
         let out = l.apply(Twist::new(4.0, 2.0), 0.005);
         assert_relative_eq!(out.v_m_s, 1.0);
         assert_relative_eq!(out.omega_rad_s, 0.5);

@@ -14,7 +14,10 @@ pub struct Twist {
 
 impl Twist {
     /// The zero command: the robot stands still.
-    pub const ZERO: Self = Self { v_m_s: 0.0, omega_rad_s: 0.0 };
+    pub const ZERO: Self = Self {
+        v_m_s: 0.0,
+        omega_rad_s: 0.0,
+    };
 
     /// A command from its two components.
     pub const fn new(v_m_s: f64, omega_rad_s: f64) -> Self {

@@ -19,7 +19,10 @@ impl Drop for Killed {
 }
 
 fn measurement(pose: &Pose2, seq: u64) -> EpipoleMeasurement {
-    let mut m = EpipoleMeasurement { header: MessageHeader::new(seq), ..Default::default() };
+    let mut m = EpipoleMeasurement {
+        header: MessageHeader::new(seq),
+        ..Default::default()
+    };
     if let Ok(e) = epipoles::by_projection(pose, 0.04) {
         m.epipoles_defined = true;
         m.e_au_m = e.e_au_m;
@@ -35,10 +38,26 @@ fn measurement(pose: &Pose2, seq: u64) -> EpipoleMeasurement {
 fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     let prefix = format!("vs_control_test_{}_", std::process::id());
     let cfg = vs_ipc_types::services::config_with_prefix(&prefix).unwrap();
-    let node = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
-    let meas_tx = open_epipole_measurements(&node).unwrap().publisher_builder().create().unwrap();
-    let cmd_rx = open_velocity_commands(&node).unwrap().subscriber_builder().create().unwrap();
-    let mut child = Killed(Command::new(env!("CARGO_BIN_EXE_vs-control")).args(["--prefix", &prefix]).spawn().unwrap());
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .create::<ipc::Service>()
+        .unwrap();
+    let meas_tx = open_epipole_measurements(&node)
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let cmd_rx = open_velocity_commands(&node)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let mut child = Killed(
+        Command::new(env!("CARGO_BIN_EXE_vs-control"))
+            .args(["--prefix", &prefix])
+            .spawn()
+            .unwrap(),
+    );
 
     let mut pose = Pose2::new(2.0, 1.0, 0.3 * std::f64::consts::PI);
     let mut seq = 0;
@@ -49,8 +68,16 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     let mut t_last = Instant::now();
     // Servo: measurements at ~30 Hz from the integrated pose, commands applied as received.
     while !(saw_step_one_turning_left && saw_step_two) {
-        assert!(Instant::now() < watchdog, "watchdog: step 1 -> 2 not seen (last {last:?})");
-        meas_tx.loan_uninit().unwrap().write_payload(measurement(&pose, seq)).send().unwrap();
+        assert!(
+            Instant::now() < watchdog,
+            "watchdog: step 1 -> 2 not seen (last {last:?})"
+        );
+        meas_tx
+            .loan_uninit()
+            .unwrap()
+            .write_payload(measurement(&pose, seq))
+            .send()
+            .unwrap();
         seq += 1;
         std::thread::sleep(Duration::from_millis(33));
         while let Some(c) = cmd_rx.receive().unwrap() {
@@ -60,9 +87,17 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         }
         let dt = t_last.elapsed().as_secs_f64();
         t_last = Instant::now();
-        pose = Pose2::new(pose.x_m + last.v_m_s * dt * pose.theta_rad.cos(), pose.y_m + last.v_m_s * dt * pose.theta_rad.sin(), pose.theta_rad + last.omega_rad_s * dt);
+        pose = Pose2::new(
+            pose.x_m + last.v_m_s * dt * pose.theta_rad.cos(),
+            pose.y_m + last.v_m_s * dt * pose.theta_rad.sin(),
+            pose.theta_rad + last.omega_rad_s * dt,
+        );
     }
-    assert!((pose.heading_error_rad()).abs() < 0.05, "step 1 ended with heading error {}", pose.heading_error_rad());
+    assert!(
+        (pose.heading_error_rad()).abs() < 0.05,
+        "step 1 ended with heading error {}",
+        pose.heading_error_rad()
+    );
     // Silence: after the 0.2 s timeout the controller holds.
     let watchdog = Instant::now() + Duration::from_secs(5);
     loop {
@@ -76,23 +111,42 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     }
     // An invalid measurement: held as well.
     let invalid = EpipoleMeasurement::invalid(MessageHeader::new(seq), MeasurementStatus::NoTarget);
-    meas_tx.loan_uninit().unwrap().write_payload(invalid).send().unwrap();
+    meas_tx
+        .loan_uninit()
+        .unwrap()
+        .write_payload(invalid)
+        .send()
+        .unwrap();
     std::thread::sleep(Duration::from_millis(50));
-    let c = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s)).last().expect("commands keep coming");
+    let c = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s))
+        .last()
+        .expect("commands keep coming");
     assert!(c.holding && c.v_m_s == 0.0);
     // SIGTERM: a last zero command, then a clean exit.
-    assert!(Command::new("kill").args(["-TERM", &child.0.id().to_string()]).status().unwrap().success());
+    assert!(Command::new("kill")
+        .args(["-TERM", &child.0.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
     let watchdog = Instant::now() + Duration::from_secs(5);
     let status = loop {
         if let Some(s) = child.0.try_wait().unwrap() {
             break s;
         }
-        assert!(Instant::now() < watchdog, "watchdog: control did not exit on SIGTERM");
+        assert!(
+            Instant::now() < watchdog,
+            "watchdog: control did not exit on SIGTERM"
+        );
         std::thread::sleep(Duration::from_millis(20));
     };
     assert!(status.success(), "control exited with {status}");
-    let final_cmd = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s)).last().expect("a final command");
-    assert!(final_cmd.holding && final_cmd.v_m_s == 0.0 && final_cmd.omega_rad_s == 0.0, "{final_cmd:?}");
+    let final_cmd = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s))
+        .last()
+        .expect("a final command");
+    assert!(
+        final_cmd.holding && final_cmd.v_m_s == 0.0 && final_cmd.omega_rad_s == 0.0,
+        "{final_cmd:?}"
+    );
     drop((meas_tx, cmd_rx, node));
     // SAFETY: this prefix is the test's own and all its nodes are gone.
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&cfg) }.unwrap();

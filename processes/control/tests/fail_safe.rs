@@ -11,7 +11,10 @@ fn measurement(pose: &Pose2) -> Measurement {
     Measurement {
         epipoles: epipoles::by_projection(pose, 0.04).ok(),
         heading_error_rad: Some(pose.heading_error_rad()),
-        features: Some(FeatureError { d_m2: 1e-4, desired_norm_sq_m2: 1e-2 }),
+        features: Some(FeatureError {
+            d_m2: 1e-4,
+            desired_norm_sq_m2: 1e-2,
+        }),
     }
 }
 
@@ -87,9 +90,16 @@ fn facing_away_does_not_settle_where_the_epipole_difference_vanishes() {
 #[test]
 fn a_missing_rotation_where_the_epipoles_are_undefined_holds_the_robot() {
     let mut c = controller();
-    c.on_measurement(Measurement { epipoles: None, heading_error_rad: None, features: None });
+    c.on_measurement(Measurement {
+        epipoles: None,
+        heading_error_rad: None,
+        features: None,
+    });
     let out = c.tick(DT);
-    assert_eq!((out.command, out.hold), (Twist::ZERO, Some(HoldReason::MissingEpipoles)));
+    assert_eq!(
+        (out.command, out.hold),
+        (Twist::ZERO, Some(HoldReason::MissingEpipoles))
+    );
 }
 
 #[test]
@@ -108,6 +118,9 @@ fn commands_respect_the_limits_even_when_a_law_asks_for_more() {
 
 #[test]
 fn an_invalid_config_is_rejected_with_the_key() {
-    let cfg = ControlConfig { measurement_gain: 0.0, ..ControlConfig::default() };
+    let cfg = ControlConfig {
+        measurement_gain: 0.0,
+        ..ControlConfig::default()
+    };
     assert_eq!(Controller::new(cfg).unwrap_err().key, "measurement_gain");
 }

@@ -20,7 +20,12 @@ impl Backend {
     pub fn new(cfg: &DriveConfig, initial: Pose2) -> Self {
         let deadline_ns = cfg.deadline_ms * 1_000_000;
         match (cfg.backend, &cfg.serial) {
-            (DriveBackend::Serial, Some(s)) => Backend::Serial(Box::new(SerialBase::new(s.clone(), cfg.limits, initial, deadline_ns))),
+            (DriveBackend::Serial, Some(s)) => Backend::Serial(Box::new(SerialBase::new(
+                s.clone(),
+                cfg.limits,
+                initial,
+                deadline_ns,
+            ))),
             // Validation requires `[drive.serial]` with the serial backend.
             _ => Backend::Sim(DriveSim::new(cfg.limits, initial, deadline_ns)),
         }

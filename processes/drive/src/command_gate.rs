@@ -20,7 +20,15 @@ pub struct CommandGate {
 impl CommandGate {
     /// At rest, stopping when no command has arrived for `deadline_ns`.
     pub fn new(limits: LimitsConfig, deadline_ns: u64) -> Self {
-        Self { actuator: Actuator::new(limits), deadline_ns, command: Twist::ZERO, last_command_ns: None, fault: DriveFault::CommandTimeout, motor_fault: false, applied: Twist::ZERO }
+        Self {
+            actuator: Actuator::new(limits),
+            deadline_ns,
+            command: Twist::ZERO,
+            last_command_ns: None,
+            fault: DriveFault::CommandTimeout,
+            motor_fault: false,
+            applied: Twist::ZERO,
+        }
     }
 
     /// A command arrived at `now_ns`. A NaN or infinite component stops the robot
@@ -64,7 +72,9 @@ impl CommandGate {
     /// The velocity to apply for the next `dt_s`, at time `now_ns`: the command within
     /// the limits, or zero (braking at once) when it is stale or a fault is set.
     pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
-        let fresh = self.last_command_ns.is_some_and(|t| now_ns.saturating_sub(t) <= self.deadline_ns);
+        let fresh = self
+            .last_command_ns
+            .is_some_and(|t| now_ns.saturating_sub(t) <= self.deadline_ns);
         if !fresh && self.fault == DriveFault::None {
             self.fault = DriveFault::CommandTimeout;
         }

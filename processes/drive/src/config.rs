@@ -34,7 +34,14 @@ pub struct DriveConfig {
 
 impl Default for DriveConfig {
     fn default() -> Self {
-        Self { backend: DriveBackend::Sim, rate_hz: 1000.0, deadline_ms: 100, publish_every: 10, limits: LimitsConfig::default(), serial: None }
+        Self {
+            backend: DriveBackend::Sim,
+            rate_hz: 1000.0,
+            deadline_ms: 100,
+            publish_every: 10,
+            limits: LimitsConfig::default(),
+            serial: None,
+        }
     }
 }
 
@@ -43,21 +50,67 @@ impl DriveConfig {
     pub fn validate(&self) -> Result<(), InvalidKey> {
         check_range("drive.rate_hz", self.rate_hz, 10.0, 10_000.0)?;
         check_range("drive.deadline_ms", self.deadline_ms as f64, 1.0, 10_000.0)?;
-        check_range("drive.publish_every", self.publish_every as f64, 1.0, 1000.0)?;
+        check_range(
+            "drive.publish_every",
+            self.publish_every as f64,
+            1.0,
+            1000.0,
+        )?;
         let l = &self.limits;
-        for (key, v) in [("drive.limits.v_max_m_s", l.v_max_m_s), ("drive.limits.omega_max_rad_s", l.omega_max_rad_s), ("drive.limits.accel_max_m_s2", l.accel_max_m_s2), ("drive.limits.angular_accel_max_rad_s2", l.angular_accel_max_rad_s2)] {
+        for (key, v) in [
+            ("drive.limits.v_max_m_s", l.v_max_m_s),
+            ("drive.limits.omega_max_rad_s", l.omega_max_rad_s),
+            ("drive.limits.accel_max_m_s2", l.accel_max_m_s2),
+            (
+                "drive.limits.angular_accel_max_rad_s2",
+                l.angular_accel_max_rad_s2,
+            ),
+        ] {
             check_range(key, v, 1e-6, 100.0)?;
         }
         check_range("drive.limits.dead_zone_v_m_s", l.dead_zone_v_m_s, 0.0, 1.0)?;
-        check_range("drive.limits.dead_zone_omega_rad_s", l.dead_zone_omega_rad_s, 0.0, 1.0)?;
+        check_range(
+            "drive.limits.dead_zone_omega_rad_s",
+            l.dead_zone_omega_rad_s,
+            0.0,
+            1.0,
+        )?;
         match (&self.backend, &self.serial) {
-            (DriveBackend::Serial, None) => Err(InvalidKey::new("drive.serial", "is required with backend = \"serial\"")),
+            (DriveBackend::Serial, None) => Err(InvalidKey::new(
+                "drive.serial",
+                "is required with backend = \"serial\"",
+            )),
             (_, Some(s)) => {
-                check_range("drive.serial.link.status_timeout_ms", s.link.status_timeout_ms as f64, 1.0, 10_000.0)?;
-                check_range("drive.serial.link.reconnect_interval_ms", s.link.reconnect_interval_ms as f64, 1.0, 60_000.0)?;
-                check_range("drive.serial.base.wheel_radius_m", s.base.wheel_radius_m, 1e-3, 10.0)?;
-                check_range("drive.serial.base.track_width_m", s.base.track_width_m, 1e-3, 10.0)?;
-                check_range("drive.serial.base.ticks_per_revolution", s.base.ticks_per_revolution, 1.0, 1e9)
+                check_range(
+                    "drive.serial.link.status_timeout_ms",
+                    s.link.status_timeout_ms as f64,
+                    1.0,
+                    10_000.0,
+                )?;
+                check_range(
+                    "drive.serial.link.reconnect_interval_ms",
+                    s.link.reconnect_interval_ms as f64,
+                    1.0,
+                    60_000.0,
+                )?;
+                check_range(
+                    "drive.serial.base.wheel_radius_m",
+                    s.base.wheel_radius_m,
+                    1e-3,
+                    10.0,
+                )?;
+                check_range(
+                    "drive.serial.base.track_width_m",
+                    s.base.track_width_m,
+                    1e-3,
+                    10.0,
+                )?;
+                check_range(
+                    "drive.serial.base.ticks_per_revolution",
+                    s.base.ticks_per_revolution,
+                    1.0,
+                    1e9,
+                )
             }
             (DriveBackend::Sim, None) => Ok(()),
         }

@@ -31,7 +31,10 @@ impl DriveSim {
     /// A drive at rest at `pose`, stopping when no command has arrived for
     /// `deadline_ns`.
     pub fn new(limits: LimitsConfig, pose: Pose2, deadline_ns: u64) -> Self {
-        Self { gate: CommandGate::new(limits, deadline_ns), pose }
+        Self {
+            gate: CommandGate::new(limits, deadline_ns),
+            pose,
+        }
     }
 
     /// A command arrived at `now_ns`; see [`CommandGate::on_command`].
@@ -79,7 +82,15 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn drive() -> DriveSim {
-        DriveSim::new(LimitsConfig { dead_zone_v_m_s: 0.0, dead_zone_omega_rad_s: 0.0, ..LimitsConfig::default() }, Pose2::new(0.0, 0.0, 0.0), 100 * MS)
+        DriveSim::new(
+            LimitsConfig {
+                dead_zone_v_m_s: 0.0,
+                dead_zone_omega_rad_s: 0.0,
+                ..LimitsConfig::default()
+            },
+            Pose2::new(0.0, 0.0, 0.0),
+            100 * MS,
+        )
     }
 
     #[test]

@@ -6,17 +6,22 @@
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use iceoryx2::prelude::*;
-use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use std::path::PathBuf;
 use std::time::Duration;
 use vs_control::Twist;
 use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_drive::{Backend, DriveFile};
-use vs_ipc_types::services::{process_node, open_command_events, open_drive_state, open_velocity_commands};
+use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use vs_ipc_types::services::{
+    open_command_events, open_drive_state, open_velocity_commands, process_node,
+};
 use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, PoseMsg};
 
 #[derive(Parser)]
-#[command(name = "vs-drive", about = "Motor-driver process: simulated or serial backend")]
+#[command(
+    name = "vs-drive",
+    about = "Motor-driver process: simulated or serial backend"
+)]
 struct Args {
     /// Deployment file (`configs/sim.toml`); built-in defaults without it.
     #[arg(long)]
@@ -36,7 +41,14 @@ struct Args {
 }
 
 fn parse_pose(s: &str) -> Result<vs_geometry::Pose2, String> {
-    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| format!("not a number in `{s}`"))).collect::<Result<_, _>>()?;
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("not a number in `{s}`"))
+        })
+        .collect::<Result<_, _>>()?;
     match v.as_slice() {
         [x, y, t] if v.iter().all(|c| c.is_finite()) => Ok(vs_geometry::Pose2::new(*x, *y, *t)),
         _ => Err(format!("expected X,Y,THETA, got `{s}`")),
@@ -44,7 +56,11 @@ fn parse_pose(s: &str) -> Result<vs_geometry::Pose2, String> {
 }
 
 fn pose_msg(p: &vs_geometry::Pose2) -> PoseMsg {
-    PoseMsg { x_m: p.x_m, y_m: p.y_m, theta_rad: p.theta_rad }
+    PoseMsg {
+        x_m: p.x_m,
+        y_m: p.y_m,
+        theta_rad: p.theta_rad,
+    }
 }
 
 fn main() -> Result<()> {
@@ -54,19 +70,35 @@ fn main() -> Result<()> {
     if let Some(d) = args.deadline_ms {
         file.drive.deadline_ms = d;
     }
-    file.validate().map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    file.validate()
+        .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
     let cfg = file.drive;
     let initial = args.initial.unwrap_or(file.scene.initial_pose.pose());
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
-    let subscriber = open_velocity_commands(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to velocity commands: {e:?}"))?;
-    let listener = open_command_events(&node)?.listener_builder().create().map_err(|e| anyhow!("listen to command events: {e:?}"))?;
-    let publisher = open_drive_state(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish drive state: {e:?}"))?;
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow!("create waitset: {e:?}"))?;
+    let subscriber = open_velocity_commands(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to velocity commands: {e:?}"))?;
+    let listener = open_command_events(&node)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("listen to command events: {e:?}"))?;
+    let publisher = open_drive_state(&node)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("publish drive state: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("create waitset: {e:?}"))?;
     let deadline = Duration::from_millis(cfg.deadline_ms);
-    let command_guard = waitset.attach_deadline(&listener, deadline).map_err(|e| anyhow!("attach command deadline: {e:?}"))?;
+    let command_guard = waitset
+        .attach_deadline(&listener, deadline)
+        .map_err(|e| anyhow!("attach command deadline: {e:?}"))?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
-    let tick_guard = waitset.attach_interval(period).map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
+    let tick_guard = waitset
+        .attach_interval(period)
+        .map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
 
     let mut drive = Backend::new(&cfg, initial);
     let mut header = MessageHeader::new(0);
@@ -85,7 +117,9 @@ fn main() -> Result<()> {
         applied_omega_rad_s: drive.applied().omega_rad_s,
         fault: drive.fault(),
     };
-    publisher.send_copy(state(&drive, header)).map_err(|e| anyhow!("send drive state: {e:?}"))?;
+    publisher
+        .send_copy(state(&drive, header))
+        .map_err(|e| anyhow!("send drive state: {e:?}"))?;
     header.sequence += 1;
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, deadline_ms = cfg.deadline_ms, ?initial, "drive ready");
@@ -115,7 +149,11 @@ fn main() -> Result<()> {
         } else if id.has_missed_deadline(&command_guard) {
             deadline_misses += 1;
             if deadline_misses == 1 || deadline_misses.is_multiple_of(50) {
-                tracing::warn!(deadline_ms = cfg.deadline_ms, misses = deadline_misses, "no command within the deadline: stopped");
+                tracing::warn!(
+                    deadline_ms = cfg.deadline_ms,
+                    misses = deadline_misses,
+                    "no command within the deadline: stopped"
+                );
             }
         }
         if id.has_event_from(&tick_guard) {
@@ -138,7 +176,9 @@ fn main() -> Result<()> {
         }
         CallbackProgression::Continue
     };
-    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))? == LoopEnd::Signal {
+    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))?
+        == LoopEnd::Signal
+    {
         tracing::info!("signal received, drive stopping");
     }
     if let Backend::Serial(base) = &drive {

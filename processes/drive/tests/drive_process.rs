@@ -27,7 +27,12 @@ fn leftovers(prefix: &str) -> Vec<String> {
 }
 
 /// Receives states until `pred` holds or the watchdog fires.
-fn wait_for(sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, DriveState, ()>, send: &mut dyn FnMut(), pred: impl Fn(&DriveState) -> bool, what: &str) -> DriveState {
+fn wait_for(
+    sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, DriveState, ()>,
+    send: &mut dyn FnMut(),
+    pred: impl Fn(&DriveState) -> bool,
+    what: &str,
+) -> DriveState {
     let watchdog = Instant::now() + Duration::from_secs(10);
     loop {
         send();
@@ -44,40 +49,96 @@ fn wait_for(sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, DriveStat
 #[test]
 fn the_drive_process_moves_stops_and_shuts_down() {
     let prefix = format!("vs_drive_test_{}_", std::process::id());
-    let child = Command::new(env!("CARGO_BIN_EXE_vs-drive")).args(["--prefix", &prefix, "--initial", "0,0,0"]).spawn().unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_vs-drive"))
+        .args(["--prefix", &prefix, "--initial", "0,0,0"])
+        .spawn()
+        .unwrap();
     let mut child = Killed(child);
     let cfg = config(&prefix);
-    let n = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
-    let publisher = open_velocity_commands(&n).unwrap().publisher_builder().create().unwrap();
-    let states = open_drive_state(&n).unwrap().subscriber_builder().create().unwrap();
-    let notifier = open_command_events(&n).unwrap().notifier_builder().create().unwrap();
+    let n = NodeBuilder::new()
+        .config(&cfg)
+        .create::<ipc::Service>()
+        .unwrap();
+    let publisher = open_velocity_commands(&n)
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let states = open_drive_state(&n)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let notifier = open_command_events(&n)
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
     let mut seq = 0;
     let mut send = |v: f64| {
-        let cmd = VelocityCommand { header: MessageHeader::new(seq), v_m_s: v, omega_rad_s: 0.0, step: 3, holding: false };
+        let cmd = VelocityCommand {
+            header: MessageHeader::new(seq),
+            v_m_s: v,
+            omega_rad_s: 0.0,
+            step: 3,
+            holding: false,
+        };
         seq += 1;
-        publisher.loan_uninit().unwrap().write_payload(cmd).send().unwrap();
+        publisher
+            .loan_uninit()
+            .unwrap()
+            .write_payload(cmd)
+            .send()
+            .unwrap();
         notifier.notify().unwrap();
     };
     // Commands move the robot forward.
-    let moving = wait_for(&states, &mut || send(0.5), |s| s.applied_v_m_s > 0.4 && s.true_pose.x_m > 0.05, "robot moving");
+    let moving = wait_for(
+        &states,
+        &mut || send(0.5),
+        |s| s.applied_v_m_s > 0.4 && s.true_pose.x_m > 0.05,
+        "robot moving",
+    );
     assert_eq!(moving.fault, DriveFault::None);
     // Silence: the deadline stops it.
-    let stopped = wait_for(&states, &mut || {}, |s| s.applied_v_m_s == 0.0, "robot stopped after the deadline");
+    let stopped = wait_for(
+        &states,
+        &mut || {},
+        |s| s.applied_v_m_s == 0.0,
+        "robot stopped after the deadline",
+    );
     assert_eq!(stopped.fault, DriveFault::CommandTimeout);
     // A NaN command stops it at once, with its own fault.
-    wait_for(&states, &mut || send(0.5), |s| s.applied_v_m_s > 0.0, "moving again");
-    let nan = wait_for(&states, &mut || send(f64::NAN), |s| s.fault == DriveFault::NonFiniteCommand, "NaN rejected");
+    wait_for(
+        &states,
+        &mut || send(0.5),
+        |s| s.applied_v_m_s > 0.0,
+        "moving again",
+    );
+    let nan = wait_for(
+        &states,
+        &mut || send(f64::NAN),
+        |s| s.fault == DriveFault::NonFiniteCommand,
+        "NaN rejected",
+    );
     assert_eq!(nan.applied_v_m_s, 0.0);
     // SIGTERM: a clean exit.
     let pid = child.0.id().to_string();
-    assert!(Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
     let watchdog = Instant::now() + Duration::from_secs(5);
     loop {
         if let Some(status) = child.0.try_wait().unwrap() {
             assert!(status.success(), "drive exited with {status}");
             break;
         }
-        assert!(Instant::now() < watchdog, "watchdog: drive did not exit on SIGTERM");
+        assert!(
+            Instant::now() < watchdog,
+            "watchdog: drive did not exit on SIGTERM"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     drop((publisher, notifier, states, n));

@@ -17,7 +17,11 @@ use vs_drive::serial::{SerialBase, SerialConfig};
 use vs_geometry::Pose2;
 use vs_ipc_types::DriveFault;
 
-const BASE: DiffDrive = DiffDrive { wheel_radius_m: 0.05, track_width_m: 0.3, ticks_per_revolution: 4096.0 };
+const BASE: DiffDrive = DiffDrive {
+    wheel_radius_m: 0.05,
+    track_width_m: 0.3,
+    ticks_per_revolution: 4096.0,
+};
 
 /// What the simulated board does wrong.
 const NORMAL: u8 = 0;
@@ -28,7 +32,15 @@ const SILENT: u8 = 2;
 fn pty() -> (File, PathBuf, File) {
     let (mut master, mut slave): (RawFd, RawFd) = (-1, -1);
     // SAFETY: openpty writes two descriptors; the name, termios and winsize are optional.
-    let rc = unsafe { libc::openpty(&mut master, &mut slave, std::ptr::null_mut(), std::ptr::null(), std::ptr::null()) };
+    let rc = unsafe {
+        libc::openpty(
+            &mut master,
+            &mut slave,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            std::ptr::null(),
+        )
+    };
     assert_eq!(rc, 0, "openpty");
     let path = std::fs::read_link(format!("/proc/self/fd/{slave}")).unwrap();
     // SAFETY: both descriptors were just opened and are owned here.
@@ -54,7 +66,11 @@ impl Board {
             // SAFETY: a valid descriptor; non-blocking reads with poll below.
             unsafe {
                 let fd = std::os::fd::AsRawFd::as_raw_fd(&master);
-                libc::fcntl(fd, libc::F_SETFL, libc::fcntl(fd, libc::F_GETFL) | libc::O_NONBLOCK);
+                libc::fcntl(
+                    fd,
+                    libc::F_SETFL,
+                    libc::fcntl(fd, libc::F_GETFL) | libc::O_NONBLOCK,
+                );
             }
             let mut parser = Parser::new();
             let (mut wheels, mut ticks) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
@@ -68,22 +84,42 @@ impl Board {
                     _ => std::thread::sleep(Duration::from_micros(200)),
                 }
                 while let Some(f) = parser.next_frame() {
-                    let Ok(Frame::WheelCommand { sequence, left_mrad_s, right_mrad_s }) = f else { continue };
+                    let Ok(Frame::WheelCommand {
+                        sequence,
+                        left_mrad_s,
+                        right_mrad_s,
+                    }) = f
+                    else {
+                        continue;
+                    };
                     let dt = last.elapsed().as_secs_f64();
                     last = Instant::now();
-                    let (dl, dr) = (wheels.0 * dt * BASE.wheel_radius_m, wheels.1 * dt * BASE.wheel_radius_m);
+                    let (dl, dr) = (
+                        wheels.0 * dt * BASE.wheel_radius_m,
+                        wheels.1 * dt * BASE.wheel_radius_m,
+                    );
                     {
                         let mut pose = t.lock().unwrap();
                         *pose = BASE.integrate(&pose, dl, dr);
                     }
-                    let per_m = BASE.ticks_per_revolution / (2.0 * std::f64::consts::PI * BASE.wheel_radius_m);
+                    let per_m = BASE.ticks_per_revolution
+                        / (2.0 * std::f64::consts::PI * BASE.wheel_radius_m);
                     ticks = (ticks.0 + dl * per_m, ticks.1 + dr * per_m);
-                    wheels = (f64::from(left_mrad_s) * 1e-3, f64::from(right_mrad_s) * 1e-3);
+                    wheels = (
+                        f64::from(left_mrad_s) * 1e-3,
+                        f64::from(right_mrad_s) * 1e-3,
+                    );
                     let mode = m.load(Ordering::Relaxed);
                     if mode == SILENT {
                         continue;
                     }
-                    let status = Frame::Status { sequence: seq, ack_sequence: sequence, left_ticks: ticks.0.round() as i32, right_ticks: ticks.1.round() as i32, flags: StatusFlags(0) };
+                    let status = Frame::Status {
+                        sequence: seq,
+                        ack_sequence: sequence,
+                        left_ticks: ticks.0.round() as i32,
+                        right_ticks: ticks.1.round() as i32,
+                        flags: StatusFlags(0),
+                    };
                     seq = seq.wrapping_add(1);
                     replies += 1;
                     let mut bytes = status.encode();
@@ -95,7 +131,16 @@ impl Board {
                             bytes.extend_from_slice(&again);
                         } else if replies.is_multiple_of(17) {
                             // A frame acknowledging a command never sent, with wild ticks.
-                            bytes.extend_from_slice(&Frame::Status { sequence: seq, ack_sequence: sequence.wrapping_add(100), left_ticks: 1 << 30, right_ticks: -(1 << 30), flags: StatusFlags(0) }.encode());
+                            bytes.extend_from_slice(
+                                &Frame::Status {
+                                    sequence: seq,
+                                    ack_sequence: sequence.wrapping_add(100),
+                                    left_ticks: 1 << 30,
+                                    right_ticks: -(1 << 30),
+                                    flags: StatusFlags(0),
+                                }
+                                .encode(),
+                            );
                             seq = seq.wrapping_add(1);
                         }
                     }
@@ -103,7 +148,12 @@ impl Board {
                 }
             }
         });
-        Self { mode, stop, truth, thread: Some(thread) }
+        Self {
+            mode,
+            stop,
+            truth,
+            thread: Some(thread),
+        }
     }
 }
 
@@ -117,8 +167,20 @@ impl Drop for Board {
 }
 
 fn serial_base(path: PathBuf) -> SerialBase {
-    let cfg = SerialConfig { link: LinkConfig { path, baud: 115_200, status_timeout_ms: 50, reconnect_interval_ms: 100 }, base: BASE };
-    let limits = LimitsConfig { dead_zone_v_m_s: 0.0, dead_zone_omega_rad_s: 0.0, ..LimitsConfig::default() };
+    let cfg = SerialConfig {
+        link: LinkConfig {
+            path,
+            baud: 115_200,
+            status_timeout_ms: 50,
+            reconnect_interval_ms: 100,
+        },
+        base: BASE,
+    };
+    let limits = LimitsConfig {
+        dead_zone_v_m_s: 0.0,
+        dead_zone_omega_rad_s: 0.0,
+        ..LimitsConfig::default()
+    };
     SerialBase::new(cfg, limits, Pose2::new(0.0, 0.0, 0.0), 100_000_000)
 }
 
@@ -144,15 +206,26 @@ fn commands_round_trip_at_1_khz_and_odometry_follows_the_board() {
     let c = host.counters();
     eprintln!("{c:?}");
     assert!(c.commands_sent >= 1990, "{c:?}");
-    assert!(c.statuses_accepted as f64 >= 0.95 * c.commands_sent as f64, "{c:?}");
-    assert_eq!((c.crc_errors, c.malformed, c.out_of_sequence, c.timeouts), (0, 0, 0, 0), "{c:?}");
+    assert!(
+        c.statuses_accepted as f64 >= 0.95 * c.commands_sent as f64,
+        "{c:?}"
+    );
+    assert_eq!(
+        (c.crc_errors, c.malformed, c.out_of_sequence, c.timeouts),
+        (0, 0, 0, 0),
+        "{c:?}"
+    );
     assert_eq!(host.fault(), DriveFault::None);
     let truth = *board.truth.lock().unwrap();
     let odo = host.odometry();
     eprintln!("board {truth:?}, odometry {odo:?}");
     assert!(truth.x_m > 0.3, "the board moved: {truth:?}");
     // The board integrated one more command interval than it reported.
-    assert!((truth.x_m - odo.x_m).hypot(truth.y_m - odo.y_m) < 2e-3 && (truth.theta_rad - odo.theta_rad).abs() < 5e-3, "board {truth:?} odometry {odo:?}");
+    assert!(
+        (truth.x_m - odo.x_m).hypot(truth.y_m - odo.y_m) < 2e-3
+            && (truth.theta_rad - odo.theta_rad).abs() < 5e-3,
+        "board {truth:?} odometry {odo:?}"
+    );
 }
 
 #[test]
@@ -168,7 +241,10 @@ fn corrupted_and_out_of_sequence_frames_are_rejected_counted_and_never_acted_on(
     assert!(c.out_of_sequence >= 100, "{c:?}");
     let truth = *board.truth.lock().unwrap();
     let odo = host.odometry();
-    assert!((truth.x_m - odo.x_m).hypot(truth.y_m - odo.y_m) < 2e-3, "a rejected frame moved odometry: board {truth:?} odometry {odo:?}");
+    assert!(
+        (truth.x_m - odo.x_m).hypot(truth.y_m - odo.y_m) < 2e-3,
+        "a rejected frame moved odometry: board {truth:?} odometry {odo:?}"
+    );
 }
 
 #[test]
@@ -180,7 +256,11 @@ fn a_silent_board_stops_the_robot_and_the_link_reconnects() {
     assert_eq!(host.fault(), DriveFault::None);
     board.mode.store(SILENT, Ordering::Relaxed);
     drive(&mut host, 400, Twist::new(0.3, 0.0));
-    assert_eq!(host.fault(), DriveFault::MotorFault, "no status within 50 ms: stopped");
+    assert_eq!(
+        host.fault(),
+        DriveFault::MotorFault,
+        "no status within 50 ms: stopped"
+    );
     assert_eq!(host.applied(), Twist::ZERO);
     board.mode.store(NORMAL, Ordering::Relaxed);
     drive(&mut host, 400, Twist::new(0.3, 0.0));

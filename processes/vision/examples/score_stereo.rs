@@ -10,14 +10,29 @@ use vs_vision::chessboard::BoardSize;
 use vs_vision::two_view::{chessboard_pair, direction_error_deg, rotation_error_deg};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "../shared/data/stereo-chessboard".into()));
-    let (l_cal, r_cal) = (read_intrinsics(&dir.join("intrinsics.yml"), 1)?, read_intrinsics(&dir.join("intrinsics.yml"), 2)?);
+    let dir = PathBuf::from(
+        std::env::args()
+            .nth(1)
+            .unwrap_or_else(|| "../shared/data/stereo-chessboard".into()),
+    );
+    let (l_cal, r_cal) = (
+        read_intrinsics(&dir.join("intrinsics.yml"), 1)?,
+        read_intrinsics(&dir.join("intrinsics.yml"), 2)?,
+    );
     let (r_true, t_true) = read_extrinsics(&dir.join("extrinsics.yml"))?;
-    let board = BoardSize { columns: 9, rows: 6 };
+    let board = BoardSize {
+        columns: 9,
+        rows: 6,
+    };
     let (mut rot, mut tra) = (vec![], vec![]);
     println!("| pair | detected | inliers | rms (px) | rotation error (deg) | translation error (deg) |\n|---|---|---|---|---|---|");
     for i in 1..=25 {
-        let read = |side: &str| opencv::imgcodecs::imread(dir.join(format!("{side}{i:02}.jpg")).display().to_string(), opencv::imgcodecs::IMREAD_COLOR);
+        let read = |side: &str| {
+            opencv::imgcodecs::imread(
+                dir.join(format!("{side}{i:02}.jpg")).display().to_string(),
+                opencv::imgcodecs::IMREAD_COLOR,
+            )
+        };
         let r = chessboard_pair(&read("left")?, &read("right")?, &l_cal, &r_cal, board);
         match (r.rotation, r.translation_dir) {
             (Some(rm), Some(t)) => {
@@ -25,14 +40,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let te = direction_error_deg(&Vector3::from(t), &t_true);
                 rot.push(re);
                 tra.push(te);
-                println!("| {i:02} | yes | {} | {:.3} | {re:.3} | {te:.3} |", r.inliers, r.rms_px.unwrap_or(f64::NAN));
+                println!(
+                    "| {i:02} | yes | {} | {:.3} | {re:.3} | {te:.3} |",
+                    r.inliers,
+                    r.rms_px.unwrap_or(f64::NAN)
+                );
             }
             _ => println!("| {i:02} | no ({}) | | | | |", r.reason.unwrap_or_default()),
         }
     }
     let stats = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        (v.get(v.len() / 2).copied().unwrap_or(f64::NAN), v.last().copied().unwrap_or(f64::NAN))
+        (
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN),
+            v.last().copied().unwrap_or(f64::NAN),
+        )
     };
     let (rm, rx) = stats(&mut rot);
     let (tm, tx) = stats(&mut tra);

@@ -46,7 +46,10 @@ pub(crate) const MIN_SIDE_PX: i32 = 32;
 /// Detection attempts, in order: OpenCV's default flags (adaptive threshold and
 /// normalisation), then adaptive threshold alone. With OpenCV 4.6 the default misses
 /// `left10.jpg` of the stereo data set, which adaptive threshold alone finds.
-const DETECTION_FLAGS: [i32; 2] = [calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE, calib3d::CALIB_CB_ADAPTIVE_THRESH];
+const DETECTION_FLAGS: [i32; 2] = [
+    calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE,
+    calib3d::CALIB_CB_ADAPTIVE_THRESH,
+];
 
 /// Finds the board's inner corners in a gray or BGR image, refined to sub-pixel with
 /// `cornerSubPix`, in a canonical order: row by row, starting from the corner whose
@@ -66,7 +69,8 @@ pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, B
     let mut corners = Vector::<Point2f>::new();
     let mut found = false;
     for flags in DETECTION_FLAGS {
-        found = calib3d::find_chessboard_corners(&gray, size, &mut corners, flags).map_err(|_| BoardError::OpenCv)?;
+        found = calib3d::find_chessboard_corners(&gray, size, &mut corners, flags)
+            .map_err(|_| BoardError::OpenCv)?;
         if found && corners.len() == board.corners() {
             break;
         }
@@ -74,11 +78,29 @@ pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, B
     if !found || corners.len() != board.corners() {
         return Err(BoardError::NotFound);
     }
-    let criteria = TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 30, 0.01).map_err(|_| BoardError::OpenCv)?;
-    let coarse: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect();
+    let criteria = TermCriteria::new(
+        TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32,
+        30,
+        0.01,
+    )
+    .map_err(|_| BoardError::OpenCv)?;
+    let coarse: Vec<Point2<f64>> = corners
+        .iter()
+        .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
+        .collect();
     let half = subpix_half_window(&coarse, board);
-    imgproc::corner_sub_pix(&gray, &mut corners, Size::new(half, half), Size::new(-1, -1), criteria).map_err(|_| BoardError::OpenCv)?;
-    let mut pts: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect();
+    imgproc::corner_sub_pix(
+        &gray,
+        &mut corners,
+        Size::new(half, half),
+        Size::new(-1, -1),
+        criteria,
+    )
+    .map_err(|_| BoardError::OpenCv)?;
+    let mut pts: Vec<Point2<f64>> = corners
+        .iter()
+        .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
+        .collect();
     canonical_order(&mut pts, board);
     Ok(pts)
 }
@@ -134,7 +156,8 @@ pub(crate) fn to_gray(image: &Mat) -> Result<Mat, BoardError> {
         1 => Ok(image.clone()),
         3 => {
             let mut gray = Mat::default();
-            imgproc::cvt_color(image, &mut gray, imgproc::COLOR_BGR2GRAY, 0).map_err(|_| BoardError::OpenCv)?;
+            imgproc::cvt_color(image, &mut gray, imgproc::COLOR_BGR2GRAY, 0)
+                .map_err(|_| BoardError::OpenCv)?;
             Ok(gray)
         }
         _ => Err(BoardError::BadImage("expected 1 or 3 channels")),
@@ -143,10 +166,26 @@ pub(crate) fn to_gray(image: &Mat) -> Result<Mat, BoardError> {
 
 /// Removes lens distortion from pixel points, returning undistorted pixels in the same
 /// camera matrix (OpenCV `undistortPoints` with `P = K`).
-pub fn undistort(points: &[Point2<f64>], cal: &CameraCalibration) -> opencv::Result<Vec<Point2<f64>>> {
-    let src: Vector<Point2f> = points.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect();
+pub fn undistort(
+    points: &[Point2<f64>],
+    cal: &CameraCalibration,
+) -> opencv::Result<Vec<Point2<f64>>> {
+    let src: Vector<Point2f> = points
+        .iter()
+        .map(|p| Point2f::new(p.x as f32, p.y as f32))
+        .collect();
     let mut dst = Vector::<Point2f>::new();
     let k = cal.k_mat()?;
-    calib3d::undistort_points(&src, &mut dst, &k, &cal.distortion_mat()?, &opencv::core::no_array(), &k)?;
-    Ok(dst.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect())
+    calib3d::undistort_points(
+        &src,
+        &mut dst,
+        &k,
+        &cal.distortion_mat()?,
+        &opencv::core::no_array(),
+        &k,
+    )?;
+    Ok(dst
+        .iter()
+        .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
+        .collect())
 }

@@ -16,12 +16,25 @@ pub const MIN_CONTRAST_GRAY: f64 = 20.0;
 /// Bilinear sample of an 8-bit gray image; `None` outside it.
 fn sample(gray: &Mat, p: Point2<f64>) -> Option<f64> {
     let (x0, y0) = (p.x.floor(), p.y.floor());
-    if x0 < 0.0 || y0 < 0.0 || x0 + 1.0 >= f64::from(gray.cols()) || y0 + 1.0 >= f64::from(gray.rows()) {
+    if x0 < 0.0
+        || y0 < 0.0
+        || x0 + 1.0 >= f64::from(gray.cols())
+        || y0 + 1.0 >= f64::from(gray.rows())
+    {
         return None;
     }
     let (fx, fy) = (p.x - x0, p.y - y0);
-    let at = |r: f64, c: f64| gray.at_2d::<u8>(r as i32, c as i32).map(|v| f64::from(*v)).ok();
-    let (a, b, c, d) = (at(y0, x0)?, at(y0, x0 + 1.0)?, at(y0 + 1.0, x0)?, at(y0 + 1.0, x0 + 1.0)?);
+    let at = |r: f64, c: f64| {
+        gray.at_2d::<u8>(r as i32, c as i32)
+            .map(|v| f64::from(*v))
+            .ok()
+    };
+    let (a, b, c, d) = (
+        at(y0, x0)?,
+        at(y0, x0 + 1.0)?,
+        at(y0 + 1.0, x0)?,
+        at(y0 + 1.0, x0 + 1.0)?,
+    );
     Some(a * (1.0 - fx) * (1.0 - fy) + b * fx * (1.0 - fy) + c * (1.0 - fx) * fy + d * fx * fy)
 }
 
@@ -36,8 +49,16 @@ pub fn diagonal_contrast(gray: &Mat, corners: &[Point2<f64>], columns: usize) ->
             let (col, row) = (i % columns, i / columns);
             let p = corners[i];
             // Grid steps from neighbours (backward at the last column or row).
-            let a = if col + 1 < columns { corners[i + 1] - p } else { p - corners[i - 1] };
-            let b = if i + columns < n { corners[i + columns] - p } else { p - corners[i - columns] };
+            let a = if col + 1 < columns {
+                corners[i + 1] - p
+            } else {
+                p - corners[i - 1]
+            };
+            let b = if i + columns < n {
+                corners[i + columns] - p
+            } else {
+                p - corners[i - columns]
+            };
             if row == 0 && i + columns >= n || columns < 2 {
                 return None;
             }

@@ -29,7 +29,11 @@ pub fn rank_7_ratio(x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<f64> {
         return None;
     }
     let (t1, t2) = (hartley(x1)?, hartley(x2)?);
-    let rows: Vec<[f64; 9]> = x1.iter().zip(x2).map(|(a, b)| design_row(&apply(&t1, a), &apply(&t2, b))).collect();
+    let rows: Vec<[f64; 9]> = x1
+        .iter()
+        .zip(x2)
+        .map(|(a, b)| design_row(&apply(&t1, a), &apply(&t2, b)))
+        .collect();
     let s = singular_values_9(&rows)?;
     (s.len() >= 7 && s[0] > 0.0).then(|| s[6] / s[0])
 }
@@ -43,9 +47,19 @@ pub fn classify(x1: &[Point2<f64>], x2: &[Point2<f64>], threshold_px: f64) -> Co
     if x1.len() != x2.len() || x1.iter().chain(x2).any(|p| !finite(p)) || x1.len() < 8 {
         return Configuration::TooFew;
     }
-    let Some(h) = dlt(x1, x2) else { return Configuration::General };
-    let Some(h_inv) = h.try_inverse() else { return Configuration::General };
-    let rms = (x1.iter().zip(x2).map(|(a, b)| 0.5 * transfer_error_sq(&h, &h_inv, a, b)).sum::<f64>() / x1.len() as f64).sqrt();
+    let Some(h) = dlt(x1, x2) else {
+        return Configuration::General;
+    };
+    let Some(h_inv) = h.try_inverse() else {
+        return Configuration::General;
+    };
+    let rms = (x1
+        .iter()
+        .zip(x2)
+        .map(|(a, b)| 0.5 * transfer_error_sq(&h, &h_inv, a, b))
+        .sum::<f64>()
+        / x1.len() as f64)
+        .sqrt();
     if rms <= threshold_px {
         Configuration::Planar
     } else {
@@ -67,7 +81,11 @@ mod tests {
         let (mut x1, mut x2) = (vec![], vec![]);
         for i in 0..9 {
             for j in 0..6 {
-                let p = Vector3::new(-0.8 + 0.2 * f64::from(i), -0.5 + 0.2 * f64::from(j), 3.0 + 0.1 * f64::from(i));
+                let p = Vector3::new(
+                    -0.8 + 0.2 * f64::from(i),
+                    -0.5 + 0.2 * f64::from(j),
+                    3.0 + 0.1 * f64::from(i),
+                );
                 let (a, b) = (k * p, k * (r * p + t));
                 x1.push(Point2::new(a.x / a.z, a.y / a.z));
                 x2.push(Point2::new(b.x / b.z, b.y / b.z));

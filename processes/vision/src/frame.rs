@@ -5,7 +5,9 @@
 //! processed once; each frame's corners are matched to it by their canonical order.
 
 use crate::calibration::CameraCalibration;
-use crate::chessboard::{canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize};
+use crate::chessboard::{
+    canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize,
+};
 use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::homography::{dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
@@ -77,7 +79,12 @@ pub struct FrameConfig {
 
 impl Default for FrameConfig {
     fn default() -> Self {
-        Self { focal_length_m: 0.04, detection_downscale: 2, tracking_rms_px: 1.0, planar_motion: false }
+        Self {
+            focal_length_m: 0.04,
+            detection_downscale: 2,
+            tracking_rms_px: 1.0,
+            planar_motion: false,
+        }
     }
 }
 
@@ -97,7 +104,11 @@ pub struct FrameProcessor {
 }
 
 fn criteria() -> opencv::Result<TermCriteria> {
-    TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 30, 0.01)
+    TermCriteria::new(
+        TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32,
+        30,
+        0.01,
+    )
 }
 
 fn to_gray(image: &Mat) -> Result<Mat, NoMeasurement> {
@@ -105,26 +116,60 @@ fn to_gray(image: &Mat) -> Result<Mat, NoMeasurement> {
 }
 
 /// Refines approximate corners at full resolution with `cornerSubPix`.
-fn refine_corners(gray: &Mat, approx: &[Point2<f64>], window: i32) -> Result<Vec<Point2<f64>>, NoMeasurement> {
-    let mut c: Vector<Point2f> = approx.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect();
+fn refine_corners(
+    gray: &Mat,
+    approx: &[Point2<f64>],
+    window: i32,
+) -> Result<Vec<Point2<f64>>, NoMeasurement> {
+    let mut c: Vector<Point2f> = approx
+        .iter()
+        .map(|p| Point2f::new(p.x as f32, p.y as f32))
+        .collect();
     let crit = criteria().map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-    imgproc::corner_sub_pix(gray, &mut c, Size::new(window, window), Size::new(-1, -1), crit).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-    Ok(c.iter().map(|p| Point2::new(f64::from(p.x), f64::from(p.y))).collect())
+    imgproc::corner_sub_pix(
+        gray,
+        &mut c,
+        Size::new(window, window),
+        Size::new(-1, -1),
+        crit,
+    )
+    .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    Ok(c.iter()
+        .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
+        .collect())
 }
 
 impl FrameProcessor {
     /// Processes the desired image once. Its board must be found.
-    pub fn new(cal: CameraCalibration, board: BoardSize, desired_image: &Mat, cfg: FrameConfig) -> Result<Self, NoMeasurement> {
+    pub fn new(
+        cal: CameraCalibration,
+        board: BoardSize,
+        desired_image: &Mat,
+        cfg: FrameConfig,
+    ) -> Result<Self, NoMeasurement> {
         let raw = find_corners(desired_image, board).map_err(|e| match e {
             BoardError::NotFound => NoMeasurement::NoTarget,
             other => NoMeasurement::BadFrame(other.to_string()),
         })?;
         let desired = undistort(&raw, &cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        let model: Vec<Point2<f64>> = (0..board.rows).flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r)))).collect();
-        let normal_prior = dlt(&model, &desired).and_then(|h| plane_normal_from_model(&h, &cal.k)).ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
+        let model: Vec<Point2<f64>> = (0..board.rows)
+            .flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r))))
+            .collect();
+        let normal_prior = dlt(&model, &desired)
+            .and_then(|h| plane_normal_from_model(&h, &cal.k))
+            .ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
         let gray = to_gray(desired_image)?;
         let desired_parity = diagonal_contrast(&gray, &raw, board.columns as usize);
-        Ok(Self { cal, board, cfg, desired, normal_prior, desired_parity, previous_raw: None, before_previous_raw: None })
+        Ok(Self {
+            cal,
+            board,
+            cfg,
+            desired,
+            normal_prior,
+            desired_parity,
+            previous_raw: None,
+            before_previous_raw: None,
+        })
     }
 
     /// Detects the board on the downscaled image with OpenCV's sector-based detector
@@ -143,13 +188,23 @@ impl FrameProcessor {
         if s > 1 {
             let mut small = Mat::default();
             let dsize = Size::new(gray.cols() / s as i32, gray.rows() / s as i32);
-            imgproc::resize(gray, &mut small, dsize, 0.0, 0.0, imgproc::INTER_AREA).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+            imgproc::resize(gray, &mut small, dsize, 0.0, 0.0, imgproc::INTER_AREA)
+                .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
             let mut corners = Vector::<Point2f>::new();
-            let found = calib3d::find_chessboard_corners_sb(&small, size, &mut corners, 0).unwrap_or(false);
+            let found =
+                calib3d::find_chessboard_corners_sb(&small, size, &mut corners, 0).unwrap_or(false);
             if !found || corners.len() != self.board.corners() {
                 return Err(NoMeasurement::NoTarget);
             }
-            let scaled: Vec<Point2<f64>> = corners.iter().map(|p| Point2::new((f64::from(p.x) + 0.5) * f64::from(s) - 0.5, (f64::from(p.y) + 0.5) * f64::from(s) - 0.5)).collect();
+            let scaled: Vec<Point2<f64>> = corners
+                .iter()
+                .map(|p| {
+                    Point2::new(
+                        (f64::from(p.x) + 0.5) * f64::from(s) - 0.5,
+                        (f64::from(p.y) + 0.5) * f64::from(s) - 0.5,
+                    )
+                })
+                .collect();
             let half = subpix_half_window(&scaled, self.board);
             let mut refined = refine_corners(gray, &scaled, half.min(5 + 2 * s as i32))?;
             refined = refine_corners(gray, &refined, half)?;
@@ -174,7 +229,11 @@ impl FrameProcessor {
         }
         let min = crate::chessboard::MIN_SIDE_PX;
         if image.cols() < min || image.rows() < min {
-            return Err(NoMeasurement::BadFrame(format!("{}x{} is smaller than {min}x{min}", image.cols(), image.rows())));
+            return Err(NoMeasurement::BadFrame(format!(
+                "{}x{} is smaller than {min}x{min}",
+                image.cols(),
+                image.rows()
+            )));
         }
         let gray = to_gray(image)?;
         // Track: refine the previous corners in this frame and accept them if one
@@ -183,17 +242,26 @@ impl FrameProcessor {
             // Start from a constant-velocity prediction: the board moves steadily in
             // step 1's rotation, by more than half an 8-px square per frame at 2 rad/s.
             let predicted: Vec<Point2<f64>> = match &self.before_previous_raw {
-                Some(pp) if pp.len() == prev.len() => prev.iter().zip(pp).map(|(p, q)| p + (p - q)).collect(),
+                Some(pp) if pp.len() == prev.len() => {
+                    prev.iter().zip(pp).map(|(p, q)| p + (p - q)).collect()
+                }
                 _ => prev.clone(),
             };
             let refined = refine_corners(&gray, &predicted, subpix_half_window(&prev, self.board));
             // A grid shifted by one square still fits a homography: check the parity.
-            let refined = refined.ok().filter(|raw| parity_matches(&diagonal_contrast(&gray, raw, self.board.columns as usize), &self.desired_parity));
+            let refined = refined.ok().filter(|raw| {
+                parity_matches(
+                    &diagonal_contrast(&gray, raw, self.board.columns as usize),
+                    &self.desired_parity,
+                )
+            });
             if let Some(raw) = refined {
                 if let Ok(m) = self.measure(raw, true) {
                     // 90% of the corners: on the real rig 2 of 54 corners near the image
                     // border exceed 1 px of transfer error even when detected afresh.
-                    if m.rms_px <= self.cfg.tracking_rms_px && m.inliers * 10 >= self.board.corners() * 9 {
+                    if m.rms_px <= self.cfg.tracking_rms_px
+                        && m.inliers * 10 >= self.board.corners() * 9
+                    {
                         return Ok(m);
                     }
                 }
@@ -205,22 +273,47 @@ impl FrameProcessor {
         self.measure(raw, false)
     }
 
-    fn measure(&mut self, raw: Vec<Point2<f64>>, tracked: bool) -> Result<FrameMeasurement, NoMeasurement> {
-        let current = undistort(&raw, &self.cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        if current.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
+    fn measure(
+        &mut self,
+        raw: Vec<Point2<f64>>,
+        tracked: bool,
+    ) -> Result<FrameMeasurement, NoMeasurement> {
+        let current =
+            undistort(&raw, &self.cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        if current
+            .iter()
+            .any(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
             return Err(NoMeasurement::BadFrame("non-finite corner".into()));
         }
-        let pose = homography_pose(&self.desired, &current, &self.cal.k, &self.cal.k, &self.normal_prior, 500).map_err(NoMeasurement::Degenerate)?;
+        let pose = homography_pose(
+            &self.desired,
+            &current,
+            &self.cal.k,
+            &self.cal.k,
+            &self.normal_prior,
+            500,
+        )
+        .map_err(NoMeasurement::Degenerate)?;
         let mut best = pose.motion;
         let mut rms_px = pose.rms_px;
         if self.cfg.planar_motion {
-            let (m, rms) = refine_planar_motion(&self.desired, &current, &self.cal.k, &self.normal_prior, &best).ok_or_else(|| NoMeasurement::Degenerate("planar-motion fit diverged".into()))?;
+            let (m, rms) = refine_planar_motion(
+                &self.desired,
+                &current,
+                &self.cal.k,
+                &self.normal_prior,
+                &best,
+            )
+            .ok_or_else(|| NoMeasurement::Degenerate("planar-motion fit diverged".into()))?;
             (best, rms_px) = (m, rms);
         }
         let r: Matrix3<f64> = best.r;
         let t = best.t_over_d;
         let f = self.cfg.focal_length_m;
-        let project = |v: &Vector3<f64>| (t.norm() > 1e-9 && v.z.abs() > 1e-9 * v.norm()).then(|| f * v.x / v.z);
+        let project = |v: &Vector3<f64>| {
+            (t.norm() > 1e-9 && v.z.abs() > 1e-9 * v.norm()).then(|| f * v.x / v.z)
+        };
         let current_in_desired = -(r.transpose() * t);
         self.before_previous_raw = self.previous_raw.replace(raw);
         Ok(FrameMeasurement {
@@ -228,7 +321,11 @@ impl FrameProcessor {
             e_au_m: project(&t),
             e_du_m: project(&current_in_desired),
             desired_centre_behind: t.z < 0.0,
-            rotation: [[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]],
+            rotation: [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ],
             heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
             inliers: pose.inliers,
             rms_px,
@@ -237,19 +334,38 @@ impl FrameProcessor {
     }
 
     /// Processes a raw RGB8 or gray buffer, validating its size first.
-    pub fn process_buffer(&mut self, bytes: &[u8], width: usize, height: usize, channels: usize) -> Result<FrameMeasurement, NoMeasurement> {
+    pub fn process_buffer(
+        &mut self,
+        bytes: &[u8],
+        width: usize,
+        height: usize,
+        channels: usize,
+    ) -> Result<FrameMeasurement, NoMeasurement> {
         if !(channels == 1 || channels == 3) {
-            return Err(NoMeasurement::BadFrame(format!("{channels} channels; expected 1 or 3")));
+            return Err(NoMeasurement::BadFrame(format!(
+                "{channels} channels; expected 1 or 3"
+            )));
         }
-        let expected = width.checked_mul(height).and_then(|p| p.checked_mul(channels)).ok_or_else(|| NoMeasurement::BadFrame("size overflows".into()))?;
+        let expected = width
+            .checked_mul(height)
+            .and_then(|p| p.checked_mul(channels))
+            .ok_or_else(|| NoMeasurement::BadFrame("size overflows".into()))?;
         if bytes.len() != expected {
-            return Err(NoMeasurement::BadFrame(format!("{} bytes for a {width}x{height}x{channels} frame of {expected}", bytes.len())));
+            return Err(NoMeasurement::BadFrame(format!(
+                "{} bytes for a {width}x{height}x{channels} frame of {expected}",
+                bytes.len()
+            )));
         }
         let flat = Mat::from_slice(bytes).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        let img = flat.reshape(channels as i32, height as i32).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?.try_clone().map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        let img = flat
+            .reshape(channels as i32, height as i32)
+            .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?
+            .try_clone()
+            .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
         let bgr = if channels == 3 {
             let mut out = Mat::default();
-            imgproc::cvt_color(&img, &mut out, imgproc::COLOR_RGB2BGR, 0).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+            imgproc::cvt_color(&img, &mut out, imgproc::COLOR_RGB2BGR, 0)
+                .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
             out
         } else {
             img

@@ -7,7 +7,17 @@ use nalgebra::{Matrix3, Point2, Vector3};
 
 /// One correspondence's row of the design matrix: `x2^T F x1 = 0`.
 pub fn design_row(a: &Point2<f64>, b: &Point2<f64>) -> [f64; 9] {
-    [b.x * a.x, b.x * a.y, b.x, b.y * a.x, b.y * a.y, b.y, a.x, a.y, 1.0]
+    [
+        b.x * a.x,
+        b.x * a.y,
+        b.x,
+        b.y * a.x,
+        b.y * a.y,
+        b.y,
+        a.x,
+        a.y,
+        1.0,
+    ]
 }
 
 /// Hartley's normalised 8-point algorithm on `n >= 8` correspondences `x2^T F x1 = 0`,
@@ -20,12 +30,19 @@ pub fn eight_point(x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<Matrix3<f64
 /// [`eight_point`], optionally without the rank-2 step: robust estimators score
 /// minimal samples with the unconstrained fit (the Sampson distance is defined for
 /// any `F`) and enforce rank 2 on the final refit, saving a 3x3 SVD per sample.
-pub fn eight_point_with(x1: &[Point2<f64>], x2: &[Point2<f64>], rank_2: bool) -> Option<Matrix3<f64>> {
+pub fn eight_point_with(
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+    rank_2: bool,
+) -> Option<Matrix3<f64>> {
     if x1.len() < 8 || x1.len() != x2.len() {
         return None;
     }
     let (t1, t2) = (hartley(x1)?, hartley(x2)?);
-    let rows = x1.iter().zip(x2).map(|(a, b)| design_row(&apply(&t1, a), &apply(&t2, b)));
+    let rows = x1
+        .iter()
+        .zip(x2)
+        .map(|(a, b)| design_row(&apply(&t1, a), &apply(&t2, b)));
     let f = if x1.len() == 8 {
         let mut minimal = [[0.0; 9]; 8];
         for (dst, r) in minimal.iter_mut().zip(rows) {
@@ -72,8 +89,12 @@ pub fn sampson_sq(f: &Matrix3<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
 pub fn epipoles(f: &Matrix3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
     let svd = f.svd(true, true);
     let (u, vt) = (svd.u?, svd.v_t?);
-    let smallest = (0..3).min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
-    Some((vt.row(smallest).transpose().normalize(), u.column(smallest).normalize()))
+    let smallest =
+        (0..3).min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
+    Some((
+        vt.row(smallest).transpose().normalize(),
+        u.column(smallest).normalize(),
+    ))
 }
 
 /// The 8-point algorithm as a robust [`crate::robust::Solver`], scored by the Sampson
@@ -119,7 +140,11 @@ mod tests {
     fn eight_point_recovers_an_exact_fundamental_matrix() {
         let StereoScene { x1, x2, f_true, .. } = random_scene(40, 0.0, 0.0, 7);
         let f = eight_point(&x1, &x2).unwrap();
-        let sign = if (f.component_mul(&f_true)).sum() < 0.0 { -1.0 } else { 1.0 };
+        let sign = if (f.component_mul(&f_true)).sum() < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
         assert_relative_eq!(f * sign, f_true / f_true.norm(), epsilon = 1e-8);
         assert!(f.determinant().abs() < 1e-12);
         for (a, b) in x1.iter().zip(&x2) {

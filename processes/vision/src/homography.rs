@@ -27,7 +27,12 @@ pub fn dlt(x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<Matrix3<f64>> {
 }
 
 /// Squared symmetric transfer error, px^2: `d(x2, H x1)^2 + d(x1, H^-1 x2)^2`.
-pub fn transfer_error_sq(h: &Matrix3<f64>, h_inv: &Matrix3<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
+pub fn transfer_error_sq(
+    h: &Matrix3<f64>,
+    h_inv: &Matrix3<f64>,
+    a: &Point2<f64>,
+    b: &Point2<f64>,
+) -> f64 {
     let fwd = apply(h, a);
     let bwd = apply(h_inv, b);
     let e = (fwd - b).norm_squared() + (bwd - a).norm_squared();
@@ -59,8 +64,15 @@ pub struct PlanarMotion {
 /// Method: Ma, Soatto, Kosecka, Sastry, *An Invitation to 3-D Vision*, Sect. 5.3.3:
 /// normalise `H` by its middle singular value, take the eigenvectors of `H^T H`, and
 /// build the four candidate `(R, t/d, n)`.
-pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: &[Point2<f64>]) -> Vec<PlanarMotion> {
-    let (Some(k1_inv), Some(k2_inv)) = (k1.try_inverse(), k2.try_inverse()) else { return vec![] };
+pub fn decompose(
+    h_px: &Matrix3<f64>,
+    k1: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+    x1: &[Point2<f64>],
+) -> Vec<PlanarMotion> {
+    let (Some(k1_inv), Some(k2_inv)) = (k1.try_inverse(), k2.try_inverse()) else {
+        return vec![];
+    };
     let mut h = k2_inv * h_px * k1;
     let sv = h.svd(false, false).singular_values;
     let mut s = [sv[0], sv[1], sv[2]];
@@ -69,7 +81,10 @@ pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: 
         return vec![];
     }
     h /= s[1];
-    let m1: Vec<Vector3<f64>> = x1.iter().map(|p| k1_inv * Vector3::new(p.x, p.y, 1.0)).collect();
+    let m1: Vec<Vector3<f64>> = x1
+        .iter()
+        .map(|p| k1_inv * Vector3::new(p.x, p.y, 1.0))
+        .collect();
     // The sign of H is fixed by positive depth: x2^T H x1 > 0 for the points.
     let votes: f64 = m1.iter().map(|m| (h * m).z.signum()).sum();
     if votes < 0.0 {
@@ -79,7 +94,10 @@ pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: 
     let eig = nalgebra::SymmetricEigen::new(hth);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let (s1, s3) = (eig.eigenvalues[order[0]].max(1.0), eig.eigenvalues[order[2]].clamp(0.0, 1.0));
+    let (s1, s3) = (
+        eig.eigenvalues[order[0]].max(1.0),
+        eig.eigenvalues[order[2]].clamp(0.0, 1.0),
+    );
     let v1 = eig.eigenvectors.column(order[0]).into_owned();
     let v2 = eig.eigenvectors.column(order[1]).into_owned();
     let v3 = eig.eigenvectors.column(order[2]).into_owned();
@@ -89,7 +107,11 @@ pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: 
         let r = h;
         let svd = r.svd(true, true);
         if let (Some(u), Some(vt)) = (svd.u, svd.v_t) {
-            out.push(PlanarMotion { r: u * vt, t_over_d: Vector3::zeros(), n: Vector3::z() });
+            out.push(PlanarMotion {
+                r: u * vt,
+                t_over_d: Vector3::zeros(),
+                n: Vector3::z(),
+            });
         }
         return out;
     }
@@ -108,7 +130,11 @@ pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: 
             if m1.iter().all(|m| n.dot(m) > 0.0) {
                 // In front of camera 2: depth ratio 1 + n^T R^T t > 0.
                 if 1.0 + n.dot(&(r.transpose() * t)) > 0.0 {
-                    out.push(PlanarMotion { r, t_over_d: t, n: n.normalize() });
+                    out.push(PlanarMotion {
+                        r,
+                        t_over_d: t,
+                        n: n.normalize(),
+                    });
                 }
             }
         }
@@ -121,10 +147,16 @@ pub fn decompose(h_px: &Matrix3<f64>, k1: &Matrix3<f64>, k2: &Matrix3<f64>, x1: 
 /// frame, pointing away from the camera. Scale-free: the plane's unit may be arbitrary.
 pub fn plane_normal_from_model(h_model: &Matrix3<f64>, k: &Matrix3<f64>) -> Option<Vector3<f64>> {
     let a = k.try_inverse()? * h_model;
-    let (r1, r2, t) = (a.column(0).into_owned(), a.column(1).into_owned(), a.column(2).into_owned());
+    let (r1, r2, t) = (
+        a.column(0).into_owned(),
+        a.column(1).into_owned(),
+        a.column(2).into_owned(),
+    );
     let lambda = 1.0 / r1.norm();
     let sign = if t.z * lambda < 0.0 { -1.0 } else { 1.0 };
-    let n = (r1 * lambda * sign).cross(&(r2 * lambda * sign)).normalize();
+    let n = (r1 * lambda * sign)
+        .cross(&(r2 * lambda * sign))
+        .normalize();
     // Orient the normal away from the camera: towards the plane's points.
     let towards = t * sign;
     Some(if n.dot(&towards) < 0.0 { -n } else { n })
@@ -159,7 +191,10 @@ impl crate::robust::Solver for HomographySolver<'_> {
     fn fit(&self, idx: &[usize]) -> Option<HomographyModel> {
         let (a, b) = crate::robust::gather(self.x1, self.x2, idx);
         let h = dlt(&a, &b)?;
-        Some(HomographyModel { h, h_inv: h.try_inverse()? })
+        Some(HomographyModel {
+            h,
+            h_inv: h.try_inverse()?,
+        })
     }
 
     fn residual_sq(&self, m: &HomographyModel, i: usize) -> f64 {
@@ -175,8 +210,10 @@ pub fn refine(h0: &Matrix3<f64>, x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Matr
     if x1.len() < 4 || x1.len() != x2.len() || h0[(2, 2)].abs() < 1e-12 {
         return *h0;
     }
-    let to_params = |h: &Matrix3<f64>| SVector::<f64, 8>::from_fn(|i, _| h[(i / 3, i % 3)] / h[(2, 2)]);
-    let to_h = |p: &SVector<f64, 8>| Matrix3::new(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], 1.0);
+    let to_params =
+        |h: &Matrix3<f64>| SVector::<f64, 8>::from_fn(|i, _| h[(i / 3, i % 3)] / h[(2, 2)]);
+    let to_h =
+        |p: &SVector<f64, 8>| Matrix3::new(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], 1.0);
     let residuals = |p: &SVector<f64, 8>| -> Option<Vec<f64>> {
         let h = to_h(p);
         let hi = h.try_inverse()?;
@@ -190,7 +227,9 @@ pub fn refine(h0: &Matrix3<f64>, x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Matr
     };
     let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let mut p = to_params(h0);
-    let Some(mut r) = residuals(&p) else { return *h0 };
+    let Some(mut r) = residuals(&p) else {
+        return *h0;
+    };
     let mut c = cost(&r);
     let mut lambda = 1e-3;
     for _ in 0..30 {
@@ -202,7 +241,9 @@ pub fn refine(h0: &Matrix3<f64>, x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Matr
             let step = 1e-7 * p[k].abs().max(1e-7);
             let mut q = p;
             q[k] += step;
-            let Some(rq) = residuals(&q) else { return to_h(&p) };
+            let Some(rq) = residuals(&q) else {
+                return to_h(&p);
+            };
             cols.push(rq.iter().zip(&r).map(|(a, b)| (a - b) / step).collect());
         }
         for i in 0..8 {
@@ -217,7 +258,10 @@ pub fn refine(h0: &Matrix3<f64>, x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Matr
             for i in 0..8 {
                 damped[(i, i)] *= 1.0 + lambda;
             }
-            let Some(delta) = damped.cholesky().map(|ch| ch.solve(&(-jtr))) else { lambda *= 10.0; continue };
+            let Some(delta) = damped.cholesky().map(|ch| ch.solve(&(-jtr))) else {
+                lambda *= 10.0;
+                continue;
+            };
             let q = p + delta;
             if let Some(rq) = residuals(&q) {
                 let cq = cost(&rq);
@@ -250,7 +294,13 @@ mod tests {
 
     /// A tilted plane 2 m away seen from two views.
     /// Points in both views, rotation, `t / d` and normal.
-    type PlaneViews = (Vec<Point2<f64>>, Vec<Point2<f64>>, Matrix3<f64>, Vector3<f64>, Vector3<f64>);
+    type PlaneViews = (
+        Vec<Point2<f64>>,
+        Vec<Point2<f64>>,
+        Matrix3<f64>,
+        Vector3<f64>,
+        Vector3<f64>,
+    );
 
     fn plane_views() -> PlaneViews {
         let r = Rotation3::from_euler_angles(0.02, -0.06, 0.03).into_inner();
@@ -277,10 +327,20 @@ mod tests {
         let (x1, x2, r, t_over_d, n) = plane_views();
         let h = dlt(&x1, &x2).unwrap();
         let h_inv = h.try_inverse().unwrap();
-        assert!(x1.iter().zip(&x2).all(|(a, b)| transfer_error_sq(&h, &h_inv, a, b) < 1e-16));
+        assert!(x1
+            .iter()
+            .zip(&x2)
+            .all(|(a, b)| transfer_error_sq(&h, &h_inv, a, b) < 1e-16));
         let sols = decompose(&h, &k(), &k(), &x1);
-        assert!(!sols.is_empty() && sols.len() <= 2, "{} solutions", sols.len());
-        let best = sols.iter().max_by(|a, b| a.n.dot(&n).total_cmp(&b.n.dot(&n))).unwrap();
+        assert!(
+            !sols.is_empty() && sols.len() <= 2,
+            "{} solutions",
+            sols.len()
+        );
+        let best = sols
+            .iter()
+            .max_by(|a, b| a.n.dot(&n).total_cmp(&b.n.dot(&n)))
+            .unwrap();
         assert_relative_eq!(best.r, r, epsilon = 1e-9);
         assert_relative_eq!(best.t_over_d, t_over_d, epsilon = 1e-9);
         assert_relative_eq!(best.n, n, epsilon = 1e-9);

@@ -90,7 +90,10 @@ pub fn singular_values_9(rows: &[[f64; 9]]) -> Option<Vec<f64>> {
 /// per sample.
 pub fn null_vector_8x9(rows: &[[f64; 9]; 8]) -> Option<SVector<f64, 9>> {
     let mut a = *rows;
-    let scale = a.iter().flat_map(|r| r.iter()).fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = a
+        .iter()
+        .flat_map(|r| r.iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
     if !(scale > 0.0 && scale.is_finite()) {
         return None;
     }
@@ -134,7 +137,8 @@ mod tests {
     fn the_minimal_null_vector_matches_the_least_squares_one() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let rows: [[f64; 9]; 8] = std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+        let rows: [[f64; 9]; 8] =
+            std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
         let exact = null_vector_8x9(&rows).unwrap();
         let (ls, _) = null_vector_9(rows.iter().copied()).unwrap();
         let sign = exact.dot(&ls).signum();

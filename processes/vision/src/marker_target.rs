@@ -28,13 +28,22 @@ pub struct MarkerTarget {
 
 /// A square marker of side `side_m` centred at `centre`, facing along `normal` (towards
 /// the viewer), with `up` giving its vertical direction.
-fn square(id: i32, centre: Point3<f64>, normal: Vector3<f64>, up: Vector3<f64>, side_m: f64) -> Marker {
+fn square(
+    id: i32,
+    centre: Point3<f64>,
+    normal: Vector3<f64>,
+    up: Vector3<f64>,
+    side_m: f64,
+) -> Marker {
     let n = normal.normalize();
     let right = up.cross(&n).normalize();
     let up = n.cross(&right).normalize();
     let h = side_m / 2.0;
     let c = |dx: f64, dy: f64| centre + right * dx + up * dy;
-    Marker { id, corners: [c(-h, h), c(h, h), c(h, -h), c(-h, -h)] }
+    Marker {
+        id,
+        corners: [c(-h, h), c(h, h), c(h, -h), c(-h, -h)],
+    }
 }
 
 impl MarkerTarget {
@@ -45,8 +54,16 @@ impl MarkerTarget {
         let up = Vector3::z();
         let mut markers = Vec::new();
         let mut id = 0;
-        for (x, normal) in [(-1.2, Vector3::new(0.6, -1.0, 0.0)), (0.0, Vector3::new(0.0, -1.0, 0.0)), (1.2, Vector3::new(-0.6, -1.0, 0.0))] {
-            let depth = if x == 0.0 { distance_m + 0.8 } else { distance_m };
+        for (x, normal) in [
+            (-1.2, Vector3::new(0.6, -1.0, 0.0)),
+            (0.0, Vector3::new(0.0, -1.0, 0.0)),
+            (1.2, Vector3::new(-0.6, -1.0, 0.0)),
+        ] {
+            let depth = if x == 0.0 {
+                distance_m + 0.8
+            } else {
+                distance_m
+            };
             for z in [-0.6, 0.0, 0.6] {
                 markers.push(square(id, Point3::new(x, depth, z), normal, up, 0.45));
                 id += 1;
@@ -66,7 +83,11 @@ impl MarkerTarget {
             let px: Option<Vec<Point2f>> = m
                 .corners
                 .iter()
-                .map(|c| camera.project_px(&pose.camera_from_world(c)).map(|p| Point2f::new(p.x as f32, p.y as f32)))
+                .map(|c| {
+                    camera
+                        .project_px(&pose.camera_from_world(c))
+                        .map(|p| Point2f::new(p.x as f32, p.y as f32))
+                })
                 .collect();
             let Some(px) = px else { continue };
             let mut tile = Mat::default();
@@ -74,17 +95,50 @@ impl MarkerTarget {
             // A white quiet zone around the marker, as printed targets have.
             let mut padded = Mat::default();
             let pad = side / 6;
-            opencv::core::copy_make_border(&tile, &mut padded, pad, pad, pad, pad, opencv::core::BORDER_CONSTANT, Scalar::all(255.0))?;
+            opencv::core::copy_make_border(
+                &tile,
+                &mut padded,
+                pad,
+                pad,
+                pad,
+                pad,
+                opencv::core::BORDER_CONSTANT,
+                Scalar::all(255.0),
+            )?;
             let s = (side + 2 * pad) as f32;
             let (a, b) = (pad as f32, (pad + side) as f32);
-            let src: Vector<Point2f> = [Point2f::new(a, a), Point2f::new(b, a), Point2f::new(b, b), Point2f::new(a, b)].into_iter().collect();
+            let src: Vector<Point2f> = [
+                Point2f::new(a, a),
+                Point2f::new(b, a),
+                Point2f::new(b, b),
+                Point2f::new(a, b),
+            ]
+            .into_iter()
+            .collect();
             let dst: Vector<Point2f> = px.into_iter().collect();
             let hm = imgproc::get_perspective_transform(&src, &dst, opencv::core::DECOMP_LU)?;
             let mut warped = Mat::default();
-            imgproc::warp_perspective(&padded, &mut warped, &hm, Size::new(w, h), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, Scalar::all(255.0))?;
-            let ones = Mat::new_rows_cols_with_default(s as i32, s as i32, CV_8UC1, Scalar::all(255.0))?;
+            imgproc::warp_perspective(
+                &padded,
+                &mut warped,
+                &hm,
+                Size::new(w, h),
+                imgproc::INTER_LINEAR,
+                opencv::core::BORDER_CONSTANT,
+                Scalar::all(255.0),
+            )?;
+            let ones =
+                Mat::new_rows_cols_with_default(s as i32, s as i32, CV_8UC1, Scalar::all(255.0))?;
             let mut mask = Mat::default();
-            imgproc::warp_perspective(&ones, &mut mask, &hm, Size::new(w, h), imgproc::INTER_NEAREST, opencv::core::BORDER_CONSTANT, Scalar::all(0.0))?;
+            imgproc::warp_perspective(
+                &ones,
+                &mut mask,
+                &hm,
+                Size::new(w, h),
+                imgproc::INTER_NEAREST,
+                opencv::core::BORDER_CONSTANT,
+                Scalar::all(0.0),
+            )?;
             warped.copy_to_masked(&mut canvas, &mask)?;
         }
         Ok(canvas)
@@ -107,7 +161,10 @@ pub fn detect(image: &Mat) -> opencv::Result<HashMap<i32, [Point2<f64>; 4]>> {
     let mut out = HashMap::new();
     for (id, c) in ids.iter().zip(corners.iter()) {
         if c.len() == 4 {
-            let p = |i: usize| c.get(i).map(|q| Point2::new(f64::from(q.x), f64::from(q.y)));
+            let p = |i: usize| {
+                c.get(i)
+                    .map(|q| Point2::new(f64::from(q.x), f64::from(q.y)))
+            };
             if let (Ok(a), Ok(b), Ok(cc), Ok(d)) = (p(0), p(1), p(2), p(3)) {
                 out.insert(id, [a, b, cc, d]);
             }
@@ -118,7 +175,10 @@ pub fn detect(image: &Mat) -> opencv::Result<HashMap<i32, [Point2<f64>; 4]>> {
 
 /// Correspondences between two detections, by marker id and corner index, in
 /// increasing id order: `(x1, x2, ids)`.
-pub fn correspondences(a: &HashMap<i32, [Point2<f64>; 4]>, b: &HashMap<i32, [Point2<f64>; 4]>) -> (Vec<Point2<f64>>, Vec<Point2<f64>>, Vec<i32>) {
+pub fn correspondences(
+    a: &HashMap<i32, [Point2<f64>; 4]>,
+    b: &HashMap<i32, [Point2<f64>; 4]>,
+) -> (Vec<Point2<f64>>, Vec<Point2<f64>>, Vec<i32>) {
     let mut ids: Vec<i32> = a.keys().filter(|id| b.contains_key(id)).copied().collect();
     ids.sort_unstable();
     let (mut x1, mut x2) = (Vec::new(), Vec::new());

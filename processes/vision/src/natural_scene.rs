@@ -20,11 +20,32 @@ pub struct OrbMatcher {
 impl OrbMatcher {
     /// Extracts up to `features` ORB features from the desired image.
     pub fn new(desired: &Mat, features: i32) -> opencv::Result<Self> {
-        let mut orb = ORB::create(features, 1.2, 8, 31, 0, 2, opencv::features2d::ORB_ScoreType::HARRIS_SCORE, 31, 20)?;
+        let mut orb = ORB::create(
+            features,
+            1.2,
+            8,
+            31,
+            0,
+            2,
+            opencv::features2d::ORB_ScoreType::HARRIS_SCORE,
+            31,
+            20,
+        )?;
         let mut desired_keypoints = Vector::new();
         let mut desired_descriptors = Mat::default();
-        orb.detect_and_compute(desired, &Mat::default(), &mut desired_keypoints, &mut desired_descriptors, false)?;
-        Ok(Self { orb, desired_keypoints, desired_descriptors, ratio: 0.8 })
+        orb.detect_and_compute(
+            desired,
+            &Mat::default(),
+            &mut desired_keypoints,
+            &mut desired_descriptors,
+            false,
+        )?;
+        Ok(Self {
+            orb,
+            desired_keypoints,
+            desired_descriptors,
+            ratio: 0.8,
+        })
     }
 
     /// Features of the desired image.
@@ -36,27 +57,51 @@ impl OrbMatcher {
     pub fn matches(&mut self, image: &Mat) -> opencv::Result<crate::robust::Correspondences> {
         let mut kp = Vector::<KeyPoint>::new();
         let mut desc = Mat::default();
-        self.orb.detect_and_compute(image, &Mat::default(), &mut kp, &mut desc, false)?;
+        self.orb
+            .detect_and_compute(image, &Mat::default(), &mut kp, &mut desc, false)?;
         if kp.is_empty() || self.desired_keypoints.is_empty() {
             return Ok((vec![], vec![]));
         }
         let matcher = BFMatcher::new(NORM_HAMMING, false)?;
         let mut forward = Vector::<Vector<DMatch>>::new();
-        matcher.knn_train_match(&desc, &self.desired_descriptors, &mut forward, 2, &Mat::default(), false)?;
+        matcher.knn_train_match(
+            &desc,
+            &self.desired_descriptors,
+            &mut forward,
+            2,
+            &Mat::default(),
+            false,
+        )?;
         let mut backward = Vector::<Vector<DMatch>>::new();
-        matcher.knn_train_match(&self.desired_descriptors, &desc, &mut backward, 1, &Mat::default(), false)?;
+        matcher.knn_train_match(
+            &self.desired_descriptors,
+            &desc,
+            &mut backward,
+            1,
+            &Mat::default(),
+            false,
+        )?;
         let (mut d, mut c) = (vec![], vec![]);
         for m in forward.iter() {
-            let (Ok(best), second) = (m.get(0), m.get(1).ok()) else { continue };
+            let (Ok(best), second) = (m.get(0), m.get(1).ok()) else {
+                continue;
+            };
             if second.is_some_and(|s| best.distance >= self.ratio * s.distance) {
                 continue;
             }
             // Mutual best: the desired feature's own best match is this one.
-            let mutual = backward.get(best.train_idx as usize).ok().and_then(|b| b.get(0).ok()).is_some_and(|b| b.train_idx == best.query_idx);
+            let mutual = backward
+                .get(best.train_idx as usize)
+                .ok()
+                .and_then(|b| b.get(0).ok())
+                .is_some_and(|b| b.train_idx == best.query_idx);
             if !mutual {
                 continue;
             }
-            if let (Ok(kd), Ok(kc)) = (self.desired_keypoints.get(best.train_idx as usize), kp.get(best.query_idx as usize)) {
+            if let (Ok(kd), Ok(kc)) = (
+                self.desired_keypoints.get(best.train_idx as usize),
+                kp.get(best.query_idx as usize),
+            ) {
                 d.push(Point2::new(f64::from(kd.pt().x), f64::from(kd.pt().y)));
                 c.push(Point2::new(f64::from(kc.pt().x), f64::from(kc.pt().y)));
             }

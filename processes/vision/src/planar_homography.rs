@@ -24,11 +24,21 @@ fn yaw(phi: f64) -> Matrix3<f64> {
 
 /// The motion of parameters `p = (phi, a, b)`.
 fn motion(p: &Vector3<f64>, n: &Vector3<f64>) -> PlanarMotion {
-    PlanarMotion { r: yaw(p.x), t_over_d: Vector3::new(p.y, 0.0, p.z), n: *n }
+    PlanarMotion {
+        r: yaw(p.x),
+        t_over_d: Vector3::new(p.y, 0.0, p.z),
+        n: *n,
+    }
 }
 
 /// Transfer residuals `x2 - proj(K H K^-1 x1)`, pixels, stacked `[du, dv]`.
-fn residuals(p: &Vector3<f64>, m1: &[Vector3<f64>], x2: &[Point2<f64>], k: &Matrix3<f64>, n: &Vector3<f64>) -> Option<Vec<f64>> {
+fn residuals(
+    p: &Vector3<f64>,
+    m1: &[Vector3<f64>],
+    x2: &[Point2<f64>],
+    k: &Matrix3<f64>,
+    n: &Vector3<f64>,
+) -> Option<Vec<f64>> {
     let h = yaw(p.x) + Vector3::new(p.y, 0.0, p.z) * n.transpose();
     let mut out = Vec::with_capacity(2 * m1.len());
     for (m, q) in m1.iter().zip(x2) {
@@ -47,13 +57,26 @@ fn residuals(p: &Vector3<f64>, m1: &[Vector3<f64>], x2: &[Point2<f64>], k: &Matr
 /// `x2 ~ H x1`, with intrinsics `k` for both views and the plane normal `n` in view 1.
 /// Returns the refined motion and its RMS transfer error, pixels; `None` if the fit
 /// diverges or the inputs are degenerate (fewer than 3 points).
-pub fn refine_planar_motion(x1: &[Point2<f64>], x2: &[Point2<f64>], k: &Matrix3<f64>, n: &Vector3<f64>, init: &PlanarMotion) -> Option<(PlanarMotion, f64)> {
+pub fn refine_planar_motion(
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+    k: &Matrix3<f64>,
+    n: &Vector3<f64>,
+    init: &PlanarMotion,
+) -> Option<(PlanarMotion, f64)> {
     if x1.len() < 3 || x1.len() != x2.len() {
         return None;
     }
     let k_inv = k.try_inverse()?;
-    let m1: Vec<Vector3<f64>> = x1.iter().map(|p| k_inv * Vector3::new(p.x, p.y, 1.0)).collect();
-    let mut p = Vector3::new(init.r[(0, 2)].atan2(init.r[(0, 0)]), init.t_over_d.x, init.t_over_d.z);
+    let m1: Vec<Vector3<f64>> = x1
+        .iter()
+        .map(|p| k_inv * Vector3::new(p.x, p.y, 1.0))
+        .collect();
+    let mut p = Vector3::new(
+        init.r[(0, 2)].atan2(init.r[(0, 0)]),
+        init.t_over_d.x,
+        init.t_over_d.z,
+    );
     let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let mut r = residuals(&p, &m1, x2, k, n)?;
     let mut lambda = 1e-3;
@@ -65,7 +88,10 @@ pub fn refine_planar_motion(x1: &[Point2<f64>], x2: &[Point2<f64>], k: &Matrix3<
             let (mut lo, mut hi) = (p, p);
             lo[j] -= step;
             hi[j] += step;
-            let (rl, rh) = (residuals(&lo, &m1, x2, k, n)?, residuals(&hi, &m1, x2, k, n)?);
+            let (rl, rh) = (
+                residuals(&lo, &m1, x2, k, n)?,
+                residuals(&hi, &m1, x2, k, n)?,
+            );
             for (row, (a, b)) in jac.iter_mut().zip(rl.iter().zip(&rh)) {
                 // d(x2 - proj)/dp = -d proj/dp; the step below solves for -J^T r.
                 row[j] = (b - a) / (2.0 * step);
@@ -82,7 +108,9 @@ pub fn refine_planar_motion(x1: &[Point2<f64>], x2: &[Point2<f64>], k: &Matrix3<
         let mut improved = false;
         for _ in 0..10 {
             let damped = jtj + Matrix3::from_diagonal(&jtj.diagonal()) * lambda;
-            let Some(delta) = damped.try_inverse().map(|inv| -(inv * jtr)) else { break };
+            let Some(delta) = damped.try_inverse().map(|inv| -(inv * jtr)) else {
+                break;
+            };
             let trial = p + delta;
             if let Some(rt) = residuals(&trial, &m1, x2, k, n) {
                 if cost(&rt) < before {

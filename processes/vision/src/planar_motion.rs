@@ -48,7 +48,10 @@ pub fn planar_fundamental(x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<Matr
     let eig = nalgebra::SymmetricEigen::new(ata);
     let k = (0..4).min_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]))?;
     let f_scaled = to_f(&eig.eigenvectors.column(k).into_owned());
-    let (t1, t2) = (Matrix3::from_diagonal(&Vector3::new(s1, s1, 1.0)), Matrix3::from_diagonal(&Vector3::new(s2, s2, 1.0)));
+    let (t1, t2) = (
+        Matrix3::from_diagonal(&Vector3::new(s1, s1, 1.0)),
+        Matrix3::from_diagonal(&Vector3::new(s2, s2, 1.0)),
+    );
     let f = t2 * f_scaled * t1;
     let n = f.norm();
     (n > 0.0 && n.is_finite()).then(|| f / n)
@@ -66,7 +69,13 @@ pub fn horizon_epipoles(f: &Matrix3<f64>) -> (Option<f64>, Option<f64>) {
 /// `R` about the camera `y` axis and unit `t` in the `x-z` plane. The sign of `t` is
 /// fixed by cheirality: the majority of `x1, x2` (centred pixels) must triangulate in
 /// front of both cameras.
-pub fn planar_pose(f: &Matrix3<f64>, fx: f64, fy: f64, x1: &[Point2<f64>], x2: &[Point2<f64>]) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+pub fn planar_pose(
+    f: &Matrix3<f64>,
+    fx: f64,
+    fy: f64,
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+) -> Option<(Matrix3<f64>, Vector3<f64>)> {
     let k = Matrix3::new(fx, 0.0, 0.0, 0.0, fy, 0.0, 0.0, 0.0, 1.0);
     let e = k.transpose() * f * k;
     // E = [t]x R_y(a): E01 = -t_z, E21 = t_x, E10 = t_z c + t_x s, E12 = t_z s - t_x c.
@@ -75,7 +84,10 @@ pub fn planar_pose(f: &Matrix3<f64>, fx: f64, fy: f64, x1: &[Point2<f64>], x2: &
     if !(n2 > 0.0) {
         return None;
     }
-    let (c, s) = ((tz * e[(1, 0)] - tx * e[(1, 2)]) / n2, (tx * e[(1, 0)] + tz * e[(1, 2)]) / n2);
+    let (c, s) = (
+        (tz * e[(1, 0)] - tx * e[(1, 2)]) / n2,
+        (tx * e[(1, 0)] + tz * e[(1, 2)]) / n2,
+    );
     let norm = c.hypot(s);
     if !(norm > 0.0) {
         return None;
@@ -93,7 +105,9 @@ pub fn planar_pose(f: &Matrix3<f64>, fx: f64, fy: f64, x1: &[Point2<f64>], x2: &
             // Depths z1, z2 with z2 m2 = z1 R m1 + t, least squares in (z1, z2).
             let rm1 = r * m1;
             let a_mat = nalgebra::Matrix3x2::from_columns(&[rm1, -m2]);
-            let z = (a_mat.transpose() * a_mat).try_inverse().map(|inv| inv * a_mat.transpose() * (-t));
+            let z = (a_mat.transpose() * a_mat)
+                .try_inverse()
+                .map(|inv| inv * a_mat.transpose() * (-t));
             match z {
                 Some(z) if z[0] > 0.0 && z[1] > 0.0 => 1,
                 Some(z) if z[0] < 0.0 && z[1] < 0.0 => -1,
@@ -137,26 +151,52 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// Points in both views (centred pixels), rotation and unit translation.
-    type PlanarScene = (Vec<Point2<f64>>, Vec<Point2<f64>>, Matrix3<f64>, Vector3<f64>);
+    type PlanarScene = (
+        Vec<Point2<f64>>,
+        Vec<Point2<f64>>,
+        Matrix3<f64>,
+        Vector3<f64>,
+    );
 
     /// Two views of random points under planar motion.
     fn planar_scene(seed: u64, noise_px: f64) -> PlanarScene {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let a: f64 = rng.random_range(-0.4..0.4);
         let r = Matrix3::new(a.cos(), 0.0, a.sin(), 0.0, 1.0, 0.0, -a.sin(), 0.0, a.cos());
-        let t = Vector3::new(rng.random_range(-1.0..1.0), 0.0, rng.random_range(-1.0..1.0)).normalize();
+        let t = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            0.0,
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize();
         let (mut x1, mut x2) = (vec![], vec![]);
         let n = rand_distr::Normal::new(0.0, noise_px.max(1e-300)).unwrap();
         use rand_distr::Distribution;
         while x1.len() < 20 {
-            let p = Vector3::new(rng.random_range(-3.0..3.0), rng.random_range(-1.0..1.0), rng.random_range(4.0..9.0));
+            let p = Vector3::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(4.0..9.0),
+            );
             let q = r * p + t;
             if q.z < 1.0 {
                 continue;
             }
-            let jitter = |rng: &mut rand_chacha::ChaCha8Rng| if noise_px > 0.0 { n.sample(rng) } else { 0.0 };
-            x1.push(Point2::new(500.0 * p.x / p.z + jitter(&mut rng), 500.0 * p.y / p.z + jitter(&mut rng)));
-            x2.push(Point2::new(500.0 * q.x / q.z + jitter(&mut rng), 500.0 * q.y / q.z + jitter(&mut rng)));
+            let jitter = |rng: &mut rand_chacha::ChaCha8Rng| {
+                if noise_px > 0.0 {
+                    n.sample(rng)
+                } else {
+                    0.0
+                }
+            };
+            x1.push(Point2::new(
+                500.0 * p.x / p.z + jitter(&mut rng),
+                500.0 * p.y / p.z + jitter(&mut rng),
+            ));
+            x2.push(Point2::new(
+                500.0 * q.x / q.z + jitter(&mut rng),
+                500.0 * q.y / q.z + jitter(&mut rng),
+            ));
         }
         (x1, x2, r, t)
     }
@@ -166,7 +206,10 @@ mod tests {
         let (x1, x2, r, t) = planar_scene(4, 0.0);
         let f = planar_fundamental(&x1[..3], &x2[..3]).unwrap();
         for (a, b) in x1.iter().zip(&x2) {
-            assert!(sampson_sq(&f, a, b) < 1e-16, "the other points satisfy the 3-point F");
+            assert!(
+                sampson_sq(&f, a, b) < 1e-16,
+                "the other points satisfy the 3-point F"
+            );
         }
         let (r_est, t_est) = planar_pose(&f, 500.0, 500.0, &x1, &x2).unwrap();
         assert_relative_eq!(r_est, r, epsilon = 1e-9);
@@ -193,6 +236,9 @@ mod tests {
             planar_err += (angle(e_planar.unwrap()) - truth).abs();
             general_err += ((e_general.x / e_general.z / 500.0).atan() - truth).abs();
         }
-        assert!(planar_err < general_err, "planar {planar_err} rad, general {general_err} rad over 20 scenes");
+        assert!(
+            planar_err < general_err,
+            "planar {planar_err} rad, general {general_err} rad over 20 scenes"
+        );
     }
 }

@@ -24,8 +24,15 @@ pub trait Solver {
 pub type Correspondences = (Vec<nalgebra::Point2<f64>>, Vec<nalgebra::Point2<f64>>);
 
 /// The correspondences at `idx`, from both images: what a solver fits a sample on.
-pub fn gather(x1: &[nalgebra::Point2<f64>], x2: &[nalgebra::Point2<f64>], idx: &[usize]) -> Correspondences {
-    (idx.iter().map(|&i| x1[i]).collect(), idx.iter().map(|&i| x2[i]).collect())
+pub fn gather(
+    x1: &[nalgebra::Point2<f64>],
+    x2: &[nalgebra::Point2<f64>],
+    idx: &[usize],
+) -> Correspondences {
+    (
+        idx.iter().map(|&i| x1[i]).collect(),
+        idx.iter().map(|&i| x2[i]).collect(),
+    )
 }
 
 /// Which robust method, with its parameters.
@@ -105,7 +112,9 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
         for (slot, i) in idx.iter_mut().zip(sample(&mut rng, n, S::SAMPLE)) {
             *slot = i;
         }
-        let Some(model) = solver.fit(&idx) else { continue };
+        let Some(model) = solver.fit(&idx) else {
+            continue;
+        };
         for (i, r) in residuals.iter_mut().enumerate() {
             *r = solver.residual_sq(&model, i);
         }
@@ -134,8 +143,18 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
         };
         if best.as_ref().is_none_or(|(_, s)| score < *s) {
             best = Some((model, score));
-            if let Method::Ransac { confidence, max_iterations, .. } = method {
-                limit = limit.min(adaptive_iterations(confidence, inlier_count as f64 / n as f64, S::SAMPLE, max_iterations));
+            if let Method::Ransac {
+                confidence,
+                max_iterations,
+                ..
+            } = method
+            {
+                limit = limit.min(adaptive_iterations(
+                    confidence,
+                    inlier_count as f64 / n as f64,
+                    S::SAMPLE,
+                    max_iterations,
+                ));
             }
         }
     }
@@ -144,7 +163,8 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
         Method::Ransac { threshold_px, .. } => threshold_px * threshold_px,
         Method::Lmeds { .. } => {
             // Rousseeuw's robust standard deviation from the median squared residual.
-            let sigma = 1.4826 * (1.0 + 5.0 / (n - S::SAMPLE).max(1) as f64) * score.max(0.0).sqrt();
+            let sigma =
+                1.4826 * (1.0 + 5.0 / (n - S::SAMPLE).max(1) as f64) * score.max(0.0).sqrt();
             (2.5 * sigma).powi(2).max(1e-12)
         }
     };
@@ -158,9 +178,16 @@ pub fn estimate<S: Solver>(solver: &S, method: Method, seed: u64) -> Option<Robu
 /// residuals (floor 0.3 px), as locally optimised RANSAC does: with the sampling
 /// threshold alone, maximum consensus let one outlier in whose leverage on the
 /// algebraic refit turned the epipole by 16 degrees (seed 3 of the synthetic test).
-fn refine<S: Solver>(solver: &S, sample_model: S::Model, threshold_sq: f64, iterations: usize) -> Option<Robust<S::Model>> {
+fn refine<S: Solver>(
+    solver: &S,
+    sample_model: S::Model,
+    threshold_sq: f64,
+    iterations: usize,
+) -> Option<Robust<S::Model>> {
     let n = solver.count();
-    let inliers_of = |m: &S::Model, t: f64| -> Vec<bool> { (0..n).map(|i| solver.residual_sq(m, i) <= t).collect() };
+    let inliers_of = |m: &S::Model, t: f64| -> Vec<bool> {
+        (0..n).map(|i| solver.residual_sq(m, i) <= t).collect()
+    };
     let refit = |inl: &[bool]| -> Option<S::Model> {
         let idx: Vec<usize> = (0..n).filter(|&i| inl[i]).collect();
         (idx.len() >= S::SAMPLE).then(|| solver.fit(&idx)).flatten()
@@ -169,10 +196,16 @@ fn refine<S: Solver>(solver: &S, sample_model: S::Model, threshold_sq: f64, iter
     let mut inliers = inliers_of(&sample_model, threshold_sq);
     let mut model = refit(&inliers).unwrap_or(sample_model);
     // 2. Tighten the threshold to 2.5 robust standard deviations of that fit's residuals.
-    let mut within: Vec<f64> = (0..n).map(|i| solver.residual_sq(&model, i)).filter(|&r| r <= threshold_sq).map(f64::sqrt).collect();
+    let mut within: Vec<f64> = (0..n)
+        .map(|i| solver.residual_sq(&model, i))
+        .filter(|&r| r <= threshold_sq)
+        .map(f64::sqrt)
+        .collect();
     let tight_sq = if within.len() > S::SAMPLE {
         let sigma = 1.4826 * median(&mut within);
-        threshold_sq.min((2.5 * sigma).powi(2)).max(0.09f64.min(threshold_sq))
+        threshold_sq
+            .min((2.5 * sigma).powi(2))
+            .max(0.09f64.min(threshold_sq))
     } else {
         threshold_sq
     };
@@ -194,8 +227,19 @@ fn refine<S: Solver>(solver: &S, sample_model: S::Model, threshold_sq: f64, iter
     if inlier_count == 0 {
         return None;
     }
-    let rms_px = (idx.iter().map(|&i| solver.residual_sq(&model, i)).sum::<f64>() / inlier_count as f64).sqrt();
-    Some(Robust { model, inliers, inlier_count, rms_px, iterations })
+    let rms_px = (idx
+        .iter()
+        .map(|&i| solver.residual_sq(&model, i))
+        .sum::<f64>()
+        / inlier_count as f64)
+        .sqrt();
+    Some(Robust {
+        model,
+        inliers,
+        inlier_count,
+        rms_px,
+        iterations,
+    })
 }
 
 fn median(v: &mut [f64]) -> f64 {

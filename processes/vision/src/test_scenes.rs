@@ -35,18 +35,48 @@ pub struct StereoScene {
 pub fn random_scene(n: usize, noise_px: f64, outlier_ratio: f64, seed: u64) -> StereoScene {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let k = Matrix3::new(520.0, 0.0, 320.0, 0.0, 520.0, 240.0, 0.0, 0.0, 1.0);
-    let r = Rotation3::from_euler_angles(rng.random_range(-0.05..0.05), rng.random_range(-0.2..0.2), rng.random_range(-0.05..0.05)).into_inner();
+    let r = Rotation3::from_euler_angles(
+        rng.random_range(-0.05..0.05),
+        rng.random_range(-0.2..0.2),
+        rng.random_range(-0.05..0.05),
+    )
+    .into_inner();
     // A baseline of 0.3-0.6 m: shorter ones leave F weakly determined by 0.5 px noise.
-    let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-0.15..0.15), rng.random_range(-0.5..0.5));
+    let dir = Vector3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.15..0.15),
+        rng.random_range(-0.5..0.5),
+    );
     let t = dir.normalize() * rng.random_range(0.3..0.6);
     let noise = Normal::new(0.0, noise_px.max(1e-300)).ok();
-    let mut out = StereoScene { x1: vec![], x2: vec![], outlier: vec![], k, r, t, f_true: Matrix3::zeros(), epipole1: Vector3::zeros(), epipole2: Vector3::zeros() };
+    let mut out = StereoScene {
+        x1: vec![],
+        x2: vec![],
+        outlier: vec![],
+        k,
+        r,
+        t,
+        f_true: Matrix3::zeros(),
+        epipole1: Vector3::zeros(),
+        epipole2: Vector3::zeros(),
+    };
     while out.x1.len() < n {
-        let p = Vector3::new(rng.random_range(-2.0..2.0), rng.random_range(-1.5..1.5), rng.random_range(3.0..8.0));
+        let p = Vector3::new(
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-1.5..1.5),
+            rng.random_range(3.0..8.0),
+        );
         let q = r * p + t;
         let (a, b) = (k * p, k * q);
-        let (mut u1, mut u2) = (Point2::new(a.x / a.z, a.y / a.z), Point2::new(b.x / b.z, b.y / b.z));
-        if q.z <= 0.1 || ![u1, u2].iter().all(|u| (0.0..640.0).contains(&u.x) && (0.0..480.0).contains(&u.y)) {
+        let (mut u1, mut u2) = (
+            Point2::new(a.x / a.z, a.y / a.z),
+            Point2::new(b.x / b.z, b.y / b.z),
+        );
+        if q.z <= 0.1
+            || ![u1, u2]
+                .iter()
+                .all(|u| (0.0..640.0).contains(&u.x) && (0.0..480.0).contains(&u.y))
+        {
             continue;
         }
         if let (Some(nz), true) = (noise, noise_px > 0.0) {

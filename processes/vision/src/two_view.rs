@@ -3,7 +3,9 @@
 
 use crate::calibration::CameraCalibration;
 use crate::chessboard::{find_corners, undistort, BoardError, BoardSize};
-use crate::homography::{decompose, dlt, plane_normal_from_model, refine, HomographySolver, PlanarMotion};
+use crate::homography::{
+    decompose, dlt, plane_normal_from_model, refine, HomographySolver, PlanarMotion,
+};
 use crate::robust::{estimate, Method};
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::Mat;
@@ -35,13 +37,25 @@ pub struct TwoView {
 
 impl TwoView {
     fn failed(reason: String) -> Self {
-        Self { detected: false, method: None, rotation: None, translation_dir: None, epipole_left_px: None, epipole_right_px: None, inliers: 0, rms_px: None, reason: Some(reason) }
+        Self {
+            detected: false,
+            method: None,
+            rotation: None,
+            translation_dir: None,
+            epipole_left_px: None,
+            epipole_right_px: None,
+            inliers: 0,
+            rms_px: None,
+            reason: Some(reason),
+        }
     }
 }
 
 /// Board-plane coordinates of the inner corners in the canonical order, in squares.
 fn board_model(board: BoardSize) -> Vec<Point2<f64>> {
-    (0..board.rows).flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r)))).collect()
+    (0..board.rows)
+        .flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r))))
+        .collect()
 }
 
 fn pixel(e: &Vector3<f64>) -> Option<[f64; 2]> {
@@ -51,7 +65,10 @@ fn pixel(e: &Vector3<f64>) -> Option<[f64; 2]> {
 /// Picks, among the physically valid decompositions, the one whose plane normal is
 /// closest to `prior` (the board normal seen by the left camera alone).
 pub fn choose_by_normal(candidates: &[PlanarMotion], prior: &Vector3<f64>) -> Option<PlanarMotion> {
-    candidates.iter().copied().max_by(|a, b| a.n.dot(prior).total_cmp(&b.n.dot(prior)))
+    candidates
+        .iter()
+        .copied()
+        .max_by(|a, b| a.n.dot(prior).total_cmp(&b.n.dot(prior)))
 }
 
 /// The relative pose of two views of a plane, with the fit's quality.
@@ -69,19 +86,53 @@ pub struct HomographyPose {
 /// on undistorted pixels (`x2 ~ H x1`), Levenberg-Marquardt refinement on the inliers,
 /// decomposition with the intrinsics, and the physically valid solution whose plane
 /// normal is closest to `normal_prior` (the plane normal seen from view 1 alone).
-pub fn homography_pose(x1: &[Point2<f64>], x2: &[Point2<f64>], k1: &Matrix3<f64>, k2: &Matrix3<f64>, normal_prior: &Vector3<f64>, max_iterations: usize) -> Result<HomographyPose, String> {
-    let method = Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations };
+pub fn homography_pose(
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+    k1: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+    normal_prior: &Vector3<f64>,
+    max_iterations: usize,
+) -> Result<HomographyPose, String> {
+    let method = Method::Ransac {
+        threshold_px: 1.0,
+        confidence: 0.999,
+        max_iterations,
+    };
     let fit = estimate(&HomographySolver { x1, x2 }, method, 1).ok_or("no homography")?;
-    let (in1, in2): (Vec<_>, Vec<_>) = x1.iter().zip(x2).zip(&fit.inliers).filter(|(_, &k)| k).map(|((a, b), _)| (*a, *b)).unzip();
+    let (in1, in2): (Vec<_>, Vec<_>) = x1
+        .iter()
+        .zip(x2)
+        .zip(&fit.inliers)
+        .filter(|(_, &k)| k)
+        .map(|((a, b), _)| (*a, *b))
+        .unzip();
     let h = refine(&fit.model.h, &in1, &in2);
     let candidates = decompose(&h, k1, k2, &in1);
-    let motion = choose_by_normal(&candidates, normal_prior).ok_or_else(|| format!("no physically valid decomposition ({} candidates)", candidates.len()))?;
-    Ok(HomographyPose { motion, inliers: fit.inlier_count, rms_px: fit.rms_px })
+    let motion = choose_by_normal(&candidates, normal_prior).ok_or_else(|| {
+        format!(
+            "no physically valid decomposition ({} candidates)",
+            candidates.len()
+        )
+    })?;
+    Ok(HomographyPose {
+        motion,
+        inliers: fit.inlier_count,
+        rms_px: fit.rms_px,
+    })
 }
 
 /// Estimates the relative pose of a stereo pair of a chessboard.
-pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, cal_right: &CameraCalibration, board: BoardSize) -> TwoView {
-    let found = |img: &Mat, side: &str| find_corners(img, board).map_err(|e: BoardError| format!("{side}: {e}"));
+pub fn chessboard_pair(
+    left: &Mat,
+    right: &Mat,
+    cal_left: &CameraCalibration,
+    cal_right: &CameraCalibration,
+    board: BoardSize,
+) -> TwoView {
+    let found = |img: &Mat, side: &str| {
+        find_corners(img, board).map_err(|e: BoardError| format!("{side}: {e}"))
+    };
     let (raw_l, raw_r) = match (found(left, "left"), found(right, "right")) {
         (Ok(l), Ok(r)) => (l, r),
         (Err(e), _) | (_, Err(e)) => return TwoView::failed(e),
@@ -89,7 +140,9 @@ pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, ca
     let (Ok(x1), Ok(x2)) = (undistort(&raw_l, cal_left), undistort(&raw_r, cal_right)) else {
         return TwoView::failed("undistortion failed".into());
     };
-    let Some(prior) = dlt(&board_model(board), &x1).and_then(|h| plane_normal_from_model(&h, &cal_left.k)) else {
+    let Some(prior) =
+        dlt(&board_model(board), &x1).and_then(|h| plane_normal_from_model(&h, &cal_left.k))
+    else {
         return TwoView::failed("no board pose in the left view".into());
     };
     let pose = match homography_pose(&x1, &x2, &cal_left.k, &cal_right.k, &prior, 2000) {
@@ -107,7 +160,11 @@ pub fn chessboard_pair(left: &Mat, right: &Mat, cal_left: &CameraCalibration, ca
     TwoView {
         detected: true,
         method: Some("homography".into()),
-        rotation: Some([[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]]),
+        rotation: Some([
+            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+        ]),
         translation_dir: Some([t_dir.x, t_dir.y, t_dir.z]),
         epipole_left_px: pixel(&(cal_left.k * centre_right_in_left)),
         epipole_right_px: pixel(&(cal_right.k * t_dir)),
@@ -125,5 +182,8 @@ pub fn rotation_error_deg(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
 
 /// Angle between two directions, degrees.
 pub fn direction_error_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    (a.normalize().dot(&b.normalize())).clamp(-1.0, 1.0).acos().to_degrees()
+    (a.normalize().dot(&b.normalize()))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
 }

@@ -17,16 +17,38 @@ pub fn status_of(reason: &NoMeasurement) -> MeasurementStatus {
 /// The message for one frame's measurement: epipoles, rotation, `D` (from the current
 /// and desired corner pixels, in `camera`'s metric units, formed as `norm` says) and
 /// the first [`MAX_FEATURES`] corners.
-pub fn to_wire(header: MessageHeader, m: &FrameMeasurement, desired_px: &[[f64; 2]], camera: &PinholeCamera, norm: FeatureNorm) -> EpipoleMeasurement {
-    let metric = |pts: &[[f64; 2]]| pts.iter().map(|p| camera.px_to_metric(&nalgebra::Point2::new(p[0], p[1]))).map(|q| [q.x, q.y]).collect::<Vec<_>>();
+pub fn to_wire(
+    header: MessageHeader,
+    m: &FrameMeasurement,
+    desired_px: &[[f64; 2]],
+    camera: &PinholeCamera,
+    norm: FeatureNorm,
+) -> EpipoleMeasurement {
+    let metric = |pts: &[[f64; 2]]| {
+        pts.iter()
+            .map(|p| camera.px_to_metric(&nalgebra::Point2::new(p[0], p[1])))
+            .map(|q| [q.x, q.y])
+            .collect::<Vec<_>>()
+    };
     let features = FeatureError::from_points(&metric(&m.corners_px), &metric(desired_px), norm);
-    let mut out = EpipoleMeasurement { header, status: MeasurementStatus::Valid, ..EpipoleMeasurement::default() };
+    let mut out = EpipoleMeasurement {
+        header,
+        status: MeasurementStatus::Valid,
+        ..EpipoleMeasurement::default()
+    };
     if let (Some(e_au), Some(e_du)) = (m.e_au_m, m.e_du_m) {
-        (out.epipoles_defined, out.e_au_m, out.e_du_m, out.desired_centre_behind) = (true, e_au, e_du, m.desired_centre_behind);
+        (
+            out.epipoles_defined,
+            out.e_au_m,
+            out.e_du_m,
+            out.desired_centre_behind,
+        ) = (true, e_au, e_du, m.desired_centre_behind);
     }
-    (out.rotation_defined, out.rotation, out.heading_error_rad) = (true, m.rotation, m.heading_error_rad);
+    (out.rotation_defined, out.rotation, out.heading_error_rad) =
+        (true, m.rotation, m.heading_error_rad);
     if let Some(f) = features {
-        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) = (true, f.d_m2, f.desired_norm_sq_m2);
+        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
+            (true, f.d_m2, f.desired_norm_sq_m2);
     }
     out.feature_count = m.corners_px.len().min(MAX_FEATURES) as u32;
     for (slot, p) in out.features_px.iter_mut().zip(&m.corners_px) {
@@ -58,13 +80,32 @@ mod tests {
     #[test]
     fn an_undefined_epipole_is_flagged_and_d_is_in_metric_units() {
         let cam = PinholeCamera::wide_120();
-        let desired = [[300.0, 200.0], [340.0, 200.0], [340.0, 280.0], [300.0, 280.0]];
+        let desired = [
+            [300.0, 200.0],
+            [340.0, 200.0],
+            [340.0, 280.0],
+            [300.0, 280.0],
+        ];
         // The same square twice as large: D = 3 * desired spread.
-        let current = vec![[280.0, 160.0], [360.0, 160.0], [360.0, 320.0], [280.0, 320.0]];
-        let w = to_wire(MessageHeader::new(3), &measurement(current), &desired, &cam, FeatureNorm::Centred);
+        let current = vec![
+            [280.0, 160.0],
+            [360.0, 160.0],
+            [360.0, 320.0],
+            [280.0, 320.0],
+        ];
+        let w = to_wire(
+            MessageHeader::new(3),
+            &measurement(current),
+            &desired,
+            &cam,
+            FeatureNorm::Centred,
+        );
         assert!(!w.epipoles_defined, "e_du is undefined");
         assert!(w.feature_error_defined && w.rotation_defined);
         assert!((w.d_m2 - 3.0 * w.desired_norm_sq_m2).abs() < 1e-12 * w.desired_norm_sq_m2);
-        assert_eq!((w.feature_count, w.features_px[1], w.header.sequence), (4, [360.0, 160.0], 3));
+        assert_eq!(
+            (w.feature_count, w.features_px[1], w.header.sequence),
+            (4, [360.0, 160.0], 3)
+        );
     }
 }

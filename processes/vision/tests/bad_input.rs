@@ -10,7 +10,10 @@ use vs_vision::homography::{dlt, HomographySolver};
 use vs_vision::planar_motion::{planar_fundamental, PlanarMotionSolver};
 use vs_vision::robust::{estimate, Method};
 
-const BOARD: BoardSize = BoardSize { columns: 9, rows: 6 };
+const BOARD: BoardSize = BoardSize {
+    columns: 9,
+    rows: 6,
+};
 
 fn coord() -> impl Strategy<Value = f64> {
     prop_oneof![8 => -1e3..1e3f64, 1 => Just(f64::NAN), 1 => Just(f64::INFINITY), 1 => Just(0.0)]
@@ -55,23 +58,52 @@ fn filled(rows: i32, cols: i32, typ: i32, value: f64) -> Mat {
 fn frames_without_a_board_give_a_typed_reason() {
     let mut noise = filled(480, 640, CV_8UC1, 0.0);
     opencv::core::randu(&mut noise, &Scalar::all(0.0), &Scalar::all(255.0)).unwrap();
-    for (name, frame) in [("black", filled(480, 640, CV_8UC3, 0.0)), ("white", filled(480, 640, CV_8UC3, 255.0)), ("noise", noise)] {
-        assert_eq!(find_corners(&frame, BOARD), Err(BoardError::NotFound), "{name}");
+    for (name, frame) in [
+        ("black", filled(480, 640, CV_8UC3, 0.0)),
+        ("white", filled(480, 640, CV_8UC3, 255.0)),
+        ("noise", noise),
+    ] {
+        assert_eq!(
+            find_corners(&frame, BOARD),
+            Err(BoardError::NotFound),
+            "{name}"
+        );
     }
-    assert_eq!(find_corners(&filled(4, 4, CV_8UC1, 128.0), BOARD), Err(BoardError::BadImage("smaller than 32x32 pixels")));
-    assert_eq!(find_corners(&Mat::default(), BOARD), Err(BoardError::BadImage("empty")));
+    assert_eq!(
+        find_corners(&filled(4, 4, CV_8UC1, 128.0), BOARD),
+        Err(BoardError::BadImage("smaller than 32x32 pixels"))
+    );
+    assert_eq!(
+        find_corners(&Mat::default(), BOARD),
+        Err(BoardError::BadImage("empty"))
+    );
     let four_channels = filled(48, 64, opencv::core::CV_8UC4, 0.0);
-    assert_eq!(find_corners(&four_channels, BOARD), Err(BoardError::BadImage("expected 1 or 3 channels")));
+    assert_eq!(
+        find_corners(&four_channels, BOARD),
+        Err(BoardError::BadImage("expected 1 or 3 channels"))
+    );
 }
 
 #[test]
 fn a_board_half_out_of_view_is_not_found_rather_than_misordered() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard/left01.jpg");
-    let img = opencv::imgcodecs::imread(path.display().to_string(), opencv::imgcodecs::IMREAD_COLOR).unwrap();
-    assert!(find_corners(&img, BOARD).is_ok(), "the whole board is found in {}", path.display());
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/stereo-chessboard/left01.jpg");
+    let img =
+        opencv::imgcodecs::imread(path.display().to_string(), opencv::imgcodecs::IMREAD_COLOR)
+            .unwrap();
+    assert!(
+        find_corners(&img, BOARD).is_ok(),
+        "the whole board is found in {}",
+        path.display()
+    );
     let corners = find_corners(&img, BOARD).unwrap();
     // Keep the left half of the image, cutting through the board.
-    let mid = ((corners.iter().map(|p| p.x).fold(f64::INFINITY, f64::min) + corners.iter().map(|p| p.x).fold(0.0, f64::max)) / 2.0) as i32;
-    let half = Mat::roi(&img, opencv::core::Rect::new(0, 0, mid, img.rows())).unwrap().try_clone().unwrap();
+    let mid = ((corners.iter().map(|p| p.x).fold(f64::INFINITY, f64::min)
+        + corners.iter().map(|p| p.x).fold(0.0, f64::max))
+        / 2.0) as i32;
+    let half = Mat::roi(&img, opencv::core::Rect::new(0, 0, mid, img.rows()))
+        .unwrap()
+        .try_clone()
+        .unwrap();
     assert_eq!(find_corners(&half, BOARD), Err(BoardError::NotFound));
 }

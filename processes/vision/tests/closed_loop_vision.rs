@@ -18,18 +18,43 @@ struct PlanarVision {
 }
 
 impl Estimator for PlanarVision {
-    fn estimate(&mut self, frame: &Frame<'_>, _rng: &mut ChaCha8Rng) -> Result<Measurement, NoMeasurement> {
+    fn estimate(
+        &mut self,
+        frame: &Frame<'_>,
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Measurement, NoMeasurement> {
         let cam = frame.camera;
-        let centred = |p: &[Point2<f64>]| p.iter().map(|q| Point2::new(q.x - cam.cx_px, q.y - cam.cy_px)).collect::<Vec<_>>();
+        let centred = |p: &[Point2<f64>]| {
+            p.iter()
+                .map(|q| Point2::new(q.x - cam.cx_px, q.y - cam.cy_px))
+                .collect::<Vec<_>>()
+        };
         let (x1, x2) = (centred(frame.desired_px), centred(frame.points_px));
-        let features = feature_error(cam, frame.points_px, frame.desired_px, vs_control::FeatureNorm::Centred);
-        let method = Method::Ransac { threshold_px: 1.5, confidence: 0.999, max_iterations: 500 };
+        let features = feature_error(
+            cam,
+            frame.points_px,
+            frame.desired_px,
+            vs_control::FeatureNorm::Centred,
+        );
+        let method = Method::Ransac {
+            threshold_px: 1.5,
+            confidence: 0.999,
+            max_iterations: 500,
+        };
         let Some(fit) = estimate(&PlanarMotionSolver { x1: &x1, x2: &x2 }, method, 7) else {
             // No baseline (at the goal): step 3 needs only the features.
-            return Ok(Measurement { epipoles: None, heading_error_rad: None, features });
+            return Ok(Measurement {
+                epipoles: None,
+                heading_error_rad: None,
+                features,
+            });
         };
         let Some((r, t)) = planar_pose(&fit.model, cam.fx_px, cam.fy_px, &x1, &x2) else {
-            return Ok(Measurement { epipoles: None, heading_error_rad: None, features });
+            return Ok(Measurement {
+                epipoles: None,
+                heading_error_rad: None,
+                features,
+            });
         };
         let f = cam.focal_length_m;
         let current_in_desired = -(r.transpose() * t);
@@ -40,8 +65,13 @@ impl Estimator for PlanarVision {
         });
         // R = R_y(a): a robot turned left by delta sees the scene shifted right, a = delta.
         let heading = r[(0, 2)].atan2(r[(0, 0)]);
-        self.headings.push((heading, frame.true_pose.heading_error_rad()));
-        Ok(Measurement { epipoles, heading_error_rad: Some(heading), features })
+        self.headings
+            .push((heading, frame.true_pose.heading_error_rad()));
+        Ok(Measurement {
+            epipoles,
+            heading_error_rad: Some(heading),
+            features,
+        })
     }
 }
 
@@ -59,9 +89,18 @@ fn table_1_starts_converge_on_epipoles_estimated_from_noisy_points() {
         let mut est = PlanarVision { headings: vec![] };
         let r = simulate_with(&sc, *start, &mut est).unwrap().summary;
         let (h_est, h_true) = est.headings[0];
-        assert!((h_est - h_true).abs() < 0.1, "heading sign or scale: estimated {h_est}, true {h_true}");
+        assert!(
+            (h_est - h_true).abs() < 0.1,
+            "heading sign or scale: estimated {h_est}, true {h_true}"
+        );
         eprintln!("{start:?}: position error {:.4} m, heading error {:.3} deg, FOV margin {:.1} deg, {:.1} s", r.position_error_m, r.heading_error_rad.to_degrees(), r.min_fov_margin_deg, r.time_s);
-        assert!(r.converged && r.min_fov_margin_deg >= 0.0, "{start:?}: {r:?}");
-        assert!(r.position_error_m <= 0.07 && r.heading_error_rad <= 1f64.to_radians(), "{start:?}: {r:?}");
+        assert!(
+            r.converged && r.min_fov_margin_deg >= 0.0,
+            "{start:?}: {r:?}"
+        );
+        assert!(
+            r.position_error_m <= 0.07 && r.heading_error_rad <= 1f64.to_radians(),
+            "{start:?}: {r:?}"
+        );
     }
 }

@@ -7,14 +7,25 @@ use vs_vision::calibration::read_intrinsics;
 use vs_vision::chessboard::{find_corners, undistort, BoardSize};
 use vs_vision::frame::{FrameConfig, FrameProcessor, NoMeasurement};
 
-const BOARD: BoardSize = BoardSize { columns: 9, rows: 6 };
+const BOARD: BoardSize = BoardSize {
+    columns: 9,
+    rows: 6,
+};
 
 fn data() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard")
 }
 
 fn left(i: u32) -> Mat {
-    opencv::imgcodecs::imread(data().join(format!("left{i:02}.jpg")).display().to_string().as_str(), opencv::imgcodecs::IMREAD_COLOR).unwrap()
+    opencv::imgcodecs::imread(
+        data()
+            .join(format!("left{i:02}.jpg"))
+            .display()
+            .to_string()
+            .as_str(),
+        opencv::imgcodecs::IMREAD_COLOR,
+    )
+    .unwrap()
 }
 
 fn processor(cfg: FrameConfig) -> FrameProcessor {
@@ -25,18 +36,26 @@ fn processor(cfg: FrameConfig) -> FrameProcessor {
 #[test]
 fn downscaled_detection_refines_to_full_resolution() {
     let cal = read_intrinsics(&data().join("intrinsics.yml"), 1).unwrap();
-    let no_tracking = FrameConfig { tracking_rms_px: 0.0, ..FrameConfig::default() };
+    let no_tracking = FrameConfig {
+        tracking_rms_px: 0.0,
+        ..FrameConfig::default()
+    };
     let mut worst: f64 = 0.0;
     for i in 1..=25 {
         let img = left(i);
         let mut p = processor(no_tracking);
-        let m = p.process(&img).unwrap_or_else(|e| panic!("left{i:02}: {e}"));
+        let m = p
+            .process(&img)
+            .unwrap_or_else(|e| panic!("left{i:02}: {e}"));
         let full = undistort(&find_corners(&img, BOARD).unwrap(), &cal).unwrap();
         for (a, b) in m.corners_px.iter().zip(&full) {
             worst = worst.max((a[0] - b.x).hypot(a[1] - b.y));
         }
     }
-    assert!(worst < 0.1, "largest corner difference to a full-resolution detection: {worst} px");
+    assert!(
+        worst < 0.1,
+        "largest corner difference to a full-resolution detection: {worst} px"
+    );
 }
 
 #[test]
@@ -47,11 +66,19 @@ fn a_repeated_frame_is_tracked_and_gives_the_same_measurement() {
     assert!(!a.tracked && b.tracked);
     assert!(a.inliers >= 50, "{} inliers", a.inliers);
     // Re-refining already refined corners moves them by hundredths of a pixel.
-    assert!((a.heading_error_rad - b.heading_error_rad).abs() < 1e-4, "{} vs {}", a.heading_error_rad, b.heading_error_rad);
+    assert!(
+        (a.heading_error_rad - b.heading_error_rad).abs() < 1e-4,
+        "{} vs {}",
+        a.heading_error_rad,
+        b.heading_error_rad
+    );
     // The desired frame against itself: no rotation, no baseline.
     let mut q = processor(FrameConfig::default());
     let same = q.process(&left(1)).unwrap();
-    assert!(same.heading_error_rad.abs() < 1e-3 && same.rms_px < 0.1, "{same:?}");
+    assert!(
+        same.heading_error_rad.abs() < 1e-3 && same.rms_px < 0.1,
+        "{same:?}"
+    );
 }
 
 #[test]
@@ -59,16 +86,29 @@ fn frames_without_the_board_or_with_bad_buffers_give_typed_reasons() {
     let mut p = processor(FrameConfig::default());
     let black = Mat::new_rows_cols_with_default(480, 640, CV_8UC3, Scalar::all(0.0)).unwrap();
     assert_eq!(p.process(&black), Err(NoMeasurement::NoTarget));
-    assert!(matches!(p.process(&Mat::default()), Err(NoMeasurement::BadFrame(_))));
+    assert!(matches!(
+        p.process(&Mat::default()),
+        Err(NoMeasurement::BadFrame(_))
+    ));
     let truncated = vec![0u8; 640 * 480 * 3 - 1];
-    assert!(matches!(p.process_buffer(&truncated, 640, 480, 3), Err(NoMeasurement::BadFrame(m)) if m.contains("bytes")));
-    assert!(matches!(p.process_buffer(&[0u8; 16], 4, 4, 1), Err(NoMeasurement::BadFrame(_))));
-    assert!(matches!(p.process_buffer(&[0u8; 64], 4, 4, 4), Err(NoMeasurement::BadFrame(_))));
+    assert!(
+        matches!(p.process_buffer(&truncated, 640, 480, 3), Err(NoMeasurement::BadFrame(m)) if m.contains("bytes"))
+    );
+    assert!(matches!(
+        p.process_buffer(&[0u8; 16], 4, 4, 1),
+        Err(NoMeasurement::BadFrame(_))
+    ));
+    assert!(matches!(
+        p.process_buffer(&[0u8; 64], 4, 4, 4),
+        Err(NoMeasurement::BadFrame(_))
+    ));
     // A real frame as an RGB buffer works.
     let img = left(3);
     let mut rgb = Mat::default();
     opencv::imgproc::cvt_color(&img, &mut rgb, opencv::imgproc::COLOR_BGR2RGB, 0).unwrap();
     let bytes = rgb.data_bytes().unwrap().to_vec();
-    let m = p.process_buffer(&bytes, img.cols() as usize, img.rows() as usize, 3).unwrap();
+    let m = p
+        .process_buffer(&bytes, img.cols() as usize, img.rows() as usize, 3)
+        .unwrap();
     assert!(m.inliers >= 50, "{} inliers", m.inliers);
 }

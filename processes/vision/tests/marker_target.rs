@@ -8,7 +8,9 @@ use vs_vision::marker_target::{correspondences, detect, MarkerTarget};
 use vs_vision::robust::{estimate, Method};
 
 fn k(cam: &PinholeCamera) -> Matrix3<f64> {
-    Matrix3::new(cam.fx_px, 0.0, cam.cx_px, 0.0, cam.fy_px, cam.cy_px, 0.0, 0.0, 1.0)
+    Matrix3::new(
+        cam.fx_px, 0.0, cam.cx_px, 0.0, cam.fy_px, cam.cy_px, 0.0, 0.0, 1.0,
+    )
 }
 
 #[test]
@@ -33,18 +35,40 @@ fn the_epipole_of_the_non_planar_target_is_recovered() {
     let cam = PinholeCamera::paper_kinect();
     let target = MarkerTarget::three_walls(4.0);
     let desired = detect(&target.render(&cam, &DESIRED_POSE).unwrap()).unwrap();
-    for pose in [Pose2::new(0.6, -1.0, 0.55 * std::f64::consts::PI), Pose2::new(-0.8, -0.5, 0.45 * std::f64::consts::PI)] {
+    for pose in [
+        Pose2::new(0.6, -1.0, 0.55 * std::f64::consts::PI),
+        Pose2::new(-0.8, -0.5, 0.45 * std::f64::consts::PI),
+    ] {
         let current = detect(&target.render(&cam, &pose).unwrap()).unwrap();
         let (x1, x2, ids) = correspondences(&desired, &current);
         assert!(ids.len() >= 6, "{} common markers", ids.len());
-        let fit = estimate(&FundamentalSolver { x1: &x1, x2: &x2 }, Method::Ransac { threshold_px: 1.0, confidence: 0.999, max_iterations: 2000 }, 1).unwrap();
+        let fit = estimate(
+            &FundamentalSolver { x1: &x1, x2: &x2 },
+            Method::Ransac {
+                threshold_px: 1.0,
+                confidence: 0.999,
+                max_iterations: 2000,
+            },
+            1,
+        )
+        .unwrap();
         // Epipole in the desired image: the current camera centre seen from the desired one.
         let (e1, _) = epipoles(&fit.model).unwrap();
         let truth = DESIRED_POSE.camera_from_world(&pose.camera_centre());
         let ray = (k(&cam).try_inverse().unwrap() * e1).normalize();
-        let angle = ray.dot(&truth.normalize()).abs().clamp(0.0, 1.0).acos().to_degrees();
+        let angle = ray
+            .dot(&truth.normalize())
+            .abs()
+            .clamp(0.0, 1.0)
+            .acos()
+            .to_degrees();
         assert!(angle < 3.0, "{pose:?}: epipole ray off by {angle} deg");
-        eprintln!("{pose:?}: {} of {} inliers, rms {:.3} px, epipole ray error {angle:.2} deg", fit.inlier_count, x1.len(), fit.rms_px);
+        eprintln!(
+            "{pose:?}: {} of {} inliers, rms {:.3} px, epipole ray error {angle:.2} deg",
+            fit.inlier_count,
+            x1.len(),
+            fit.rms_px
+        );
         // The locally optimised refit keeps corners within 2.5 robust sigma (0.2 px RMS).
         assert!(fit.inlier_count * 4 >= x1.len() * 3);
     }
@@ -58,15 +82,23 @@ fn correspondences_survive_markers_leaving_the_view() {
     // Turned to the right: the left wall leaves the narrow (55 degree) view.
     let pose = Pose2::new(0.3, 0.5, 0.38 * std::f64::consts::PI);
     let current = detect(&target.render(&cam, &pose).unwrap()).unwrap();
-    assert!(current.len() < 9 && current.len() >= 3, "{} markers in view", current.len());
+    assert!(
+        current.len() < 9 && current.len() >= 3,
+        "{} markers in view",
+        current.len()
+    );
     let (x1, x2, ids) = correspondences(&desired, &current);
     assert_eq!(x1.len(), 4 * ids.len());
     // Every pair is the same physical corner: check against the projected truth.
     for (i, id) in ids.iter().enumerate() {
         let m = target.markers.iter().find(|m| m.id == *id).unwrap();
         for c in 0..4 {
-            let p = cam.project_px(&pose.camera_from_world(&m.corners[c])).unwrap();
-            let q = cam.project_px(&DESIRED_POSE.camera_from_world(&m.corners[c])).unwrap();
+            let p = cam
+                .project_px(&pose.camera_from_world(&m.corners[c]))
+                .unwrap();
+            let q = cam
+                .project_px(&DESIRED_POSE.camera_from_world(&m.corners[c]))
+                .unwrap();
             assert!((p - x2[4 * i + c]).norm() < 1.0 && (q - x1[4 * i + c]).norm() < 1.0);
         }
     }

@@ -17,9 +17,26 @@ fn texture(seed: u64) -> Mat {
         let (x, y) = (rng.random_range(0..640), rng.random_range(0..480));
         let gray = Scalar::all(f64::from(rng.random_range(0u8..=255)));
         if rng.random::<bool>() {
-            imgproc::rectangle(&mut img, Rect::new(x, y, rng.random_range(5..40), rng.random_range(5..40)), gray, -1, imgproc::LINE_8, 0).unwrap();
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(x, y, rng.random_range(5..40), rng.random_range(5..40)),
+                gray,
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
         } else {
-            imgproc::circle(&mut img, Point::new(x, y), rng.random_range(3..20), gray, -1, imgproc::LINE_8, 0).unwrap();
+            imgproc::circle(
+                &mut img,
+                Point::new(x, y),
+                rng.random_range(3..20),
+                gray,
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
         }
     }
     img
@@ -29,18 +46,58 @@ fn texture(seed: u64) -> Mat {
 fn orb_matches_recover_a_known_homography() {
     let desired = texture(3);
     let h_true = Matrix3::new(0.95, 0.05, 20.0, -0.04, 0.97, 12.0, 2e-5, -1e-5, 1.0);
-    let h_cv = Mat::from_slice_2d(&[[h_true[(0, 0)], h_true[(0, 1)], h_true[(0, 2)]], [h_true[(1, 0)], h_true[(1, 1)], h_true[(1, 2)]], [h_true[(2, 0)], h_true[(2, 1)], h_true[(2, 2)]]]).unwrap();
+    let h_cv = Mat::from_slice_2d(&[
+        [h_true[(0, 0)], h_true[(0, 1)], h_true[(0, 2)]],
+        [h_true[(1, 0)], h_true[(1, 1)], h_true[(1, 2)]],
+        [h_true[(2, 0)], h_true[(2, 1)], h_true[(2, 2)]],
+    ])
+    .unwrap();
     let mut current = Mat::default();
-    imgproc::warp_perspective(&desired, &mut current, &h_cv, Size::new(640, 480), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, Scalar::all(128.0)).unwrap();
+    imgproc::warp_perspective(
+        &desired,
+        &mut current,
+        &h_cv,
+        Size::new(640, 480),
+        imgproc::INTER_LINEAR,
+        opencv::core::BORDER_CONSTANT,
+        Scalar::all(128.0),
+    )
+    .unwrap();
     let mut m = OrbMatcher::new(&desired, 1000).unwrap();
-    assert!(m.desired_features() > 300, "{} features", m.desired_features());
+    assert!(
+        m.desired_features() > 300,
+        "{} features",
+        m.desired_features()
+    );
     let (d, c) = m.matches(&current).unwrap();
     assert!(d.len() > 100, "{} matches", d.len());
-    let fit = estimate(&HomographySolver { x1: &d, x2: &c }, Method::Ransac { threshold_px: 2.0, confidence: 0.999, max_iterations: 2000 }, 1).unwrap();
-    assert!(fit.inlier_count * 10 >= d.len() * 7, "{} of {} matches are inliers", fit.inlier_count, d.len());
-    for p in [Point2::new(0.0, 0.0), Point2::new(639.0, 0.0), Point2::new(639.0, 479.0), Point2::new(0.0, 479.0)] {
+    let fit = estimate(
+        &HomographySolver { x1: &d, x2: &c },
+        Method::Ransac {
+            threshold_px: 2.0,
+            confidence: 0.999,
+            max_iterations: 2000,
+        },
+        1,
+    )
+    .unwrap();
+    assert!(
+        fit.inlier_count * 10 >= d.len() * 7,
+        "{} of {} matches are inliers",
+        fit.inlier_count,
+        d.len()
+    );
+    for p in [
+        Point2::new(0.0, 0.0),
+        Point2::new(639.0, 0.0),
+        Point2::new(639.0, 479.0),
+        Point2::new(0.0, 479.0),
+    ] {
         let err = (apply(&fit.model.h, &p) - apply(&h_true, &p)).norm();
-        assert!(err < 1.5, "image corner {p:?} maps {err} px away from the truth");
+        assert!(
+            err < 1.5,
+            "image corner {p:?} maps {err} px away from the truth"
+        );
     }
 }
 

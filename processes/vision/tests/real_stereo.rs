@@ -16,12 +16,36 @@ fn data_dir() -> PathBuf {
 #[test]
 fn hard_and_easy_pairs_match_the_calibrated_rig() {
     let dir = data_dir();
-    assert!(dir.join("intrinsics.yml").exists(), "data set missing at {}", dir.display());
-    let (l_cal, r_cal) = (read_intrinsics(&dir.join("intrinsics.yml"), 1).unwrap(), read_intrinsics(&dir.join("intrinsics.yml"), 2).unwrap());
+    assert!(
+        dir.join("intrinsics.yml").exists(),
+        "data set missing at {}",
+        dir.display()
+    );
+    let (l_cal, r_cal) = (
+        read_intrinsics(&dir.join("intrinsics.yml"), 1).unwrap(),
+        read_intrinsics(&dir.join("intrinsics.yml"), 2).unwrap(),
+    );
     let (r_true, t_true) = read_extrinsics(&dir.join("extrinsics.yml")).unwrap();
     for pair in [1, 2, 7, 10, 17, 24] {
-        let read = |side: &str| opencv::imgcodecs::imread(dir.join(format!("{side}{pair:02}.jpg")).display().to_string(), opencv::imgcodecs::IMREAD_COLOR).unwrap();
-        let r = chessboard_pair(&read("left"), &read("right"), &l_cal, &r_cal, BoardSize { columns: 9, rows: 6 });
+        let read = |side: &str| {
+            opencv::imgcodecs::imread(
+                dir.join(format!("{side}{pair:02}.jpg"))
+                    .display()
+                    .to_string(),
+                opencv::imgcodecs::IMREAD_COLOR,
+            )
+            .unwrap()
+        };
+        let r = chessboard_pair(
+            &read("left"),
+            &read("right"),
+            &l_cal,
+            &r_cal,
+            BoardSize {
+                columns: 9,
+                rows: 6,
+            },
+        );
         assert!(r.detected, "pair {pair}: {:?}", r.reason);
         assert_eq!(r.method.as_deref(), Some("homography"));
         let rot = Matrix3::from_row_slice(&r.rotation.unwrap().concat());
@@ -32,10 +56,15 @@ fn hard_and_easy_pairs_match_the_calibrated_rig() {
         assert!(t_err < 4.3, "pair {pair}: translation error {t_err} deg");
         // Each epipole's ray agrees with the calibrated one (up to the projective sign)
         // as well as the translation does.
-        let ray = |k: &Matrix3<f64>, e: [f64; 2]| (k.try_inverse().unwrap() * Vector3::new(e[0], e[1], 1.0)).normalize();
+        let ray = |k: &Matrix3<f64>, e: [f64; 2]| {
+            (k.try_inverse().unwrap() * Vector3::new(e[0], e[1], 1.0)).normalize()
+        };
         let true_left = (-(r_true.transpose() * t_true)).normalize();
         let true_right = t_true.normalize();
-        for (got, truth) in [(ray(&l_cal.k, r.epipole_left_px.unwrap()), true_left), (ray(&r_cal.k, r.epipole_right_px.unwrap()), true_right)] {
+        for (got, truth) in [
+            (ray(&l_cal.k, r.epipole_left_px.unwrap()), true_left),
+            (ray(&r_cal.k, r.epipole_right_px.unwrap()), true_right),
+        ] {
             let angle = got.dot(&truth).abs().clamp(0.0, 1.0).acos().to_degrees();
             assert!(angle < 4.3, "pair {pair}: epipole ray off by {angle} deg");
         }
@@ -45,7 +74,9 @@ fn hard_and_easy_pairs_match_the_calibrated_rig() {
 #[test]
 fn a_missing_calibration_key_is_named() {
     let dir = data_dir();
-    let err = read_intrinsics(&dir.join("extrinsics.yml"), 1).unwrap_err().to_string();
+    let err = read_intrinsics(&dir.join("extrinsics.yml"), 1)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("`M1`") && err.contains("missing"), "{err}");
 }
 
@@ -53,10 +84,34 @@ fn a_missing_calibration_key_is_named() {
 fn an_image_without_a_board_is_reported_not_panicked() {
     let dir = data_dir();
     let cal = read_intrinsics(&dir.join("intrinsics.yml"), 1).unwrap();
-    let black = opencv::core::Mat::zeros(480, 640, opencv::core::CV_8UC3).unwrap().to_mat().unwrap();
-    let r = chessboard_pair(&black, &black, &cal, &cal, BoardSize { columns: 9, rows: 6 });
+    let black = opencv::core::Mat::zeros(480, 640, opencv::core::CV_8UC3)
+        .unwrap()
+        .to_mat()
+        .unwrap();
+    let r = chessboard_pair(
+        &black,
+        &black,
+        &cal,
+        &cal,
+        BoardSize {
+            columns: 9,
+            rows: 6,
+        },
+    );
     assert!(!r.detected);
     assert!(r.reason.unwrap().contains("not found"));
     let empty = opencv::core::Mat::default();
-    assert!(!chessboard_pair(&empty, &black, &cal, &cal, BoardSize { columns: 9, rows: 6 }).detected);
+    assert!(
+        !chessboard_pair(
+            &empty,
+            &black,
+            &cal,
+            &cal,
+            BoardSize {
+                columns: 9,
+                rows: 6
+            }
+        )
+        .detected
+    );
 }

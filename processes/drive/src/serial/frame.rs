@@ -39,7 +39,11 @@ pub fn crc16(bytes: &[u8]) -> u16 {
     for &b in bytes {
         crc ^= u16::from(b) << 8;
         for _ in 0..8 {
-            crc = if crc & 0x8000 != 0 { (crc << 1) ^ 0x1021 } else { crc << 1 };
+            crc = if crc & 0x8000 != 0 {
+                (crc << 1) ^ 0x1021
+            } else {
+                crc << 1
+            };
         }
     }
     crc
@@ -96,8 +100,22 @@ impl Frame {
     /// The frame's bytes on the wire.
     pub fn encode(&self) -> Vec<u8> {
         let (kind, sequence, payload): (u8, u8, Vec<u8>) = match *self {
-            Frame::WheelCommand { sequence, left_mrad_s, right_mrad_s } => (KIND_WHEEL_COMMAND, sequence, [left_mrad_s.to_le_bytes(), right_mrad_s.to_le_bytes()].concat()),
-            Frame::Status { sequence, ack_sequence, left_ticks, right_ticks, flags } => {
+            Frame::WheelCommand {
+                sequence,
+                left_mrad_s,
+                right_mrad_s,
+            } => (
+                KIND_WHEEL_COMMAND,
+                sequence,
+                [left_mrad_s.to_le_bytes(), right_mrad_s.to_le_bytes()].concat(),
+            ),
+            Frame::Status {
+                sequence,
+                ack_sequence,
+                left_ticks,
+                right_ticks,
+                flags,
+            } => {
                 let mut p = vec![ack_sequence];
                 p.extend_from_slice(&left_ticks.to_le_bytes());
                 p.extend_from_slice(&right_ticks.to_le_bytes());
@@ -116,8 +134,18 @@ impl Frame {
     fn from_body(kind: u8, sequence: u8, p: &[u8]) -> Result<Self, FrameError> {
         let i32_at = |i: usize| i32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
         match (kind, p.len()) {
-            (KIND_WHEEL_COMMAND, 8) => Ok(Frame::WheelCommand { sequence, left_mrad_s: i32_at(0), right_mrad_s: i32_at(4) }),
-            (KIND_STATUS, 11) => Ok(Frame::Status { sequence, ack_sequence: p[0], left_ticks: i32_at(1), right_ticks: i32_at(5), flags: StatusFlags(u16::from_le_bytes([p[9], p[10]])) }),
+            (KIND_WHEEL_COMMAND, 8) => Ok(Frame::WheelCommand {
+                sequence,
+                left_mrad_s: i32_at(0),
+                right_mrad_s: i32_at(4),
+            }),
+            (KIND_STATUS, 11) => Ok(Frame::Status {
+                sequence,
+                ack_sequence: p[0],
+                left_ticks: i32_at(1),
+                right_ticks: i32_at(5),
+                flags: StatusFlags(u16::from_le_bytes([p[9], p[10]])),
+            }),
             (KIND_WHEEL_COMMAND | KIND_STATUS, n) => Err(FrameError::BadLength { kind, length: n }),
             _ => Err(FrameError::UnknownKind(kind)),
         }
@@ -192,7 +220,8 @@ impl Parser {
         if self.buffer.len() < 5 {
             return None;
         }
-        let (kind, sequence, length) = (self.buffer[2], self.buffer[3], usize::from(self.buffer[4]));
+        let (kind, sequence, length) =
+            (self.buffer[2], self.buffer[3], usize::from(self.buffer[4]));
         if length > MAX_PAYLOAD {
             self.buffer.drain(..1);
             self.skipped_bytes += 1;
@@ -219,7 +248,13 @@ mod tests {
     use super::*;
 
     fn status(seq: u8) -> Frame {
-        Frame::Status { sequence: seq, ack_sequence: 7, left_ticks: -123_456, right_ticks: 789, flags: StatusFlags(StatusFlags::WATCHDOG) }
+        Frame::Status {
+            sequence: seq,
+            ack_sequence: 7,
+            left_ticks: -123_456,
+            right_ticks: 789,
+            flags: StatusFlags(StatusFlags::WATCHDOG),
+        }
     }
 
     #[test]
@@ -229,7 +264,14 @@ mod tests {
 
     #[test]
     fn frames_round_trip_through_the_parser_byte_by_byte() {
-        let frames = [Frame::WheelCommand { sequence: 255, left_mrad_s: -5000, right_mrad_s: 12_345 }, status(0)];
+        let frames = [
+            Frame::WheelCommand {
+                sequence: 255,
+                left_mrad_s: -5000,
+                right_mrad_s: 12_345,
+            },
+            status(0),
+        ];
         let mut p = Parser::new();
         let mut got = vec![];
         for f in &frames {
@@ -265,8 +307,20 @@ mod tests {
         let crc = crc16(&f[2..]);
         f.extend_from_slice(&crc.to_le_bytes());
         p.push(&f);
-        assert_eq!(p.next_frame(), Some(Err(FrameError::BadLength { kind: KIND_STATUS, length: 3 })));
+        assert_eq!(
+            p.next_frame(),
+            Some(Err(FrameError::BadLength {
+                kind: KIND_STATUS,
+                length: 3
+            }))
+        );
         p.push(&[SYNC0, SYNC1, 0x01, 0, 200]);
-        assert_eq!(p.next_frame(), Some(Err(FrameError::BadLength { kind: 1, length: 200 })));
+        assert_eq!(
+            p.next_frame(),
+            Some(Err(FrameError::BadLength {
+                kind: 1,
+                length: 200
+            }))
+        );
     }
 }

@@ -22,7 +22,10 @@ impl DiffDrive {
     /// `(v -+ omega b / 2) / r`.
     pub fn wheel_speeds_rad_s(&self, t: Twist) -> (f64, f64) {
         let half = t.omega_rad_s * self.track_width_m / 2.0;
-        ((t.v_m_s - half) / self.wheel_radius_m, (t.v_m_s + half) / self.wheel_radius_m)
+        (
+            (t.v_m_s - half) / self.wheel_radius_m,
+            (t.v_m_s + half) / self.wheel_radius_m,
+        )
     }
 
     /// Distance a wheel rolled for `ticks` counts, metres.
@@ -41,7 +44,11 @@ impl DiffDrive {
             return Pose2::new(x + ds * mid.cos(), y + ds * mid.sin(), th + dtheta);
         }
         let radius = ds / dtheta;
-        Pose2::new(x + radius * ((th + dtheta).sin() - th.sin()), y - radius * ((th + dtheta).cos() - th.cos()), th + dtheta)
+        Pose2::new(
+            x + radius * ((th + dtheta).sin() - th.sin()),
+            y - radius * ((th + dtheta).cos() - th.cos()),
+            th + dtheta,
+        )
     }
 }
 
@@ -50,7 +57,11 @@ mod tests {
     use super::*;
     use approx::assert_abs_diff_eq;
 
-    const BASE: DiffDrive = DiffDrive { wheel_radius_m: 0.05, track_width_m: 0.3, ticks_per_revolution: 4096.0 };
+    const BASE: DiffDrive = DiffDrive {
+        wheel_radius_m: 0.05,
+        track_width_m: 0.3,
+        ticks_per_revolution: 4096.0,
+    };
 
     #[test]
     fn wheel_speeds_and_odometry_agree_with_the_unicycle() {
@@ -64,6 +75,10 @@ mod tests {
         assert_abs_diff_eq!(p.x_m, exact.x_m, epsilon = 1e-9);
         assert_abs_diff_eq!(p.y_m, exact.y_m, epsilon = 1e-9);
         assert_abs_diff_eq!(p.theta_rad, exact.theta_rad, epsilon = 1e-12);
-        assert_abs_diff_eq!(BASE.ticks_to_m(4096), 2.0 * std::f64::consts::PI * 0.05, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            BASE.ticks_to_m(4096),
+            2.0 * std::f64::consts::PI * 0.05,
+            epsilon = 1e-12
+        );
     }
 }

@@ -82,12 +82,26 @@ impl SerialLink {
     /// Opens the port; if that fails the link starts down and retries.
     pub fn new(cfg: LinkConfig) -> Self {
         let port = SerialPort::open(&cfg.path, cfg.baud).ok();
-        Self { cfg, port, parser: Parser::new(), next_sequence: 0, sent: VecDeque::new(), last_status_sequence: None, last_status_at: None, next_reconnect: Instant::now(), down: false, counters: LinkCounters::default() }
+        Self {
+            cfg,
+            port,
+            parser: Parser::new(),
+            next_sequence: 0,
+            sent: VecDeque::new(),
+            last_status_sequence: None,
+            last_status_at: None,
+            next_reconnect: Instant::now(),
+            down: false,
+            counters: LinkCounters::default(),
+        }
     }
 
     /// Whether a valid status arrived within the timeout.
     pub fn healthy(&self) -> bool {
-        self.port.is_some() && self.last_status_at.is_some_and(|t| t.elapsed() <= Duration::from_millis(self.cfg.status_timeout_ms))
+        self.port.is_some()
+            && self
+                .last_status_at
+                .is_some_and(|t| t.elapsed() <= Duration::from_millis(self.cfg.status_timeout_ms))
     }
 
     /// Sends wheel speed setpoints; returns the command's sequence number, or `None`
@@ -95,7 +109,12 @@ impl SerialLink {
     pub fn send(&mut self, left_mrad_s: i32, right_mrad_s: i32) -> Option<u8> {
         let port = self.port.as_mut()?;
         let sequence = self.next_sequence;
-        let frame = Frame::WheelCommand { sequence, left_mrad_s, right_mrad_s }.encode();
+        let frame = Frame::WheelCommand {
+            sequence,
+            left_mrad_s,
+            right_mrad_s,
+        }
+        .encode();
         if port.write_all(&frame).is_err() {
             self.counters.io_errors += 1;
             self.port = None;
@@ -115,7 +134,9 @@ impl SerialLink {
     pub fn poll(&mut self, wait: Duration) -> Vec<Status> {
         self.maintain();
         let mut out = Vec::new();
-        let Some(port) = self.port.as_mut() else { return out };
+        let Some(port) = self.port.as_mut() else {
+            return out;
+        };
         let mut buf = [0u8; 512];
         match port.read_available(&mut buf, wait) {
             Ok(n) => self.parser.push(&buf[..n]),
@@ -127,7 +148,13 @@ impl SerialLink {
         }
         while let Some(result) = self.parser.next_frame() {
             match result {
-                Ok(Frame::Status { sequence, ack_sequence, left_ticks, right_ticks, flags }) => {
+                Ok(Frame::Status {
+                    sequence,
+                    ack_sequence,
+                    left_ticks,
+                    right_ticks,
+                    flags,
+                }) => {
                     if let Some(last) = self.last_status_sequence {
                         let step = sequence.wrapping_sub(last);
                         if step == 0 || step > 128 {
@@ -144,9 +171,17 @@ impl SerialLink {
                     self.last_status_at = Some(Instant::now());
                     self.down = false;
                     self.counters.statuses_accepted += 1;
-                    out.push(Status { ack_sequence, left_ticks, right_ticks, flags });
+                    out.push(Status {
+                        ack_sequence,
+                        left_ticks,
+                        right_ticks,
+                        flags,
+                    });
                 }
-                Ok(Frame::WheelCommand { .. }) | Err(FrameError::BadLength { .. } | FrameError::UnknownKind(_)) => self.counters.malformed += 1,
+                Ok(Frame::WheelCommand { .. })
+                | Err(FrameError::BadLength { .. } | FrameError::UnknownKind(_)) => {
+                    self.counters.malformed += 1
+                }
                 Err(FrameError::Crc) => self.counters.crc_errors += 1,
             }
         }
@@ -162,9 +197,11 @@ impl SerialLink {
             self.down = true;
             self.counters.timeouts += 1;
         }
-        let stale = self.down && silent > timeout + Duration::from_millis(self.cfg.reconnect_interval_ms);
+        let stale =
+            self.down && silent > timeout + Duration::from_millis(self.cfg.reconnect_interval_ms);
         if (self.port.is_none() || stale) && Instant::now() >= self.next_reconnect {
-            self.next_reconnect = Instant::now() + Duration::from_millis(self.cfg.reconnect_interval_ms);
+            self.next_reconnect =
+                Instant::now() + Duration::from_millis(self.cfg.reconnect_interval_ms);
             self.port = None;
             if let Ok(p) = SerialPort::open(&self.cfg.path, self.cfg.baud) {
                 self.port = Some(p);

@@ -43,7 +43,13 @@ pub struct SerialBase {
 impl SerialBase {
     /// Connects (or keeps retrying) and starts odometry at `pose`.
     pub fn new(cfg: SerialConfig, limits: LimitsConfig, pose: Pose2, deadline_ns: u64) -> Self {
-        Self { gate: CommandGate::new(limits, deadline_ns), link: SerialLink::new(cfg.link), base: cfg.base, odometry: pose, last_ticks: None }
+        Self {
+            gate: CommandGate::new(limits, deadline_ns),
+            link: SerialLink::new(cfg.link),
+            base: cfg.base,
+            odometry: pose,
+            last_ticks: None,
+        }
     }
 
     /// A command arrived; see [`CommandGate::on_command`].
@@ -63,8 +69,15 @@ impl SerialBase {
         for status in self.link.poll(Duration::ZERO) {
             if let Some((l0, r0)) = self.last_ticks {
                 // Encoder counts wrap: the difference in wrapping arithmetic is right.
-                let (dl, dr) = (i64::from(status.left_ticks.wrapping_sub(l0)), i64::from(status.right_ticks.wrapping_sub(r0)));
-                self.odometry = self.base.integrate(&self.odometry, self.base.ticks_to_m(dl), self.base.ticks_to_m(dr));
+                let (dl, dr) = (
+                    i64::from(status.left_ticks.wrapping_sub(l0)),
+                    i64::from(status.right_ticks.wrapping_sub(r0)),
+                );
+                self.odometry = self.base.integrate(
+                    &self.odometry,
+                    self.base.ticks_to_m(dl),
+                    self.base.ticks_to_m(dr),
+                );
             }
             self.last_ticks = Some((status.left_ticks, status.right_ticks));
             self.gate.set_motor_fault(status.flags.any_fault());
@@ -76,7 +89,11 @@ impl SerialBase {
         }
         let applied = self.gate.step(dt_s, now_ns);
         let (l, r) = self.base.wheel_speeds_rad_s(applied);
-        let to_mrad = |w: f64| (w * 1000.0).round().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32;
+        let to_mrad = |w: f64| {
+            (w * 1000.0)
+                .round()
+                .clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+        };
         self.link.send(to_mrad(l), to_mrad(r));
         applied
     }

@@ -26,14 +26,23 @@ fn speed(baud: u32) -> io::Result<libc::speed_t> {
         921_600 => libc::B921600,
         1_000_000 => libc::B1000000,
         2_000_000 => libc::B2000000,
-        _ => return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("unsupported baud rate {baud}"))),
+        _ => {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("unsupported baud rate {baud}"),
+            ))
+        }
     })
 }
 
 impl SerialPort {
     /// Opens `path` raw (no echo, no line discipline, 8N1) at `baud`.
     pub fn open(path: &Path, baud: u32) -> io::Result<Self> {
-        let file = OpenOptions::new().read(true).write(true).custom_flags(libc::O_NOCTTY | libc::O_NONBLOCK).open(path)?;
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(libc::O_NOCTTY | libc::O_NONBLOCK)
+            .open(path)?;
         let fd = file.as_raw_fd();
         // SAFETY: `fd` is an open descriptor owned by `file`; `t` is a valid termios.
         unsafe {
@@ -50,7 +59,10 @@ impl SerialPort {
                 return Err(io::Error::last_os_error());
             }
         }
-        Ok(Self { file, path: path.to_path_buf() })
+        Ok(Self {
+            file,
+            path: path.to_path_buf(),
+        })
     }
 
     /// The port's path.
@@ -65,7 +77,9 @@ impl SerialPort {
             match self.file.write(rest) {
                 Ok(0) => return Err(io::Error::new(io::ErrorKind::WriteZero, "port closed")),
                 Ok(n) => rest = &rest[n..],
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => self.wait(libc::POLLOUT, Duration::from_millis(10))?,
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    self.wait(libc::POLLOUT, Duration::from_millis(10))?
+                }
                 Err(e) => return Err(e),
             }
         }
@@ -93,12 +107,26 @@ impl SerialPort {
 
     /// Waits until `events` or `timeout`; a hang-up is an error.
     fn wait(&self, events: libc::c_short, timeout: Duration) -> io::Result<()> {
-        let mut p = libc::pollfd { fd: self.file.as_raw_fd(), events, revents: 0 };
+        let mut p = libc::pollfd {
+            fd: self.file.as_raw_fd(),
+            events,
+            revents: 0,
+        };
         // SAFETY: one valid pollfd.
-        let rc = unsafe { libc::poll(&mut p, 1, timeout.as_millis().min(i32::MAX as u128) as libc::c_int) };
+        let rc = unsafe {
+            libc::poll(
+                &mut p,
+                1,
+                timeout.as_millis().min(i32::MAX as u128) as libc::c_int,
+            )
+        };
         if rc < 0 {
             let e = io::Error::last_os_error();
-            return if e.kind() == io::ErrorKind::Interrupted { Ok(()) } else { Err(e) };
+            return if e.kind() == io::ErrorKind::Interrupted {
+                Ok(())
+            } else {
+                Err(e)
+            };
         }
         if p.revents & (libc::POLLHUP | libc::POLLERR) != 0 && p.revents & libc::POLLIN == 0 {
             return Err(io::Error::new(io::ErrorKind::BrokenPipe, "port hung up"));
