@@ -2,12 +2,14 @@
 # Installs the four vservo processes as systemd services on the robot PC.
 #
 #   cargo build --release --workspace --bins
-#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--root DIR] [--no-systemctl] [--start]
+#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--calibration YML] [--root DIR] [--no-systemctl] [--start]
 #
 # - binaries to /usr/local/bin, units to /etc/systemd/system, the deployment file to
 #   /etc/vservo/robot.toml (an existing one is kept), the desired image to
 #   /etc/vservo/desired.png (rendered from the deployment file when --desired is not
-#   given: right for the simulated camera; a real robot takes a photo at the goal);
+#   given: right for the simulated camera; a real robot takes a photo at the goal),
+#   a real camera's OpenCV calibration to /etc/vservo/camera.yml (what
+#   configs/robot.toml names in [scene] calibration_file);
 # - a system user `vservo` that runs the services;
 # - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it).
 # --root DIR installs under DIR (and skips the user and systemctl): a dry run to inspect.
@@ -15,6 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 config=configs/sim.toml
 desired=""
+calibration=""
 root=""
 systemctl=1
 start=0
@@ -22,6 +25,7 @@ while (($#)); do
   case "$1" in
     --config) config="$2"; shift 2 ;;
     --desired) desired="$2"; shift 2 ;;
+    --calibration) calibration="$2"; shift 2 ;;
     --root) root="$2"; systemctl=0; shift 2 ;;
     --no-systemctl) systemctl=0; shift ;;
     --start) start=1; shift ;;
@@ -37,6 +41,7 @@ tmp=$(mktemp --suffix=.png)
 trap 'rm -f "$tmp"' EXIT
 target/release/vservo render-desired --config "$config" --out "$tmp"
 [ -z "$desired" ] || [ -f "$desired" ] || { echo "install: $desired not found" >&2; exit 1; }
+[ -z "$calibration" ] || [ -f "$calibration" ] || { echo "install: $calibration not found" >&2; exit 1; }
 install -d "$root/usr/local/bin" "$root/etc/vservo" "$root/etc/systemd/system" "$root/usr/local/share/doc/vservo"
 for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$root/usr/local/bin/$b"; done
 if [ -e "$root/etc/vservo/robot.toml" ]; then
@@ -49,6 +54,7 @@ if [ -n "$desired" ]; then
 else
   target/release/vservo render-desired --config "$root/etc/vservo/robot.toml" --out "$root/etc/vservo/desired.png"
 fi
+[ -z "$calibration" ] || install -m 0644 "$calibration" "$root/etc/vservo/camera.yml"
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
 install -m 0644 ARCHITECTURE.md README.md "$root/usr/local/share/doc/vservo/"
 if [ -z "$root" ] && ! id vservo >/dev/null 2>&1; then

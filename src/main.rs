@@ -7,6 +7,8 @@
 
 mod args;
 mod plots;
+mod recording;
+mod replay;
 mod report;
 mod repro;
 mod run;
@@ -19,7 +21,11 @@ use std::path::PathBuf;
 use vs_control::Strategy;
 
 #[derive(Parser)]
-#[command(name = "vservo", version, about = "Three-step epipolar visual servoing for a nonholonomic robot")]
+#[command(
+    name = "vservo",
+    version,
+    about = "Three-step epipolar visual servoing for a nonholonomic robot"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -70,36 +76,7 @@ enum Command {
         json: PathBuf,
     },
     /// Start the camera, vision, control and drive processes under supervision.
-    Run {
-        /// Deployment file.
-        #[arg(long, default_value = "configs/sim.toml")]
-        config: PathBuf,
-        /// Initial pose of the simulated robot `X,Y,THETA` (THETA may end in `pi`).
-        #[arg(long, value_parser = args::parse_pose, allow_hyphen_values = true)]
-        initial: Option<vs_geometry::Pose2>,
-        /// End when the controller reports convergence (exit code 1 if it does not
-        /// within `supervisor.max_run_s`).
-        #[arg(long)]
-        until_converged: bool,
-        /// Where to write the summary.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Folder for the desired image and the process logs.
-        #[arg(long, default_value = "out/run")]
-        out: PathBuf,
-        /// iceoryx2 prefix, overriding the file's.
-        #[arg(long)]
-        prefix: Option<String>,
-        /// Folder of the process executables (default: next to vservo, or `VSERVO_BIN_DIR`).
-        #[arg(long)]
-        bin_dir: Option<PathBuf>,
-        /// The processes log one JSON object per line (to `OUT/logs/NAME.log`).
-        #[arg(long)]
-        log_json: bool,
-        /// Record every stage's messages to this MCAP file (Foxglove opens it).
-        #[arg(long)]
-        record: Option<PathBuf>,
-    },
+    Run(run::RunOptions),
     /// Render the simulated camera's view from the goal pose: the desired image of a
     /// deployment (what `vservo run` does for itself; systemd units need the file).
     RenderDesired {
@@ -117,6 +94,23 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "out/report")]
         out: PathBuf,
+    },
+    /// Run a recording's camera frames through vision and control again and compare
+    /// every measurement and command with the recorded ones (exit code 1 if control
+    /// on the recorded measurements is not exact, or vision departs beyond the stated
+    /// tolerance).
+    Replay {
+        /// The recording (`vservo run --record FILE.mcap`).
+        mcap: PathBuf,
+        /// The deployment file of the recorded run.
+        #[arg(long, default_value = "configs/sim.toml")]
+        config: PathBuf,
+        /// Folder for the desired image (default: next to the recording).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Where to write the comparison.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Random initial poses: success rate per strategy, with the failures listed.
     Sweep {
@@ -152,13 +146,22 @@ impl From<StrategyArg> for Strategy {
 
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
         Command::Repro { out } => repro::run(&out),
-        Command::Simulate { initial, strategy, noise_px, seed, json } => {
-            let mut scenario = vs_sim::Scenario::paper(strategy.into()).context("build the default scene")?;
+        Command::Simulate {
+            initial,
+            strategy,
+            noise_px,
+            seed,
+            json,
+        } => {
+            let mut scenario =
+                vs_sim::Scenario::paper(strategy.into()).context("build the default scene")?;
             scenario.sim.record = false;
             scenario.sim.seed = seed;
             scenario.sim.feature_noise_px = args::non_negative(noise_px, "--noise-px")?;
@@ -167,22 +170,54 @@ fn main() -> Result<()> {
             let text = serde_json::to_string_pretty(&run.summary)?;
             println!("{text}");
             if let Some(path) = json {
-                std::fs::write(&path, text + "\n").with_context(|| format!("write {}", path.display()))?;
+                std::fs::write(&path, text + "\n")
+                    .with_context(|| format!("write {}", path.display()))?;
             }
             Ok(())
         }
-        Command::TwoView { left, right, calib, board, json } => two_view_cmd::run(&left, &right, &calib, board, &json),
-        Command::Run { config, initial, until_converged, json, out, prefix, bin_dir, log_json, record } => {
-            let opts = run::RunOptions { config, initial, until_converged, json, out, prefix, bin_dir, log_json, record };
+        Command::TwoView {
+            left,
+            right,
+            calib,
+            board,
+            json,
+        } => two_view_cmd::run(&left, &right, &calib, board, &json),
+        Command::Run(opts) => {
             let summary = run::run(&opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
-            std::process::exit(summary.exit_code(until_converged));
+            std::process::exit(summary.exit_code(opts.until_converged));
         }
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
         Command::Report { mcap, out } => {
             print!("{}", report::write(&mcap, &out)?);
             Ok(())
         }
-        Command::Sweep { runs, seed, noise_px, json } => sweep_cmd::run(runs, seed, args::non_negative(noise_px, "--noise-px")?, &json),
+        Command::Replay {
+            mcap,
+            config,
+            out,
+            json,
+        } => {
+            let out = out.unwrap_or_else(|| replay::default_out(&mcap));
+            let summary = replay::replay(&replay::ReplayOptions { mcap, config, out })?;
+            let text = serde_json::to_string_pretty(&summary)?;
+            println!("{text}");
+            if let Some(path) = json {
+                std::fs::write(&path, text + "\n")
+                    .with_context(|| format!("write {}", path.display()))?;
+            }
+            std::process::exit(replay::exit_code(&summary));
+        }
+        Command::Sweep {
+            runs,
+            seed,
+            noise_px,
+            json,
+        } => sweep_cmd::run(
+            runs,
+            seed,
+            args::non_negative(noise_px, "--noise-px")?,
+            &json,
+        ),
     }
 }

@@ -2,44 +2,14 @@
 //! (also written by `vservo run --record` at the end of the run).
 
 use crate::plots::{chart, Series, PALETTE};
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
-use vs_ipc_types::{DriveState, EpipoleMeasurement, MeasurementStatus, VelocityCommand};
-
-/// What a recording holds, in time order, `t` in seconds from its first message.
-#[derive(Default)]
-struct Recording {
-    states: Vec<(f64, DriveState)>,
-    commands: Vec<(f64, VelocityCommand)>,
-    measurements: Vec<(f64, EpipoleMeasurement)>,
-    frames: usize,
-}
-
-fn read(path: &Path) -> Result<Recording> {
-    let bytes = std::fs::read(path).with_context(|| format!("read {}", path.display()))?;
-    let mut rec = Recording::default();
-    let mut t0 = None;
-    for message in mcap::MessageStream::new(&bytes).with_context(|| format!("{} is not an MCAP file", path.display()))? {
-        let m = message.with_context(|| format!("corrupt record in {}", path.display()))?;
-        let t = (m.log_time - *t0.get_or_insert(m.log_time)) as f64 * 1e-9;
-        match m.channel.topic.as_str() {
-            "/drive/state" => rec.states.push((t, serde_json::from_slice(&m.data)?)),
-            "/control/velocity" => rec.commands.push((t, serde_json::from_slice(&m.data)?)),
-            "/vision/epipoles" => rec.measurements.push((t, serde_json::from_slice(&m.data)?)),
-            "/camera/image" => rec.frames += 1,
-            _ => {}
-        }
-    }
-    if rec.states.is_empty() {
-        return Err(anyhow!("{} holds no drive states", path.display()));
-    }
-    Ok(rec)
-}
+use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, VelocityCommand};
 
 /// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
 pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
-    let rec = read(mcap_path)?;
+    let rec = crate::recording::read(mcap_path, false)?;
     std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
     // The step of each drive state: that of the latest command before it.
     let mut steps = Vec::with_capacity(rec.states.len());
@@ -52,25 +22,107 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     }
     let trajectory: Vec<Series> = (1..=3)
         .map(|step| {
-            let pts = rec.states.iter().zip(&steps).filter(|(_, s)| **s == step).map(|((_, st), _)| (st.true_pose.x_m, st.true_pose.y_m)).collect();
+            let pts = rec
+                .states
+                .iter()
+                .zip(&steps)
+                .filter(|(_, s)| **s == step)
+                .map(|((_, st), _)| (st.true_pose.x_m, st.true_pose.y_m))
+                .collect();
             Series::dots(format!("step {step}"), pts, PALETTE[step as usize - 1])
         })
         .filter(|s| !s.points.is_empty())
         .collect();
-    chart(&out.join("trajectory.png"), "Trajectory on the floor (drive's pose)", "x (m)", "y (m)", &trajectory, true, false)?;
-    let valid: Vec<&(f64, EpipoleMeasurement)> = rec.measurements.iter().filter(|(_, m)| m.status == MeasurementStatus::Valid).collect();
-    let epi = |f: fn(&EpipoleMeasurement) -> f64| valid.iter().filter(|(_, m)| m.epipoles_defined).map(|(t, m)| (*t, f(m).clamp(-0.1, 0.1))).collect::<Vec<_>>();
-    chart(&out.join("epipoles.png"), "Epipoles (clipped to +-0.1 m)", "t (s)", "m", &[Series::line("e_au", epi(|m| m.e_au_m), PALETTE[0]), Series::line("e_du", epi(|m| m.e_du_m), PALETTE[1])], false, false)?;
-    let cmd = |f: fn(&VelocityCommand) -> f64| rec.commands.iter().map(|(t, c)| (*t, f(c))).collect::<Vec<_>>();
-    chart(&out.join("velocity.png"), "Commands", "t (s)", "m/s, rad/s", &[Series::line("v (m/s)", cmd(|c| c.v_m_s), PALETTE[0]), Series::line("omega (rad/s)", cmd(|c| c.omega_rad_s), PALETTE[1])], false, false)?;
-    let d: Vec<(f64, f64)> = valid.iter().filter(|(_, m)| m.feature_error_defined && m.desired_norm_sq_m2 > 0.0).map(|(t, m)| (*t, m.d_m2 / m.desired_norm_sq_m2)).collect();
-    chart(&out.join("feature_error.png"), "Step 3's D / sum |p_d|^2", "t (s)", "", &[Series::line("D / sum |p_d|^2", d, PALETTE[2])], false, false)?;
+    chart(
+        &out.join("trajectory.png"),
+        "Trajectory on the floor (drive's pose)",
+        "x (m)",
+        "y (m)",
+        &trajectory,
+        true,
+        false,
+    )?;
+    let valid: Vec<&(f64, EpipoleMeasurement)> = rec
+        .measurements
+        .iter()
+        .filter(|(_, m)| m.status == MeasurementStatus::Valid)
+        .collect();
+    let epi = |f: fn(&EpipoleMeasurement) -> f64| {
+        valid
+            .iter()
+            .filter(|(_, m)| m.epipoles_defined)
+            .map(|(t, m)| (*t, f(m).clamp(-0.1, 0.1)))
+            .collect::<Vec<_>>()
+    };
+    chart(
+        &out.join("epipoles.png"),
+        "Epipoles (clipped to +-0.1 m)",
+        "t (s)",
+        "m",
+        &[
+            Series::line("e_au", epi(|m| m.e_au_m), PALETTE[0]),
+            Series::line("e_du", epi(|m| m.e_du_m), PALETTE[1]),
+        ],
+        false,
+        false,
+    )?;
+    let cmd = |f: fn(&VelocityCommand) -> f64| {
+        rec.commands
+            .iter()
+            .map(|(t, c)| (*t, f(c)))
+            .collect::<Vec<_>>()
+    };
+    chart(
+        &out.join("velocity.png"),
+        "Commands",
+        "t (s)",
+        "m/s, rad/s",
+        &[
+            Series::line("v (m/s)", cmd(|c| c.v_m_s), PALETTE[0]),
+            Series::line("omega (rad/s)", cmd(|c| c.omega_rad_s), PALETTE[1]),
+        ],
+        false,
+        false,
+    )?;
+    let d: Vec<(f64, f64)> = valid
+        .iter()
+        .filter(|(_, m)| m.feature_error_defined && m.desired_norm_sq_m2 > 0.0)
+        .map(|(t, m)| (*t, m.d_m2 / m.desired_norm_sq_m2))
+        .collect();
+    chart(
+        &out.join("feature_error.png"),
+        "Step 3's D / sum |p_d|^2",
+        "t (s)",
+        "",
+        &[Series::line("D / sum |p_d|^2", d, PALETTE[2])],
+        false,
+        false,
+    )?;
     let mut tracks = Vec::new();
     for (i, (_, m)) in valid.iter().enumerate().step_by(5) {
-        let pts = m.features_px[..m.feature_count as usize].iter().map(|p| (f64::from(p[0]), f64::from(p[1]))).collect();
-        tracks.push(Series::dots(if i == 0 { "corners, every 5th frame".to_string() } else { String::new() }, pts, PALETTE[i / 5 % PALETTE.len()]));
+        let pts = m.features_px[..m.feature_count as usize]
+            .iter()
+            .map(|p| (f64::from(p[0]), f64::from(p[1])))
+            .collect();
+        tracks.push(Series::dots(
+            if i == 0 {
+                "corners, every 5th frame".to_string()
+            } else {
+                String::new()
+            },
+            pts,
+            PALETTE[i / 5 % PALETTE.len()],
+        ));
     }
-    chart(&out.join("features.png"), "Feature tracks in the image", "u (px)", "v (px)", &tracks, false, true)?;
+    chart(
+        &out.join("features.png"),
+        "Feature tracks in the image",
+        "u (px)",
+        "v (px)",
+        &tracks,
+        false,
+        true,
+    )?;
     let mut latency = crate::run::StageLatency::new();
     let mut e2e_ms = Vec::new();
     let mut last_capture = 0;
@@ -88,20 +140,49 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     for v in &e2e_ms {
         counts[((v / max_ms * bins as f64) as usize).min(bins - 1)] += 1;
     }
-    let hist: Vec<(f64, f64)> = counts.iter().enumerate().flat_map(|(i, c)| [(i as f64 * max_ms / bins as f64, f64::from(*c)), ((i + 1) as f64 * max_ms / bins as f64, f64::from(*c))]).collect();
-    chart(&out.join("latency.png"), "End-to-end latency, capture to drive", "ms", "frames", &[Series::line("frames", hist, PALETTE[4])], false, false)?;
+    let hist: Vec<(f64, f64)> = counts
+        .iter()
+        .enumerate()
+        .flat_map(|(i, c)| {
+            [
+                (i as f64 * max_ms / bins as f64, f64::from(*c)),
+                ((i + 1) as f64 * max_ms / bins as f64, f64::from(*c)),
+            ]
+        })
+        .collect();
+    chart(
+        &out.join("latency.png"),
+        "End-to-end latency, capture to drive",
+        "ms",
+        "frames",
+        &[Series::line("frames", hist, PALETTE[4])],
+        false,
+        false,
+    )?;
 
-    let last = rec.states.last().map(|(_, s)| s.true_pose).unwrap_or_default();
+    let last = rec
+        .states
+        .last()
+        .map(|(_, s)| s.true_pose)
+        .unwrap_or_default();
     let duration = rec.states.last().map_or(0.0, |(t, _)| *t);
     let mut md = String::new();
     let _ = writeln!(md, "# Run report: {}\n", mcap_path.display());
-    let _ = writeln!(md, "- duration {duration:.1} s; {} frames, {} measurements ({} valid), {} commands, {} drive states", rec.frames, rec.measurements.len(), valid.len(), rec.commands.len(), rec.states.len());
+    let _ = writeln!(md, "- duration {duration:.1} s; {} frames, {} measurements ({} valid), {} commands, {} drive states", rec.frame_count, rec.measurements.len(), valid.len(), rec.commands.len(), rec.states.len());
     let _ = writeln!(md, "- final pose ({:.3} m, {:.3} m, {:.2} deg): {:.1} cm from the goal, heading error {:.3} deg", last.x_m, last.y_m, last.theta_rad.to_degrees(), last.x_m.hypot(last.y_m) * 100.0, (last.theta_rad.to_degrees() - 90.0).abs());
-    let _ = writeln!(md, "\n| stage | frames | p50 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\n| stage | frames | p50 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|"
+    );
     for f in latency.figures() {
-        let _ = writeln!(md, "| {} | {} | {:.2} | {:.2} | {:.2} |", f.stage, f.count, f.p50_ms, f.p99_ms, f.max_ms);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2} | {:.2} | {:.2} |",
+            f.stage, f.count, f.p50_ms, f.p99_ms, f.max_ms
+        );
     }
     let _ = writeln!(md, "\n![trajectory](trajectory.png)\n![epipoles](epipoles.png)\n![velocity](velocity.png)\n![feature error](feature_error.png)\n![features](features.png)\n![latency](latency.png)");
-    std::fs::write(out.join("report.md"), &md).with_context(|| format!("write {}", out.join("report.md").display()))?;
+    std::fs::write(out.join("report.md"), &md)
+        .with_context(|| format!("write {}", out.join("report.md").display()))?;
     Ok(md)
 }

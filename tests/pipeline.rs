@@ -1,190 +1,14 @@
 //! The four real processes over real iceoryx2 shared memory, launched by `vservo run`,
-//! each test under its own prefix: convergence on rendered images, the fail-safe
-//! behaviour when a process is killed, and a bad configuration.
-//!
-//! The tests run one at a time (`SERIAL`): each pipeline uses about one core, and the
-//! machine may have two.
+//! each test under its own prefix: convergence on rendered images (and the replay of
+//! its recording), the fail-safe behaviour when a process is killed, and a bad
+//! configuration.
 
-use iceoryx2::prelude::*;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
+mod support;
+
+use std::process::Command;
 use std::time::{Duration, Instant};
-use vs_ipc_types::services::{config_with_prefix, open_drive_state, open_epipole_measurements, open_velocity_commands};
-use vs_ipc_types::{monotonic_ns, DriveState, MeasurementStatus};
-
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// `configs/sim.toml` with `edit` applied to its text, written into `dir`.
-fn config(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(repo().join("configs/sim.toml")).unwrap();
-    let path = dir.join("deployment.toml");
-    std::fs::write(&path, edit(text)).unwrap();
-    path
-}
-
-fn leftovers(prefix: &str) -> Vec<String> {
-    vs_ipc_types::event_loop::resources_with_prefix(prefix)
-}
-
-/// Pids of running processes whose command line holds `program` and `prefix`.
-fn pids_of(program: &str, prefix: &str) -> Vec<u32> {
-    let mut out = vec![];
-    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
-        let args: Vec<String> = cmd.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
-        let is_zombie = std::fs::read_to_string(e.path().join("stat")).is_ok_and(|s| s.split(' ').nth(2) == Some("Z"));
-        if !is_zombie && args.first().is_some_and(|a| a.ends_with(program)) && args.iter().any(|a| a == prefix) {
-            out.push(pid);
-        }
-    }
-    out
-}
-
-fn kill(pid: u32, signal: &str) {
-    assert!(Command::new("kill").args([signal, &pid.to_string()]).status().unwrap().success());
-}
-
-/// A `vservo run` in the background.
-struct Run {
-    child: Child,
-    prefix: String,
-    json: PathBuf,
-    dir: tempfile::TempDir,
-}
-
-impl Run {
-    fn start(name: &str, until_converged: bool, edit: impl Fn(String) -> String) -> Self {
-        Self::start_with(name, until_converged, edit, |_| vec![])
-    }
-
-    /// As `start`, with extra arguments computed from the run's temporary folder.
-    fn start_with(name: &str, until_converged: bool, edit: impl Fn(String) -> String, extra: impl Fn(&Path) -> Vec<String>) -> Self {
-        let dir = tempfile::tempdir().unwrap();
-        let prefix = format!("vs_pipe_{name}_{}_", std::process::id());
-        let cfg = config(dir.path(), edit);
-        let json = dir.path().join("summary.json");
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_vservo"));
-        cmd.args(["run", "--config"]).arg(&cfg).args(["--prefix", &prefix, "--json"]).arg(&json).arg("--out").arg(dir.path().join("out"));
-        if until_converged {
-            cmd.arg("--until-converged");
-        }
-        cmd.args(extra(dir.path()));
-        let child = cmd.stdout(Stdio::null()).spawn().unwrap();
-        Self { child, prefix, json, dir }
-    }
-
-    /// Waits for the supervisor to exit; its exit code.
-    fn wait(&mut self, timeout: Duration) -> i32 {
-        let until = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status.code().unwrap_or(-1);
-            }
-            assert!(Instant::now() < until, "watchdog: vservo run did not finish");
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-
-    fn summary(&self) -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(&self.json).unwrap()).unwrap()
-    }
-
-    /// Stops the supervisor with SIGTERM; its exit code.
-    fn terminate(&mut self) -> i32 {
-        kill(self.child.id(), "-TERM");
-        self.wait(Duration::from_secs(15))
-    }
-}
-
-impl Drop for Run {
-    fn drop(&mut self) {
-        if self.child.try_wait().ok().flatten().is_none() {
-            let _ = Command::new("kill").args(["-TERM", &self.child.id().to_string()]).status();
-            let until = Instant::now() + Duration::from_secs(10);
-            while self.child.try_wait().ok().flatten().is_none() && Instant::now() < until {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
-
-/// The test's own view of the running pipeline.
-struct Probe {
-    /// Keeps the subscriptions' node alive.
-    _node: Node<ipc::Service>,
-    states: iceoryx2::port::subscriber::Subscriber<ipc::Service, DriveState, ()>,
-    measurements: iceoryx2::port::subscriber::Subscriber<ipc::Service, vs_ipc_types::EpipoleMeasurement, ()>,
-    commands: iceoryx2::port::subscriber::Subscriber<ipc::Service, vs_ipc_types::VelocityCommand, ()>,
-}
-
-impl Probe {
-    fn new(prefix: &str) -> Self {
-        let node = NodeBuilder::new().config(&config_with_prefix(prefix).unwrap()).create::<ipc::Service>().unwrap();
-        let states = open_drive_state(&node).unwrap().subscriber_builder().create().unwrap();
-        let measurements = open_epipole_measurements(&node).unwrap().subscriber_builder().create().unwrap();
-        let commands = open_velocity_commands(&node).unwrap().subscriber_builder().create().unwrap();
-        Self { _node: node, states, measurements, commands }
-    }
-
-    /// Polls every millisecond until `pred` holds for a drive state; the receive time.
-    fn until_state(&self, what: &str, timeout: Duration, pred: impl Fn(&DriveState) -> bool) -> u64 {
-        let until = Instant::now() + timeout;
-        loop {
-            while let Some(s) = self.states.receive().unwrap() {
-                if pred(&s) {
-                    return monotonic_ns();
-                }
-            }
-            assert!(Instant::now() < until, "watchdog: {what}");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    }
-
-    /// Drains the measurements; whether one had `status`.
-    fn saw_measurement(&self, status: MeasurementStatus) -> bool {
-        let mut seen = false;
-        while let Some(m) = self.measurements.receive().unwrap() {
-            seen |= m.status == status;
-        }
-        seen
-    }
-
-    /// Drains the commands; whether one was a zero hold.
-    fn saw_hold(&self) -> bool {
-        let mut seen = false;
-        while let Some(c) = self.commands.receive().unwrap() {
-            seen |= c.holding && c.v_m_s == 0.0 && c.omega_rad_s == 0.0;
-        }
-        seen
-    }
-
-    /// Drops the ports and the node, removes the prefix's management segment (the
-    /// supervisor is gone, so this test is its last user), and checks nothing is left.
-    fn finish(self, prefix: &str) {
-        let config = config_with_prefix(prefix).unwrap();
-        drop(self);
-        // SAFETY: every process and node of this test's prefix is gone.
-        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
-        let left = leftovers(prefix);
-        assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
-    }
-}
-
-fn moving(s: &DriveState) -> bool {
-    s.applied_v_m_s.abs() > 0.05
-}
-
-fn stopped(s: &DriveState) -> bool {
-    s.applied_v_m_s == 0.0 && s.applied_omega_rad_s == 0.0
-}
+use support::*;
+use vs_ipc_types::{monotonic_ns, MeasurementStatus};
 
 /// From the paper's Table 1 start `(2, 1, 0.3 pi)`, on images rendered by the camera
 /// process, the pipeline converges, and its recording reads back with the `mcap`
@@ -195,26 +19,62 @@ fn stopped(s: &DriveState) -> bool {
 #[test]
 fn the_pipeline_converges_on_rendered_images() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut run = Run::start_with("converge", true, |t| t, |dir| vec!["--record".into(), dir.join("run.mcap").display().to_string()]);
+    let mut run = Run::start_with(
+        "converge",
+        true,
+        |t| t,
+        |dir| {
+            vec![
+                "--record".into(),
+                dir.join("run.mcap").display().to_string(),
+            ]
+        },
+    );
     let code = run.wait(Duration::from_secs(180));
     let s = run.summary();
     eprintln!("summary: {s:#}");
     assert_eq!(code, 0, "{s}");
     assert_eq!(s["outcome"], "converged");
-    let (pos, heading) = (s["position_error_m"].as_f64().unwrap(), s["heading_error_deg"].as_f64().unwrap());
-    assert!(pos <= 0.04 && heading <= 1.0, "position {pos} m, heading {heading} deg");
+    let (pos, heading) = (
+        s["position_error_m"].as_f64().unwrap(),
+        s["heading_error_deg"].as_f64().unwrap(),
+    );
+    assert!(
+        pos <= 0.04 && heading <= 1.0,
+        "position {pos} m, heading {heading} deg"
+    );
     assert!(s["restarts"].as_object().unwrap().values().all(|v| v == 0));
-    assert!(s["latency"][5]["count"].as_u64().unwrap() > 100, "end-to-end latency measured");
+    assert!(
+        s["latency"][5]["count"].as_u64().unwrap() > 100,
+        "end-to-end latency measured"
+    );
     let bytes = std::fs::read(run.dir.path().join("run.mcap")).unwrap();
     let mut per_topic = std::collections::BTreeMap::<String, (u64, String)>::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
-        let schema = message.channel.schema.as_ref().map(|s| s.name.clone()).expect("every channel has a schema");
-        per_topic.entry(message.channel.topic.clone()).or_insert((0, schema)).0 += 1;
+        let schema = message
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .expect("every channel has a schema");
+        per_topic
+            .entry(message.channel.topic.clone())
+            .or_insert((0, schema))
+            .0 += 1;
     }
     let minutes = s["wall_time_s"].as_f64().unwrap() / 60.0;
-    eprintln!("recording: {} bytes, {:.1} MB per minute, {per_topic:?}", bytes.len(), bytes.len() as f64 / 1e6 / minutes);
-    let expected = [("/camera/image", "foxglove.CompressedImage"), ("/control/velocity", "vs.VelocityCommand"), ("/drive/state", "vs.DriveState"), ("/vision/epipoles", "vs.EpipoleMeasurement")];
+    eprintln!(
+        "recording: {} bytes, {:.1} MB per minute, {per_topic:?}",
+        bytes.len(),
+        bytes.len() as f64 / 1e6 / minutes
+    );
+    let expected = [
+        ("/camera/image", "foxglove.CompressedImage"),
+        ("/control/velocity", "vs.VelocityCommand"),
+        ("/drive/state", "vs.DriveState"),
+        ("/vision/epipoles", "vs.EpipoleMeasurement"),
+    ];
     assert_eq!(per_topic.len(), 4, "{per_topic:?}");
     for (topic, schema) in expected {
         let (count, name) = &per_topic[topic];
@@ -223,12 +83,32 @@ fn the_pipeline_converges_on_rendered_images() {
     }
     // The run report, written from the recording.
     let report = run.dir.path().join("out/report");
-    for png in ["trajectory", "epipoles", "velocity", "feature_error", "features", "latency"] {
-        let bytes = std::fs::read(report.join(format!("{png}.png"))).unwrap_or_else(|e| panic!("{png}.png: {e}"));
+    for png in [
+        "trajectory",
+        "epipoles",
+        "velocity",
+        "feature_error",
+        "features",
+        "latency",
+    ] {
+        let bytes = std::fs::read(report.join(format!("{png}.png")))
+            .unwrap_or_else(|e| panic!("{png}.png: {e}"));
         assert_eq!(&bytes[1..4], b"PNG");
     }
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
-    assert!(md.contains("cm from the goal") && md.contains("| end_to_end |"), "{md}");
+    assert!(
+        md.contains("cm from the goal") && md.contains("| end_to_end |"),
+        "{md}"
+    );
+    // The replay: control on the recorded measurements exactly, vision on the JPEG
+    // frames within `vservo::replay::JPEG_TOLERANCE`.
+    let replay = replay(
+        &run.dir.path().join("run.mcap"),
+        &run.dir.path().join("deployment.toml"),
+    );
+    assert_eq!(replay["frames_lossless"], false);
+    assert_eq!(replay["control_exact"], true, "{replay:#}");
+    assert_eq!(replay["frames_agree"], true, "{replay:#}");
     let left = leftovers(&run.prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }
@@ -246,7 +126,11 @@ fn killing_vision_stops_the_robot_and_the_run_recovers() {
     assert_eq!(victims.len(), 1, "one vision process: {victims:?}");
     let killed_ns = monotonic_ns();
     kill(victims[0], "-KILL");
-    let stopped_ns = probe.until_state("robot stopped after vision died", Duration::from_secs(2), stopped);
+    let stopped_ns = probe.until_state(
+        "robot stopped after vision died",
+        Duration::from_secs(2),
+        stopped,
+    );
     let stop_ms = (stopped_ns - killed_ns) as f64 * 1e-6;
     let until = Instant::now() + Duration::from_secs(5);
     let back_ms = loop {
@@ -257,7 +141,9 @@ fn killing_vision_stops_the_robot_and_the_run_recovers() {
         assert!(Instant::now() < until, "vision not restarted");
         std::thread::sleep(Duration::from_millis(5));
     };
-    eprintln!("robot stopped {stop_ms:.0} ms after the kill; vision running again after {back_ms:.0} ms");
+    eprintln!(
+        "robot stopped {stop_ms:.0} ms after the kill; vision running again after {back_ms:.0} ms"
+    );
     assert!(stop_ms <= 250.0, "stopped after {stop_ms} ms");
     assert!(back_ms <= 1000.0, "vision back after {back_ms} ms");
     let code = run.wait(Duration::from_secs(180));
@@ -273,14 +159,23 @@ fn killing_vision_stops_the_robot_and_the_run_recovers() {
 #[test]
 fn killing_control_stops_the_robot_within_the_drive_deadline() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut run = Run::start("control", false, |t| t.replace("[supervisor]\n", "[supervisor]\nrestart_backoff_initial_ms = 3000\nrestart_backoff_max_ms = 3000\n"));
+    let mut run = Run::start("control", false, |t| {
+        t.replace(
+            "[supervisor]\n",
+            "[supervisor]\nrestart_backoff_initial_ms = 3000\nrestart_backoff_max_ms = 3000\n",
+        )
+    });
     let probe = Probe::new(&run.prefix);
     probe.until_state("robot moving", Duration::from_secs(30), moving);
     let victims = pids_of("vs-control", &run.prefix);
     assert_eq!(victims.len(), 1, "{victims:?}");
     let killed_ns = monotonic_ns();
     kill(victims[0], "-KILL");
-    let stopped_ns = probe.until_state("drive stopped after control died", Duration::from_secs(2), |s| stopped(s) && s.fault == vs_ipc_types::DriveFault::CommandTimeout);
+    let stopped_ns = probe.until_state(
+        "drive stopped after control died",
+        Duration::from_secs(2),
+        |s| stopped(s) && s.fault == vs_ipc_types::DriveFault::CommandTimeout,
+    );
     let stop_ms = (stopped_ns - killed_ns) as f64 * 1e-6;
     eprintln!("drive stopped {stop_ms:.1} ms after control was killed");
     assert!(stop_ms <= 101.0 + 5.0, "stopped after {stop_ms} ms");
@@ -295,7 +190,12 @@ fn killing_control_stops_the_robot_within_the_drive_deadline() {
 #[test]
 fn killing_the_camera_makes_vision_report_and_control_hold() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut run = Run::start("camera", false, |t| t.replace("[supervisor]\n", "[supervisor]\nrestart_backoff_initial_ms = 3000\nrestart_backoff_max_ms = 3000\n"));
+    let mut run = Run::start("camera", false, |t| {
+        t.replace(
+            "[supervisor]\n",
+            "[supervisor]\nrestart_backoff_initial_ms = 3000\nrestart_backoff_max_ms = 3000\n",
+        )
+    });
     let probe = Probe::new(&run.prefix);
     probe.until_state("robot moving", Duration::from_secs(30), moving);
     let victims = pids_of("vs-camera", &run.prefix);
@@ -303,9 +203,16 @@ fn killing_the_camera_makes_vision_report_and_control_hold() {
     probe.saw_measurement(MeasurementStatus::NoFrame);
     probe.saw_hold();
     kill(victims[0], "-KILL");
-    probe.until_state("robot stopped after the camera died", Duration::from_secs(2), stopped);
+    probe.until_state(
+        "robot stopped after the camera died",
+        Duration::from_secs(2),
+        stopped,
+    );
     std::thread::sleep(Duration::from_millis(300));
-    assert!(probe.saw_measurement(MeasurementStatus::NoFrame), "vision reported no frame");
+    assert!(
+        probe.saw_measurement(MeasurementStatus::NoFrame),
+        "vision reported no frame"
+    );
     assert!(probe.saw_hold(), "control commanded a zero hold");
     assert!(probe.until_state("still stopped", Duration::from_secs(1), |_| true) > 0);
     assert!(probe.states.receive().unwrap().is_none_or(|s| stopped(&s)));
@@ -317,16 +224,38 @@ fn killing_the_camera_makes_vision_report_and_control_hold() {
 #[test]
 fn a_bad_config_names_the_key_and_starts_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = config(dir.path(), |t| t.replace("rate_hz = 30.0", "rate_hz = 30.0\nexposure_ms = 5"));
+    let cfg = config(dir.path(), |t| {
+        t.replace("rate_hz = 30.0", "rate_hz = 30.0\nexposure_ms = 5")
+    });
     let prefix = format!("vs_pipe_badcfg_{}_", std::process::id());
-    let out = Command::new(env!("CARGO_BIN_EXE_vservo")).args(["run", "--config"]).arg(&cfg).args(["--prefix", &prefix, "--out"]).arg(dir.path().join("out")).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_vservo"))
+        .args(["run", "--config"])
+        .arg(&cfg)
+        .args(["--prefix", &prefix, "--out"])
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(stderr.contains("unknown field `exposure_ms`"), "{stderr}");
     assert!(!dir.path().join("out").exists(), "nothing written");
-    assert!(pids_of("vs-camera", &prefix).is_empty() && leftovers(&prefix).is_empty(), "nothing started");
-    let range = config(dir.path(), |t| t.replace("deadline_ms = 100", "deadline_ms = 0"));
-    let out = Command::new(env!("CARGO_BIN_EXE_vservo")).args(["run", "--config"]).arg(&range).args(["--prefix", &prefix]).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("`drive.deadline_ms` must be in"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        pids_of("vs-camera", &prefix).is_empty() && leftovers(&prefix).is_empty(),
+        "nothing started"
+    );
+    let range = config(dir.path(), |t| {
+        t.replace("deadline_ms = 100", "deadline_ms = 0")
+    });
+    let out = Command::new(env!("CARGO_BIN_EXE_vservo"))
+        .args(["run", "--config"])
+        .arg(&range)
+        .args(["--prefix", &prefix])
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("`drive.deadline_ms` must be in"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(leftovers(&prefix).is_empty());
 }

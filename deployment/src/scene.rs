@@ -3,7 +3,9 @@
 
 use crate::load::{check_range, InvalidKey};
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 use vs_geometry::{ChessboardTarget, PinholeCamera, Pose2};
+use vs_ipc_types::{MAX_HEIGHT_PX, MAX_WIDTH_PX};
 
 /// `[iceoryx]`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -16,7 +18,9 @@ pub struct IceoryxConfig {
 
 impl Default for IceoryxConfig {
     fn default() -> Self {
-        Self { prefix: "iox2_".into() }
+        Self {
+            prefix: "iox2_".into(),
+        }
     }
 }
 
@@ -35,16 +39,26 @@ pub struct InitialPose {
 impl InitialPose {
     /// As a pose.
     pub fn pose(&self) -> Pose2 {
-        Pose2::new(self.x_m, self.y_m, self.theta_over_pi * std::f64::consts::PI)
+        Pose2::new(
+            self.x_m,
+            self.y_m,
+            self.theta_over_pi * std::f64::consts::PI,
+        )
     }
 }
 
 /// `[scene]`: what the camera sees, and where a simulated robot starts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SceneConfig {
     /// The camera model (intrinsics, image size, metric focal distance of the laws).
     pub camera: PinholeCamera,
+    /// An OpenCV calibration of a real camera (`M1`/`D1`, or `camera_matrix`/
+    /// `distortion_coefficients`). When set, the camera process stamps frames with its
+    /// `K` and vision undistorts the feature points with it; `camera` then gives only
+    /// the image size and the metric focal distance (its `fx_px` .. `cy_px` are not
+    /// used). Unset: `camera` is exact and distortion-free (the simulated camera).
+    pub calibration_file: Option<PathBuf>,
     /// The chessboard target.
     pub target: ChessboardTarget,
     /// Initial pose of the simulated robot.
@@ -63,8 +77,19 @@ impl Default for SceneConfig {
     fn default() -> Self {
         Self {
             camera: PinholeCamera::wide_120(),
-            target: ChessboardTarget { inner_columns: 7, inner_rows: 5, square_m: 0.65, margin_squares: 0.5, centre_m: [0.0, 14.0, 0.0] },
-            initial_pose: InitialPose { x_m: 2.0, y_m: 1.0, theta_over_pi: 0.3 },
+            calibration_file: None,
+            target: ChessboardTarget {
+                inner_columns: 7,
+                inner_rows: 5,
+                square_m: 0.65,
+                margin_squares: 0.5,
+                centre_m: [0.0, 14.0, 0.0],
+            },
+            initial_pose: InitialPose {
+                x_m: 2.0,
+                y_m: 1.0,
+                theta_over_pi: 0.3,
+            },
         }
     }
 }
@@ -73,16 +98,41 @@ impl SceneConfig {
     /// Checks the camera, the target and the pose.
     pub fn validate(&self) -> Result<(), InvalidKey> {
         let c = &self.camera;
-        PinholeCamera::new(c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.width_px, c.height_px, c.focal_length_m).map_err(|e| InvalidKey::new("scene.camera", e.to_string()))?;
-        if c.width_px > 640 || c.height_px > 480 {
-            return Err(InvalidKey::new("scene.camera", format!("{}x{} exceeds the 640x480 frame buffer", c.width_px, c.height_px)));
+        PinholeCamera::new(
+            c.fx_px,
+            c.fy_px,
+            c.cx_px,
+            c.cy_px,
+            c.width_px,
+            c.height_px,
+            c.focal_length_m,
+        )
+        .map_err(|e| InvalidKey::new("scene.camera", e.to_string()))?;
+        if c.width_px > MAX_WIDTH_PX || c.height_px > MAX_HEIGHT_PX {
+            return Err(InvalidKey::new(
+                "scene.camera",
+                format!(
+                    "{}x{} exceeds the {MAX_WIDTH_PX}x{MAX_HEIGHT_PX} frame buffer",
+                    c.width_px, c.height_px
+                ),
+            ));
         }
-        self.target.validate().map_err(|e| InvalidKey::new("scene.target", e.to_string()))?;
+        self.target
+            .validate()
+            .map_err(|e| InvalidKey::new("scene.target", e.to_string()))?;
         check_range("scene.initial_pose.x_m", self.initial_pose.x_m, -1e3, 1e3)?;
         check_range("scene.initial_pose.y_m", self.initial_pose.y_m, -1e3, 1e3)?;
-        check_range("scene.initial_pose.theta_over_pi", self.initial_pose.theta_over_pi, -2.0, 2.0)?;
+        check_range(
+            "scene.initial_pose.theta_over_pi",
+            self.initial_pose.theta_over_pi,
+            -2.0,
+            2.0,
+        )?;
         if self.initial_pose.y_m >= self.target.centre_m[1] {
-            return Err(InvalidKey::new("scene.initial_pose.y_m", "must lie in front of the target (below scene.target.centre_m[1])"));
+            return Err(InvalidKey::new(
+                "scene.initial_pose.y_m",
+                "must lie in front of the target (below scene.target.centre_m[1])",
+            ));
         }
         Ok(())
     }

@@ -1,4 +1,4 @@
-//! Camera -> vision: one 640x480 RGB image and the geometry to interpret it.
+//! Camera -> vision: one image of up to 1280x720 RGB and the geometry to interpret it.
 
 use crate::header::MessageHeader;
 use iceoryx2::prelude::*;
@@ -6,12 +6,16 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
 
-/// Image width, pixels.
-pub const IMAGE_WIDTH_PX: u32 = 640;
-/// Image height, pixels.
-pub const IMAGE_HEIGHT_PX: u32 = 480;
-/// Bytes of one RGB8 image.
-pub const IMAGE_BYTES: usize = (IMAGE_WIDTH_PX * IMAGE_HEIGHT_PX * 3) as usize;
+/// Width of a new frame, pixels: the simulated camera's and the paper's Kinect's.
+pub const DEFAULT_WIDTH_PX: u32 = 640;
+/// Height of a new frame, pixels.
+pub const DEFAULT_HEIGHT_PX: u32 = 480;
+/// Largest width a frame can carry, pixels (720p, a common V4L2 mode).
+pub const MAX_WIDTH_PX: u32 = 1280;
+/// Largest height a frame can carry, pixels.
+pub const MAX_HEIGHT_PX: u32 = 720;
+/// Capacity of `pixels`: one RGB8 image of the largest size, 2,764,800 bytes.
+pub const IMAGE_CAPACITY_BYTES: usize = (MAX_WIDTH_PX * MAX_HEIGHT_PX * 3) as usize;
 
 /// Layout of `pixels`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
@@ -25,7 +29,7 @@ pub enum PixelFormat {
     Gray8,
 }
 
-/// One camera frame. 921,600 bytes of pixels: never build one on the stack; use
+/// One camera frame, with room for 2.8 MB of pixels: never build one on the stack; use
 /// [`ImageFrame::new_boxed`], or loan it from shared memory and fill it in place.
 #[derive(Debug, Clone, ZeroCopySend)]
 #[type_name("vs::ImageFrame")]
@@ -33,9 +37,9 @@ pub enum PixelFormat {
 pub struct ImageFrame {
     /// Sequence and capture stamp.
     pub header: MessageHeader,
-    /// Width in use, pixels (at most [`IMAGE_WIDTH_PX`]).
+    /// Width in use, pixels (at most [`MAX_WIDTH_PX`]).
     pub width_px: u32,
-    /// Height in use, pixels (at most [`IMAGE_HEIGHT_PX`]).
+    /// Height in use, pixels (at most [`MAX_HEIGHT_PX`]).
     pub height_px: u32,
     /// Pixel layout.
     pub format: PixelFormat,
@@ -47,8 +51,8 @@ pub struct ImageFrame {
     pub cx_px: f64,
     /// Principal point `v_0`, pixels.
     pub cy_px: f64,
-    /// The pixels.
-    pub pixels: [u8; IMAGE_BYTES],
+    /// The pixels: the first [`ImageFrame::used_bytes`] are the image.
+    pub pixels: [u8; IMAGE_CAPACITY_BYTES],
 }
 
 impl ImageFrame {
@@ -59,13 +63,13 @@ impl ImageFrame {
         // whose discriminant 0 is a valid variant (`PixelFormat::Rgb8`); all-zero
         // bytes are a valid value of each.
         let mut frame = unsafe { zeroed.assume_init() };
-        frame.width_px = IMAGE_WIDTH_PX;
-        frame.height_px = IMAGE_HEIGHT_PX;
+        frame.width_px = DEFAULT_WIDTH_PX;
+        frame.height_px = DEFAULT_HEIGHT_PX;
         frame
     }
 
     /// Initialises a frame in place (for example in a loaned shared-memory sample) to
-    /// all-black 640x480 RGB, without a 921,600-byte temporary.
+    /// all-black 640x480 RGB, without a 2.8 MB temporary.
     pub fn init_in_place(slot: &mut std::mem::MaybeUninit<Self>) -> &mut Self {
         // SAFETY: zeroing writes every byte of the slot; all-zero bytes are a valid
         // `ImageFrame` (see `new_boxed`), so the slot is initialised afterwards.
@@ -73,12 +77,13 @@ impl ImageFrame {
             std::ptr::write_bytes(slot.as_mut_ptr(), 0, 1);
             slot.assume_init_mut()
         };
-        frame.width_px = IMAGE_WIDTH_PX;
-        frame.height_px = IMAGE_HEIGHT_PX;
+        frame.width_px = DEFAULT_WIDTH_PX;
+        frame.height_px = DEFAULT_HEIGHT_PX;
         frame
     }
 
-    /// Bytes of `pixels` in use for the declared size and format.
+    /// Bytes of `pixels` in use for the declared size and format (more than the
+    /// capacity if the declared size is too large: check [`ImageFrame::fits`]).
     pub fn used_bytes(&self) -> usize {
         let px = self.width_px as usize * self.height_px as usize;
         match self.format {
@@ -86,9 +91,24 @@ impl ImageFrame {
             PixelFormat::Gray8 => px,
         }
     }
+
+    /// Whether the declared size is within [`MAX_WIDTH_PX`] x [`MAX_HEIGHT_PX`].
+    pub fn fits(&self) -> bool {
+        self.width_px <= MAX_WIDTH_PX && self.height_px <= MAX_HEIGHT_PX
+    }
 }
 
-const FIELDS: [&str; 9] = ["header", "width_px", "height_px", "format", "fx_px", "fy_px", "cx_px", "cy_px", "pixels"];
+const FIELDS: [&str; 9] = [
+    "header",
+    "width_px",
+    "height_px",
+    "format",
+    "fx_px",
+    "fy_px",
+    "cx_px",
+    "cy_px",
+    "pixels",
+];
 
 impl Serialize for ImageFrame {
     /// The pixels in use are written as a byte string.
@@ -102,7 +122,7 @@ impl Serialize for ImageFrame {
         st.serialize_field("fy_px", &self.fy_px)?;
         st.serialize_field("cx_px", &self.cx_px)?;
         st.serialize_field("cy_px", &self.cy_px)?;
-        let used = self.used_bytes().min(IMAGE_BYTES);
+        let used = self.used_bytes().min(IMAGE_CAPACITY_BYTES);
         st.serialize_field("pixels", &Bytes(&self.pixels[..used]))?;
         st.end()
     }
@@ -116,7 +136,7 @@ impl Serialize for Bytes<'_> {
     }
 }
 
-/// Deserialises into a box, so the 921,600-byte array is written in place on the
+/// Deserialises into a box, so the 2.8 MB array is written in place on the
 /// heap and never passes through the stack.
 impl<'de> Deserialize<'de> for Box<ImageFrame> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -151,9 +171,9 @@ impl<'de> Visitor<'de> for FrameVisitor {
             }
         }
         let pixels = pixels.ok_or_else(|| de::Error::missing_field("pixels"))?;
-        if frame.width_px > IMAGE_WIDTH_PX || frame.height_px > IMAGE_HEIGHT_PX || pixels.len() != frame.used_bytes() {
+        if !frame.fits() || pixels.len() != frame.used_bytes() {
             return Err(de::Error::custom(format!(
-                "{} pixel bytes do not match a {}x{} {:?} frame (at most {IMAGE_WIDTH_PX}x{IMAGE_HEIGHT_PX})",
+                "{} pixel bytes do not match a {}x{} {:?} frame (at most {MAX_WIDTH_PX}x{MAX_HEIGHT_PX})",
                 pixels.len(),
                 frame.width_px,
                 frame.height_px,
@@ -184,7 +204,8 @@ impl<'de> Deserialize<'de> for ByteBuf {
                 Ok(ByteBuf(v))
             }
             fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<ByteBuf, A::Error> {
-                let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(IMAGE_BYTES));
+                let mut out =
+                    Vec::with_capacity(seq.size_hint().unwrap_or(0).min(IMAGE_CAPACITY_BYTES));
                 while let Some(b) = seq.next_element::<u8>()? {
                     out.push(b);
                 }

@@ -29,6 +29,9 @@ pub use clock::monotonic_ns;
 pub use drive_state::{DriveFault, DriveState};
 pub use epipole_measurement::{EpipoleMeasurement, MeasurementStatus, MAX_FEATURES};
 pub use header::{MessageHeader, StageStamps};
-pub use image_frame::{ImageFrame, PixelFormat, IMAGE_BYTES, IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX};
+pub use image_frame::{
+    ImageFrame, PixelFormat, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX, IMAGE_CAPACITY_BYTES,
+    MAX_HEIGHT_PX, MAX_WIDTH_PX,
+};
 pub use pose::PoseMsg;
 pub use velocity_command::VelocityCommand;

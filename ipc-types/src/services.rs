@@ -48,7 +48,11 @@ pub enum OpenServiceError {
 /// how deployments and tests running side by side stay apart.
 pub fn config_with_prefix(prefix: &str) -> Result<Config, OpenServiceError> {
     let mut config = Config::default();
-    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| OpenServiceError::Prefix { prefix: prefix.to_string(), reason: format!("{e:?}") })?;
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| OpenServiceError::Prefix {
+            prefix: prefix.to_string(),
+            reason: format!("{e:?}"),
+        })?;
     Ok(config)
 }
 
@@ -68,7 +72,10 @@ fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
     name: &'static str,
     qos: Qos,
 ) -> Result<PortFactory<ipc::Service, T, ()>, OpenServiceError> {
-    let service_name = ServiceName::new(name).map_err(|e| OpenServiceError::Name { name, reason: format!("{e:?}") })?;
+    let service_name = ServiceName::new(name).map_err(|e| OpenServiceError::Name {
+        name,
+        reason: format!("{e:?}"),
+    })?;
     node.service_builder(&service_name)
         .publish_subscribe::<T>()
         .enable_safe_overflow(true)
@@ -83,25 +90,75 @@ fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
 
 /// Camera frames: vision only ever wants the newest, so each subscriber queues 2, holds
 /// 1 and a late subscriber gets none. With two subscribers and a publisher that loans
-/// one frame at a time, the pool is `2 * (2 + 1) + 1 = 7` samples of 921,600 bytes
-/// (6.5 MB), instead of iceoryx2's default of about 34 (31 MB).
-pub fn open_image_frames(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, ImageFrame, ()>, OpenServiceError> {
-    open(node, IMAGE_FRAMES, Qos { buffer: 2, history: 0, subscribers: 2, borrowed: 1 })
+/// one frame at a time, the pool is `2 * (2 + 1) + 1 = 7` samples of 2.8 MB (19 MB:
+/// frames of up to 1280x720 RGB), instead of iceoryx2's default of about 34 (94 MB).
+pub fn open_image_frames(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, ImageFrame, ()>, OpenServiceError> {
+    open(
+        node,
+        IMAGE_FRAMES,
+        Qos {
+            buffer: 2,
+            history: 0,
+            subscribers: 2,
+            borrowed: 1,
+        },
+    )
 }
 
+/// Samples each subscriber of the small channels (measurements, commands, drive
+/// state) queues: 320 ms of commands at 200 Hz. The processes drain their queue on
+/// every wake-up, so the depth only matters to a recorder that falls behind for a
+/// moment: `vservo replay` needs every command and measurement.
+pub const SMALL_CHANNEL_BUFFER: usize = 64;
+
 /// Vision measurements to control (and recorders).
-pub fn open_epipole_measurements(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, EpipoleMeasurement, ()>, OpenServiceError> {
-    open(node, EPIPOLE_MEASUREMENTS, Qos { buffer: 4, history: 1, subscribers: 4, borrowed: 2 })
+pub fn open_epipole_measurements(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, EpipoleMeasurement, ()>, OpenServiceError> {
+    open(
+        node,
+        EPIPOLE_MEASUREMENTS,
+        Qos {
+            buffer: SMALL_CHANNEL_BUFFER,
+            history: 1,
+            subscribers: 4,
+            borrowed: 2,
+        },
+    )
 }
 
 /// Velocity commands to the drive (and recorders).
-pub fn open_velocity_commands(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, VelocityCommand, ()>, OpenServiceError> {
-    open(node, VELOCITY_COMMANDS, Qos { buffer: 4, history: 0, subscribers: 4, borrowed: 2 })
+pub fn open_velocity_commands(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, VelocityCommand, ()>, OpenServiceError> {
+    open(
+        node,
+        VELOCITY_COMMANDS,
+        Qos {
+            buffer: SMALL_CHANNEL_BUFFER,
+            history: 0,
+            subscribers: 4,
+            borrowed: 2,
+        },
+    )
 }
 
 /// Drive state to the simulated camera, control and recorders.
-pub fn open_drive_state(node: &Node<ipc::Service>) -> Result<PortFactory<ipc::Service, DriveState, ()>, OpenServiceError> {
-    open(node, DRIVE_STATE, Qos { buffer: 4, history: 1, subscribers: 4, borrowed: 2 })
+pub fn open_drive_state(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, DriveState, ()>, OpenServiceError> {
+    open(
+        node,
+        DRIVE_STATE,
+        Qos {
+            buffer: SMALL_CHANNEL_BUFFER,
+            history: 1,
+            subscribers: 4,
+            borrowed: 2,
+        },
+    )
 }
 
 /// Camera "frame published" events, so that vision sleeps in a WaitSet until a frame
@@ -121,18 +178,36 @@ pub struct OpenEventError {
     pub reason: String,
 }
 
-fn open_event(node: &Node<ipc::Service>, name: &'static str) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
-    let service_name = ServiceName::new(name).map_err(|e| OpenEventError { name, reason: format!("{e:?}") })?;
-    node.service_builder(&service_name).event().max_notifiers(2).max_listeners(4).open_or_create().map_err(|e| OpenEventError { name, reason: format!("{e:?}") })
+fn open_event(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+    let service_name = ServiceName::new(name).map_err(|e| OpenEventError {
+        name,
+        reason: format!("{e:?}"),
+    })?;
+    node.service_builder(&service_name)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(4)
+        .open_or_create()
+        .map_err(|e| OpenEventError {
+            name,
+            reason: format!("{e:?}"),
+        })
 }
 
 /// The camera's frame events (notifier: camera; listener: vision).
-pub fn open_frame_events(node: &Node<ipc::Service>) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+pub fn open_frame_events(
+    node: &Node<ipc::Service>,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
     open_event(node, FRAME_EVENTS)
 }
 
 /// Control's command events (notifier: control; listener: drive).
-pub fn open_command_events(node: &Node<ipc::Service>) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+pub fn open_command_events(
+    node: &Node<ipc::Service>,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
     open_event(node, COMMAND_EVENTS)
 }
 
@@ -147,7 +222,9 @@ pub fn remove_dead_nodes(config: &Config) -> usize {
         }
         CallbackProgression::Continue
     });
-    dead.into_iter().filter(|view| view.clone().try_remove_stale_resources().is_ok()).count()
+    dead.into_iter()
+        .filter(|view| view.clone().try_remove_stale_resources().is_ok())
+        .count()
 }
 
 /// Why a process could not join the deployment's shared memory.
@@ -170,5 +247,8 @@ pub fn process_node(prefix: &str) -> Result<Node<ipc::Service>, ProcessNodeError
     if cleaned > 0 {
         tracing::warn!(cleaned, prefix, "removed the resources of dead nodes");
     }
-    NodeBuilder::new().config(&config).create::<ipc::Service>().map_err(|e| ProcessNodeError::Node(format!("{e:?}")))
+    NodeBuilder::new()
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|e| ProcessNodeError::Node(format!("{e:?}")))
 }

@@ -3,7 +3,7 @@
 //! file.
 
 use serde::{Deserialize, Serialize};
-use vs_camera::CameraConfig;
+use vs_camera::{CameraBackend, CameraConfig};
 use vs_control::ControlProcessConfig;
 use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
 use vs_drive::DriveConfig;
@@ -121,6 +121,22 @@ impl Validate for DeploymentFile {
     fn validate(&self) -> Result<(), InvalidKey> {
         self.scene.validate()?;
         self.camera.validate()?;
+        match self.camera.backend {
+            // The renderer draws with `[scene] camera`: a calibration's other `K` would
+            // make vision refuse every frame.
+            CameraBackend::Sim if self.scene.calibration_file.is_some() => {
+                return Err(InvalidKey::new("scene.calibration_file", "the sim camera renders with [scene] camera's intrinsics: remove the calibration file or choose another camera backend"));
+            }
+            // `vservo run` would render a desired view of the simulated scene, which a
+            // real camera never sees.
+            CameraBackend::Device if self.vision.desired_image.is_none() => {
+                return Err(InvalidKey::new(
+                    "vision.desired_image",
+                    "a real camera needs the image taken at the goal pose",
+                ));
+            }
+            _ => {}
+        }
         self.vision.validate()?;
         self.control.validate(&self.scene)?;
         self.drive.validate()?;
@@ -150,6 +166,55 @@ mod tests {
                 .unwrap_err()
                 .to_string();
         assert!(missing.contains("`drive.serial` is required"), "{missing}");
+    }
+
+    #[test]
+    fn the_shipped_robot_config_is_valid_and_its_calibration_reads() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/robot.toml");
+        let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
+        assert_eq!(f.camera.backend, CameraBackend::Device);
+        assert_eq!(f.drive.backend, vs_drive::DriveBackend::Serial);
+        let kinect = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/configs/kinect-calibration.yml"
+        );
+        let cal = vs_vision::calibration::read_camera(std::path::Path::new(kinect)).unwrap();
+        let paper = vs_geometry::PinholeCamera::paper_kinect();
+        assert_eq!(
+            (cal.k[(0, 0)], cal.k[(0, 2)], cal.k[(1, 2)]),
+            (paper.fx_px, paper.cx_px, paper.cy_px)
+        );
+        assert!(cal.distortion.iter().all(|d| *d == 0.0));
+    }
+
+    #[test]
+    fn a_camera_backend_without_what_it_needs_is_refused() {
+        let sim_with_calibration = vs_deployment::parse::<DeploymentFile>(
+            "[scene]\ncalibration_file = \"c.yml\"\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            sim_with_calibration.contains("scene.calibration_file"),
+            "{sim_with_calibration}"
+        );
+        let device_without_goal =
+            vs_deployment::parse::<DeploymentFile>("[camera]\nbackend = \"device\"\n", "t.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            device_without_goal.contains("vision.desired_image"),
+            "{device_without_goal}"
+        );
+        let file_without_path =
+            vs_deployment::parse::<DeploymentFile>("[camera]\nbackend = \"file\"\n", "t.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            file_without_path.contains("camera.file.path"),
+            "{file_without_path}"
+        );
     }
 
     #[test]

@@ -1,10 +1,12 @@
 //! `vservo run --record FILE.mcap`: every stage's messages in one MCAP file that
 //! Foxglove opens. The camera frames go in as `foxglove.CompressedImage`, JPEG at
-//! quality [`JPEG_QUALITY`]; the other messages as JSON with a JSON schema each.
+//! quality [`JPEG_QUALITY`] or PNG ([`ImageEncoding`]); the other messages as JSON
+//! with a JSON schema each.
 //!
-//! Why JPEG: with the camera's pixel noise PNG does not compress. Measured on a 46 s
-//! run from (2, 1, 0.3 pi): 543 MB per minute as PNG. JPEG is lossy, so a replay of
-//! the recorded frames is not bit-exact.
+//! Why JPEG by default: with the camera's pixel noise PNG hardly compresses (README,
+//! "Recording": about ten times the size). JPEG is lossy, so vision on the replayed
+//! frames departs slightly from the live run; PNG is lossless, and `vservo replay`
+//! then reproduces every measurement and command bit for bit.
 
 use anyhow::{Context, Result};
 use base64::Engine;
@@ -20,8 +22,27 @@ use vs_ipc_types::{DriveState, EpipoleMeasurement, ImageFrame, PixelFormat, Velo
 /// JPEG quality of recorded frames.
 pub const JPEG_QUALITY: i32 = 95;
 
+/// zlib level of PNG-recorded frames: the fastest (the noise does not compress
+/// further at higher levels, and the supervisor encodes every frame).
+pub const PNG_COMPRESSION: i32 = 1;
+
+/// How recorded frames are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ImageEncoding {
+    /// Lossy, small: for looking at runs.
+    #[default]
+    Jpeg,
+    /// Lossless: for replays that must reproduce the run exactly.
+    Png,
+}
+
 /// Topics, one per stage.
-pub const TOPICS: [&str; 4] = ["/camera/image", "/vision/epipoles", "/control/velocity", "/drive/state"];
+pub const TOPICS: [&str; 4] = [
+    "/camera/image",
+    "/vision/epipoles",
+    "/control/velocity",
+    "/drive/state",
+];
 
 /// Foxglove's `CompressedImage` as a JSON schema.
 const COMPRESSED_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.CompressedImage","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}},"frame_id":{"type":"string"},"data":{"type":"string","contentEncoding":"base64"},"format":{"type":"string"}}}"#;
@@ -36,8 +57,12 @@ fn schema_of(title: Option<&str>, sample: &serde_json::Value) -> serde_json::Val
         Value::Number(n) if n.is_f64() => json!({"type": "number"}),
         Value::Number(_) => json!({"type": "integer"}),
         Value::String(_) => json!({"type": "string"}),
-        Value::Array(a) => json!({"type": "array", "items": a.first().map_or(json!({}), |x| schema_of(None, x))}),
-        Value::Object(o) => json!({"type": "object", "properties": o.iter().map(|(k, v)| (k.clone(), schema_of(None, v))).collect::<serde_json::Map<_, _>>()}),
+        Value::Array(a) => {
+            json!({"type": "array", "items": a.first().map_or(json!({}), |x| schema_of(None, x))})
+        }
+        Value::Object(o) => {
+            json!({"type": "object", "properties": o.iter().map(|(k, v)| (k.clone(), schema_of(None, v))).collect::<serde_json::Map<_, _>>()})
+        }
     };
     if let (Some(t), Value::Object(m)) = (title, &mut s) {
         m.insert("title".into(), json!(t));
@@ -45,23 +70,70 @@ fn schema_of(title: Option<&str>, sample: &serde_json::Value) -> serde_json::Val
     s
 }
 
+/// A camera frame's pixels copied out of shared memory, so that the sample goes back
+/// to the pool before the (slow) encoding.
+pub struct RawFrame {
+    /// The frame's capture stamp.
+    pub capture_ns: u64,
+    /// Width, pixels.
+    pub width_px: u32,
+    /// Height, pixels.
+    pub height_px: u32,
+    /// Layout of `pixels`.
+    pub format: PixelFormat,
+    /// The pixels in use.
+    pub pixels: Vec<u8>,
+}
+
+impl RawFrame {
+    /// Copies the pixels in use of `frame`.
+    pub fn copy_of(frame: &ImageFrame) -> Self {
+        let used = frame.used_bytes().min(frame.pixels.len());
+        Self {
+            capture_ns: frame.header.stamps.capture_ns,
+            width_px: frame.width_px,
+            height_px: frame.height_px,
+            format: frame.format,
+            pixels: frame.pixels[..used].to_vec(),
+        }
+    }
+}
+
 /// The recorder.
 pub struct Recorder {
     writer: mcap::Writer<BufWriter<File>>,
+    encoding: ImageEncoding,
     channels: [u16; 4],
     sequences: [u32; 4],
 }
 
 impl Recorder {
     /// Creates `path` with one channel per stage.
-    pub fn create(path: &Path) -> Result<Self> {
+    pub fn create(path: &Path, encoding: ImageEncoding) -> Result<Self> {
         let file = File::create(path).with_context(|| format!("create {}", path.display()))?;
-        let mut writer = mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).profile("").create(BufWriter::new(file)).context("start the MCAP file")?;
-        let image = writer.add_schema("foxglove.CompressedImage", "jsonschema", COMPRESSED_IMAGE_SCHEMA.as_bytes())?;
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .create(BufWriter::new(file))
+            .context("start the MCAP file")?;
+        let image = writer.add_schema(
+            "foxglove.CompressedImage",
+            "jsonschema",
+            COMPRESSED_IMAGE_SCHEMA.as_bytes(),
+        )?;
         let samples: [(&str, serde_json::Value); 3] = [
-            ("vs.EpipoleMeasurement", serde_json::to_value(EpipoleMeasurement::default())?),
-            ("vs.VelocityCommand", serde_json::to_value(VelocityCommand::default())?),
-            ("vs.DriveState", serde_json::to_value(DriveState::default())?),
+            (
+                "vs.EpipoleMeasurement",
+                serde_json::to_value(EpipoleMeasurement::default())?,
+            ),
+            (
+                "vs.VelocityCommand",
+                serde_json::to_value(VelocityCommand::default())?,
+            ),
+            (
+                "vs.DriveState",
+                serde_json::to_value(DriveState::default())?,
+            ),
         ];
         let mut channels = [0u16; 4];
         channels[0] = writer.add_channel(image, TOPICS[0], "json", &BTreeMap::new())?;
@@ -70,29 +142,54 @@ impl Recorder {
             let id = writer.add_schema(name, "jsonschema", &schema)?;
             channels[i + 1] = writer.add_channel(id, TOPICS[i + 1], "json", &BTreeMap::new())?;
         }
-        Ok(Self { writer, channels, sequences: [0; 4] })
+        Ok(Self {
+            writer,
+            encoding,
+            channels,
+            sequences: [0; 4],
+        })
     }
 
-    fn write(&mut self, index: usize, log_time_ns: u64, publish_time_ns: u64, data: &[u8]) -> Result<()> {
-        let header = mcap::records::MessageHeader { channel_id: self.channels[index], sequence: self.sequences[index], log_time: log_time_ns, publish_time: publish_time_ns };
+    fn write(
+        &mut self,
+        index: usize,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<()> {
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[index],
+            sequence: self.sequences[index],
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
         self.sequences[index] = self.sequences[index].wrapping_add(1);
-        self.writer.write_to_known_channel(&header, data).context("write to the MCAP file")
+        self.writer
+            .write_to_known_channel(&header, data)
+            .context("write to the MCAP file")
     }
 
-    fn write_json<T: Serialize>(&mut self, index: usize, log_time_ns: u64, publish_time_ns: u64, msg: &T) -> Result<()> {
+    fn write_json<T: Serialize>(
+        &mut self,
+        index: usize,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        msg: &T,
+    ) -> Result<()> {
         let data = serde_json::to_vec(msg)?;
         self.write(index, log_time_ns, publish_time_ns, &data)
     }
 
-    /// A camera frame, JPEG-encoded.
-    pub fn frame(&mut self, frame: &ImageFrame, log_time_ns: u64) -> Result<()> {
+    /// A camera frame, encoded as asked.
+    pub fn frame(&mut self, frame: &RawFrame, log_time_ns: u64) -> Result<()> {
         let (w, h) = (frame.width_px as i32, frame.height_px as i32);
         let (channels, code) = match frame.format {
             PixelFormat::Rgb8 => (3, Some(opencv::imgproc::COLOR_RGB2BGR)),
             PixelFormat::Gray8 => (1, None),
         };
-        let used = frame.used_bytes().min(frame.pixels.len());
-        let mat = Mat::from_slice(&frame.pixels[..used])?.reshape(channels, h)?.try_clone()?;
+        let mat = Mat::from_slice(&frame.pixels)?
+            .reshape(channels, h)?
+            .try_clone()?;
         let mat = match code {
             Some(c) => {
                 let mut out = Mat::default();
@@ -102,15 +199,28 @@ impl Recorder {
             None => mat,
         };
         debug_assert_eq!(mat.cols(), w);
-        let mut jpeg = Vector::<u8>::new();
-        let params: Vector<i32> = [opencv::imgcodecs::IMWRITE_JPEG_QUALITY, JPEG_QUALITY].into_iter().collect();
-        opencv::imgcodecs::imencode(".jpg", &mat, &mut jpeg, &params).context("JPEG-encode a frame")?;
-        let t = frame.header.stamps.capture_ns;
+        let (extension, format, params) = match self.encoding {
+            ImageEncoding::Jpeg => (
+                ".jpg",
+                "jpeg",
+                [opencv::imgcodecs::IMWRITE_JPEG_QUALITY, JPEG_QUALITY],
+            ),
+            ImageEncoding::Png => (
+                ".png",
+                "png",
+                [opencv::imgcodecs::IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION],
+            ),
+        };
+        let mut encoded = Vector::<u8>::new();
+        let params: Vector<i32> = params.into_iter().collect();
+        opencv::imgcodecs::imencode(extension, &mat, &mut encoded, &params)
+            .with_context(|| format!("{format}-encode a frame"))?;
+        let t = frame.capture_ns;
         let msg = serde_json::json!({
             "timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000},
             "frame_id": "camera",
-            "format": "jpeg",
-            "data": base64::engine::general_purpose::STANDARD.encode(jpeg.as_slice()),
+            "format": format,
+            "data": base64::engine::general_purpose::STANDARD.encode(encoded.as_slice()),
         });
         self.write_json(0, log_time_ns, t, &msg)
     }

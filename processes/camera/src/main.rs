@@ -1,20 +1,34 @@
-//! `vs-camera`: the camera process (backend `sim`). Follows the simulated drive's true
-//! pose, renders the target at the configured rate straight into a loaned
-//! shared-memory frame, publishes it and wakes vision with an event.
+//! `vs-camera`: the camera process. Backend `sim` follows the simulated drive's true
+//! pose and renders the target straight into a loaned shared-memory frame; `device`
+//! and `file` read images with OpenCV and convert them into the loaned frame. Each
+//! frame is published and vision is woken with an event.
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use vs_camera::capture::Capture;
+use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
+use vs_camera::frame_fill::fill_frame;
 use vs_camera::sensor::{blur_gray, PixelNoise};
+use vs_camera::video_out::VideoOut;
 use vs_camera::{CameraFile, Renderer};
-use vs_deployment::{announce_ready, init_logging};
+use vs_deployment::{announce_ready, init_logging, SceneConfig};
 use vs_geometry::Pose2;
-use vs_ipc_types::services::{process_node, open_drive_state, open_frame_events, open_image_frames};
+use vs_ipc_types::services::{
+    open_drive_state, open_epipole_measurements, open_frame_events, open_image_frames, process_node,
+};
 use vs_ipc_types::{monotonic_ns, ImageFrame, MessageHeader, PixelFormat};
+use vs_vision::calibration::CameraCalibration;
 
 #[derive(Parser)]
-#[command(name = "vs-camera", about = "Camera process, simulated backend")]
+#[command(
+    name = "vs-camera",
+    about = "Camera process: simulated, V4L2 device or file replay"
+)]
 struct Args {
     /// Deployment file (`configs/sim.toml`); built-in defaults without it.
     #[arg(long)]
@@ -27,71 +41,248 @@ struct Args {
     log_json: bool,
 }
 
+/// The frame channel, its event, and what every frame carries.
+struct FrameOut {
+    frames: Publisher<ipc::Service, ImageFrame, ()>,
+    notifier: Notifier<ipc::Service>,
+    /// `(f_x, f_y, c_x, c_y)`, pixels, stamped on every frame.
+    intrinsics: [f64; 4],
+    sequence: u64,
+}
+
+impl FrameOut {
+    /// Loans a frame, stamps it, lets `fill` write the image, sends it and signals
+    /// vision. Returns the capture stamp.
+    fn publish(
+        &mut self,
+        capture_ns: u64,
+        fill: impl FnOnce(&mut ImageFrame) -> Result<()>,
+    ) -> Result<u64> {
+        let mut slot = self
+            .frames
+            .loan_uninit()
+            .map_err(|e| anyhow!("loan frame: {e:?}"))?;
+        let frame = ImageFrame::init_in_place(slot.payload_mut());
+        frame.header = MessageHeader::new(self.sequence);
+        frame.header.stamps.capture_ns = capture_ns;
+        [frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px] = self.intrinsics;
+        fill(frame)?;
+        // SAFETY: init_in_place initialised the whole payload.
+        let sample = unsafe { slot.assume_init() };
+        sample.send().map_err(|e| anyhow!("send frame: {e:?}"))?;
+        self.notifier
+            .notify()
+            .map_err(|e| anyhow!("notify frame: {e:?}"))?;
+        self.sequence += 1;
+        Ok(capture_ns)
+    }
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
     let file: CameraFile = vs_deployment::load_or_default(args.config.as_deref())?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
-    let cfg = file.camera;
+    let cal =
+        CameraCalibration::for_scene(&file.scene.camera, file.scene.calibration_file.as_deref())?;
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
     // One loan at a time: the pool holds what the subscribers can hold plus this one.
-    let frames = open_image_frames(&node)?.publisher_builder().max_loaned_samples(1).create().map_err(|e| anyhow!("publish frames: {e:?}"))?;
-    let notifier = open_frame_events(&node)?.notifier_builder().create().map_err(|e| anyhow!("notify frames: {e:?}"))?;
-    let states = open_drive_state(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
+    let frames = open_image_frames(&node)?
+        .publisher_builder()
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| anyhow!("publish frames: {e:?}"))?;
+    let notifier = open_frame_events(&node)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("notify frames: {e:?}"))?;
+    let mut out = FrameOut {
+        frames,
+        notifier,
+        intrinsics: [cal.k[(0, 0)], cal.k[(1, 1)], cal.k[(0, 2)], cal.k[(1, 2)]],
+        sequence: 0,
+    };
+    match file.camera.backend {
+        CameraBackend::Sim => run_sim(&node, &mut out, &file.scene, &file.camera),
+        CameraBackend::Device | CameraBackend::File => {
+            run_capture(&node, &mut out, &file.scene, &file.camera)
+        }
+    }
+}
 
-    let renderer = Renderer::new(file.scene.camera, file.scene.target);
+/// Sleeps until `next` (or returns `false` on a signal), not bursting after overruns.
+fn sleep_until(node: &Node<ipc::Service>, next: &mut Instant, period: Duration) -> bool {
+    *next += period;
+    let now = Instant::now();
+    if *next < now {
+        *next = now; // fell behind: do not burst
+    }
+    node.wait(*next - now).is_ok()
+}
+
+/// Backend `sim`: renders from the drive's true pose at `camera.rate_hz`.
+fn run_sim(
+    node: &Node<ipc::Service>,
+    out: &mut FrameOut,
+    scene: &SceneConfig,
+    cfg: &CameraConfig,
+) -> Result<()> {
+    let states = open_drive_state(node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
+    let renderer = Renderer::new(scene.camera, scene.target);
     let (width, height) = renderer.size_px();
-    let cam = file.scene.camera;
     let mut noise = PixelNoise::new(cfg.noise_std_gray, cfg.seed);
-    let mut gray = vec![0u8; if cfg.blur_sigma_px > 0.0 { width * height } else { 0 }];
+    let mut gray = vec![
+        0u8;
+        if cfg.blur_sigma_px > 0.0 {
+            width * height
+        } else {
+            0
+        }
+    ];
+    let mut video = cfg
+        .video_out
+        .as_deref()
+        .map(|p| VideoOut::create(p, cfg.rate_hz, width, height))
+        .transpose()?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut pose: Option<Pose2> = None;
-    let mut sequence = 0u64;
     let mut next = Instant::now();
     announce_ready();
-    tracing::info!(%prefix, rate_hz = cfg.rate_hz, "camera ready; waiting for the drive's pose");
+    tracing::info!(rate_hz = cfg.rate_hz, video_out = ?cfg.video_out, "simulated camera ready; waiting for the drive's pose");
     loop {
-        while let Some(state) = states.receive().map_err(|e| anyhow!("receive drive state: {e:?}"))? {
-            pose = Some(Pose2::new(state.true_pose.x_m, state.true_pose.y_m, state.true_pose.theta_rad));
+        while let Some(state) = states
+            .receive()
+            .map_err(|e| anyhow!("receive drive state: {e:?}"))?
+        {
+            pose = Some(Pose2::new(
+                state.true_pose.x_m,
+                state.true_pose.y_m,
+                state.true_pose.theta_rad,
+            ));
         }
         if let Some(pose) = pose {
-            let _span = tracing::debug_span!("frame", sequence).entered();
-            let capture_ns = monotonic_ns();
-            let mut slot = frames.loan_uninit().map_err(|e| anyhow!("loan frame: {e:?}"))?;
-            let frame = ImageFrame::init_in_place(slot.payload_mut());
-            frame.header = MessageHeader::new(sequence);
-            frame.header.stamps.capture_ns = capture_ns;
-            (frame.width_px, frame.height_px, frame.format) = (width as u32, height as u32, PixelFormat::Rgb8);
-            (frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px) = (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px);
-            let pixels = &mut frame.pixels[..3 * width * height];
-            if gray.is_empty() {
-                renderer.render_rgb(&pose, pixels);
-            } else {
-                renderer.render_gray(&pose, &mut gray);
-                blur_gray(&mut gray, width, height, cfg.blur_sigma_px).context("blur")?;
-                for (rgb, g) in pixels.chunks_exact_mut(3).zip(&gray) {
-                    rgb.copy_from_slice(&[*g, *g, *g]);
+            let _span = tracing::debug_span!("frame", sequence = out.sequence).entered();
+            let capture_ns = out.publish(monotonic_ns(), |frame| {
+                (frame.width_px, frame.height_px, frame.format) =
+                    (width as u32, height as u32, PixelFormat::Rgb8);
+                let pixels = &mut frame.pixels[..3 * width * height];
+                if gray.is_empty() {
+                    renderer.render_rgb(&pose, pixels);
+                } else {
+                    renderer.render_gray(&pose, &mut gray);
+                    blur_gray(&mut gray, width, height, cfg.blur_sigma_px).context("blur")?;
+                    for (rgb, g) in pixels.chunks_exact_mut(3).zip(&gray) {
+                        rgb.copy_from_slice(&[*g, *g, *g]);
+                    }
                 }
-            }
-            if let Some(noise) = noise.as_mut() {
-                noise.apply(pixels);
-            }
-            // SAFETY: init_in_place initialised the whole payload.
-            let sample = unsafe { slot.assume_init() };
-            sample.send().map_err(|e| anyhow!("send frame: {e:?}"))?;
-            notifier.notify().map_err(|e| anyhow!("notify frame: {e:?}"))?;
-            tracing::debug!(render_ms = (monotonic_ns() - capture_ns) as f64 * 1e-6, "frame published");
-            sequence += 1;
+                if let Some(noise) = noise.as_mut() {
+                    noise.apply(pixels);
+                }
+                match video.as_mut() {
+                    Some(v) => v.write_rgb(pixels),
+                    None => Ok(()),
+                }
+            })?;
+            tracing::debug!(
+                render_ms = (monotonic_ns() - capture_ns) as f64 * 1e-6,
+                "frame published"
+            );
         }
-        next += period;
-        let now = Instant::now();
-        if next < now {
-            next = now; // fell behind (rendering slower than the rate): do not burst
-        }
-        if node.wait(next - now).is_err() {
+        if !sleep_until(node, &mut next, period) {
             tracing::info!("signal received, camera stopping");
             break;
         }
     }
-    Ok(())
+    video.map_or(Ok(()), VideoOut::finish)
+}
+
+/// Backends `device` and `file`.
+fn run_capture(
+    node: &Node<ipc::Service>,
+    out: &mut FrameOut,
+    scene: &SceneConfig,
+    cfg: &CameraConfig,
+) -> Result<()> {
+    let size = (scene.camera.width_px, scene.camera.height_px);
+    let is_device = cfg.backend == CameraBackend::Device;
+    let mut capture = if is_device {
+        Capture::open_device(&cfg.device, size.0, size.1, cfg.rate_hz)?
+    } else {
+        Capture::open_file(&cfg.file, cfg.rate_hz)?
+    };
+    let fastest = !is_device && cfg.file.pace == FilePace::Fastest;
+    // Pace `fastest` waits for vision's measurement of each frame.
+    let measurements = if fastest {
+        Some(
+            open_epipole_measurements(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?,
+        )
+    } else {
+        None
+    };
+    let period = Duration::from_secs_f64(1.0 / capture.frame_rate_hz());
+    let vision_timeout = Duration::from_millis(cfg.file.vision_timeout_ms);
+    announce_ready();
+    tracing::info!(backend = ?cfg.backend, frame_rate_hz = capture.frame_rate_hz(), fastest, "camera ready");
+    if let Some(m) = &measurements {
+        // Vision publishes "no frame" measurements while it waits: the first one says
+        // it is there, so the first frame is not sent into the void.
+        tracing::info!("waiting for vision");
+        while m
+            .receive()
+            .map_err(|e| anyhow!("receive measurement: {e:?}"))?
+            .is_none()
+        {
+            if node.wait(Duration::from_millis(5)).is_err() {
+                return Ok(());
+            }
+        }
+    }
+    let mut next = Instant::now();
+    loop {
+        let Some(image) = capture.read()? else {
+            tracing::info!(
+                frames = capture.frames_read(),
+                "end of the source: no more frames"
+            );
+            while node.wait(Duration::from_secs(1)).is_ok() {}
+            return Ok(());
+        };
+        let capture_ns = out.publish(monotonic_ns(), |frame| fill_frame(frame, &image, size))?;
+        let keep_going = if let Some(m) = &measurements {
+            let until = Instant::now() + vision_timeout;
+            loop {
+                if Instant::now() >= until {
+                    tracing::warn!(timeout = ?vision_timeout, sequence = out.sequence - 1, "no measurement of the frame from vision; sending the next");
+                    break true;
+                }
+                let mut measured = false;
+                while let Some(s) = m
+                    .receive()
+                    .map_err(|e| anyhow!("receive measurement: {e:?}"))?
+                {
+                    measured |= s.header.stamps.capture_ns == capture_ns;
+                }
+                if measured {
+                    break true;
+                }
+                if node.wait(Duration::from_micros(500)).is_err() {
+                    break false;
+                }
+            }
+        } else if is_device {
+            node.wait(Duration::ZERO).is_ok() // the device paces the loop
+        } else {
+            sleep_until(node, &mut next, period)
+        };
+        if !keep_going {
+            tracing::info!("signal received, camera stopping");
+            return Ok(());
+        }
+    }
 }

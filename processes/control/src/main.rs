@@ -6,15 +6,19 @@
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
-use vs_control::{ControlFile, Controller, FeatureError, Measurement, Strategy};
+use std::time::Instant;
+use vs_control::{ControlFile, Controller, Measurement, Strategy};
 use vs_deployment::{announce_ready, init_logging, Validate};
-use vs_geometry::Epipoles;
-use vs_ipc_types::services::{process_node, open_command_events, open_epipole_measurements, open_velocity_commands};
-use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand};
+use vs_ipc_types::services::{
+    open_command_events, open_epipole_measurements, open_velocity_commands, process_node,
+};
+use vs_ipc_types::{monotonic_ns, MessageHeader, VelocityCommand};
 
 #[derive(Parser)]
-#[command(name = "vs-control", about = "Three-step visual-servoing control process")]
+#[command(
+    name = "vs-control",
+    about = "Three-step visual-servoing control process"
+)]
 struct Args {
     /// Deployment file (`configs/sim.toml`); built-in defaults without it.
     #[arg(long)]
@@ -33,19 +37,6 @@ struct Args {
     log_json: bool,
 }
 
-/// The controller's view of a valid wire measurement; `None` if vision flagged it
-/// invalid.
-fn to_measurement(m: &EpipoleMeasurement) -> Option<Measurement> {
-    if m.status != MeasurementStatus::Valid {
-        return None;
-    }
-    Some(Measurement {
-        epipoles: m.epipoles_defined.then_some(Epipoles { e_au_m: m.e_au_m, e_du_m: m.e_du_m, desired_centre_behind: m.desired_centre_behind }),
-        heading_error_rad: m.rotation_defined.then_some(m.heading_error_rad),
-        features: m.feature_error_defined.then_some(FeatureError { d_m2: m.d_m2, desired_norm_sq_m2: m.desired_norm_sq_m2 }),
-    })
-}
-
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
@@ -55,40 +46,67 @@ fn main() -> Result<()> {
     }
     match args.strategy.as_deref() {
         None => {}
-        Some("three-step") => file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep),
-        Some("baseline") => file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline),
+        Some("three-step") => {
+            file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep)
+        }
+        Some("baseline") => {
+            file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline)
+        }
         Some(other) => anyhow::bail!("--strategy must be three-step or baseline, got {other:?}"),
     }
-    file.validate().map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    file.validate()
+        .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
     let cfg = file.control;
     let mut controller = Controller::new(cfg.law).context("control config")?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
-    let subscriber = open_epipole_measurements(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
-    let publisher = open_velocity_commands(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;
-    let notifier = open_command_events(&node)?.notifier_builder().create().map_err(|e| anyhow!("notify commands: {e:?}"))?;
+    let subscriber = open_epipole_measurements(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
+    let publisher = open_velocity_commands(&node)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;
+    let notifier = open_command_events(&node)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("notify commands: {e:?}"))?;
     let send = |cmd: VelocityCommand| -> Result<()> {
-        publisher.send_copy(cmd).map_err(|e| anyhow!("send command: {e:?}"))?;
-        notifier.notify().map_err(|e| anyhow!("notify command: {e:?}"))?;
+        publisher
+            .send_copy(cmd)
+            .map_err(|e| anyhow!("send command: {e:?}"))?;
+        notifier
+            .notify()
+            .map_err(|e| anyhow!("notify command: {e:?}"))?;
         Ok(())
     };
-    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let period = cfg.tick_period();
     let mut header = MessageHeader::new(0);
     let mut next = Instant::now();
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, "control ready");
     loop {
-        while let Some(sample) = subscriber.receive().map_err(|e| anyhow!("receive measurement: {e:?}"))? {
+        while let Some(sample) = subscriber
+            .receive()
+            .map_err(|e| anyhow!("receive measurement: {e:?}"))?
+        {
             header.stamps = sample.header.stamps;
             header.stamps.control_in_ns = monotonic_ns();
-            match to_measurement(&sample) {
+            match Measurement::from_wire(&sample) {
                 Some(m) => controller.on_measurement(m),
                 None => controller.on_invalid_measurement(),
             }
         }
         let out = controller.tick(period.as_secs_f64());
         header.stamps.control_out_ns = monotonic_ns();
-        send(VelocityCommand { header, v_m_s: out.command.v_m_s, omega_rad_s: out.command.omega_rad_s, step: u32::from(out.phase.step()), holding: out.hold.is_some() })?;
+        send(VelocityCommand {
+            header,
+            v_m_s: out.command.v_m_s,
+            omega_rad_s: out.command.omega_rad_s,
+            step: u32::from(out.phase.step()),
+            holding: out.hold.is_some(),
+        })?;
         header.sequence += 1;
         next += period;
         let now = Instant::now();
@@ -102,5 +120,11 @@ fn main() -> Result<()> {
     }
     // Stop the robot first: a last zero command, flagged as holding.
     header.stamps.control_out_ns = monotonic_ns();
-    send(VelocityCommand { header, v_m_s: 0.0, omega_rad_s: 0.0, step: u32::from(controller.phase().step()), holding: true })
+    send(VelocityCommand {
+        header,
+        v_m_s: 0.0,
+        omega_rad_s: 0.0,
+        step: u32::from(controller.phase().step()),
+        holding: true,
+    })
 }

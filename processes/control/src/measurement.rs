@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 use vs_geometry::Epipoles;
+use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus};
 
 /// How step 3's `D` is formed from the features.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -37,7 +38,11 @@ impl FeatureError {
     /// `D` from matched current and desired features in metric image-plane
     /// coordinates (metres), `[u, v]` each. `None` if the lists are empty or differ in
     /// length.
-    pub fn from_points(current_m: &[[f64; 2]], desired_m: &[[f64; 2]], norm: FeatureNorm) -> Option<Self> {
+    pub fn from_points(
+        current_m: &[[f64; 2]],
+        desired_m: &[[f64; 2]],
+        norm: FeatureNorm,
+    ) -> Option<Self> {
         if current_m.is_empty() || current_m.len() != desired_m.len() {
             return None;
         }
@@ -45,12 +50,20 @@ impl FeatureError {
             let n = pts.len() as f64;
             let (cu, cv) = match norm {
                 FeatureNorm::Raw => (0.0, 0.0),
-                FeatureNorm::Centred => (pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n),
+                FeatureNorm::Centred => (
+                    pts.iter().map(|p| p[0]).sum::<f64>() / n,
+                    pts.iter().map(|p| p[1]).sum::<f64>() / n,
+                ),
             };
-            pts.iter().map(|p| (p[0] - cu).powi(2) + (p[1] - cv).powi(2)).sum::<f64>()
+            pts.iter()
+                .map(|p| (p[0] - cu).powi(2) + (p[1] - cv).powi(2))
+                .sum::<f64>()
         };
         let desired = spread(desired_m);
-        Some(Self { d_m2: spread(current_m) - desired, desired_norm_sq_m2: desired })
+        Some(Self {
+            d_m2: spread(current_m) - desired,
+            desired_norm_sq_m2: desired,
+        })
     }
 }
 
@@ -66,4 +79,27 @@ pub struct Measurement {
     pub heading_error_rad: Option<f64>,
     /// The step-3 feature error.
     pub features: Option<FeatureError>,
+}
+
+impl Measurement {
+    /// The controller's view of a measurement on the wire; `None` if vision flagged
+    /// it invalid (the control process then calls
+    /// [`Controller::on_invalid_measurement`](crate::Controller::on_invalid_measurement)).
+    pub fn from_wire(m: &EpipoleMeasurement) -> Option<Self> {
+        if m.status != MeasurementStatus::Valid {
+            return None;
+        }
+        Some(Self {
+            epipoles: m.epipoles_defined.then_some(Epipoles {
+                e_au_m: m.e_au_m,
+                e_du_m: m.e_du_m,
+                desired_centre_behind: m.desired_centre_behind,
+            }),
+            heading_error_rad: m.rotation_defined.then_some(m.heading_error_rad),
+            features: m.feature_error_defined.then_some(FeatureError {
+                d_m2: m.d_m2,
+                desired_norm_sq_m2: m.desired_norm_sq_m2,
+            }),
+        })
+    }
 }

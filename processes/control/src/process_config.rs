@@ -18,17 +18,35 @@ pub struct ControlProcessConfig {
 
 impl Default for ControlProcessConfig {
     fn default() -> Self {
-        Self { rate_hz: 200.0, law: ControlConfig::default() }
+        Self {
+            rate_hz: 200.0,
+            law: ControlConfig::default(),
+        }
     }
 }
 
 impl ControlProcessConfig {
+    /// The loop period: what the control process sleeps and passes to
+    /// [`Controller::tick`](crate::Controller::tick) (rounded to whole nanoseconds,
+    /// as `Duration` holds it, so that a replay ticks with the same `dt` bit for bit).
+    pub fn tick_period(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(1.0 / self.rate_hz)
+    }
+
     /// Checks the rate, the laws, and that the laws measure in the camera's units.
     pub fn validate(&self, scene: &SceneConfig) -> Result<(), InvalidKey> {
         check_range("control.rate_hz", self.rate_hz, 1.0, 1000.0)?;
-        self.law.validate().map_err(|e| InvalidKey::new(format!("control.law.{}", e.key), e.reason))?;
+        self.law
+            .validate()
+            .map_err(|e| InvalidKey::new(format!("control.law.{}", e.key), e.reason))?;
         if (self.law.focal_length_m - scene.camera.focal_length_m).abs() > 1e-12 {
-            return Err(InvalidKey::new("control.law.focal_length_m", format!("{} differs from scene.camera.focal_length_m = {}", self.law.focal_length_m, scene.camera.focal_length_m)));
+            return Err(InvalidKey::new(
+                "control.law.focal_length_m",
+                format!(
+                    "{} differs from scene.camera.focal_length_m = {}",
+                    self.law.focal_length_m, scene.camera.focal_length_m
+                ),
+            ));
         }
         Ok(())
     }

@@ -54,8 +54,16 @@ impl CameraCalibration {
     }
 }
 
-fn read_matrix(fs: &FileStorage, path: &str, key: &str) -> Result<(Vec<f64>, i32, i32), CalibrationError> {
-    let err = |reason: String| CalibrationError::Key { path: path.into(), key: key.into(), reason };
+fn read_matrix(
+    fs: &FileStorage,
+    path: &str,
+    key: &str,
+) -> Result<(Vec<f64>, i32, i32), CalibrationError> {
+    let err = |reason: String| CalibrationError::Key {
+        path: path.into(),
+        key: key.into(),
+        reason,
+    };
     let node = fs.get(key).map_err(|e| err(e.to_string()))?;
     if node.empty().unwrap_or(true) {
         return Err(err("is missing".into()));
@@ -63,23 +71,45 @@ fn read_matrix(fs: &FileStorage, path: &str, key: &str) -> Result<(Vec<f64>, i32
     let m = node.mat().map_err(|e| err(e.to_string()))?;
     let (rows, cols) = (m.rows(), m.cols());
     let mut f = Mat::default();
-    m.convert_to(&mut f, opencv::core::CV_64F, 1.0, 0.0).map_err(|e| err(e.to_string()))?;
-    let data = f.data_typed::<f64>().map_err(|e| err(e.to_string()))?.to_vec();
+    m.convert_to(&mut f, opencv::core::CV_64F, 1.0, 0.0)
+        .map_err(|e| err(e.to_string()))?;
+    let data = f
+        .data_typed::<f64>()
+        .map_err(|e| err(e.to_string()))?
+        .to_vec();
     Ok((data, rows, cols))
 }
 
 fn open(path: &Path) -> Result<(FileStorage, String), CalibrationError> {
     let p = path.display().to_string();
-    let fs = FileStorage::new(&p, FileStorage_Mode::READ as i32, "").map_err(|e| CalibrationError::Open { path: p.clone(), reason: e.to_string() })?;
+    let fs = FileStorage::new(&p, FileStorage_Mode::READ as i32, "").map_err(|e| {
+        CalibrationError::Open {
+            path: p.clone(),
+            reason: e.to_string(),
+        }
+    })?;
     if !fs.is_opened().unwrap_or(false) {
-        return Err(CalibrationError::Open { path: p, reason: "not found or not FileStorage".into() });
+        return Err(CalibrationError::Open {
+            path: p,
+            reason: "not found or not FileStorage".into(),
+        });
     }
     Ok((fs, p))
 }
 
-fn matrix3(data: &[f64], rows: i32, cols: i32, path: &str, key: &str) -> Result<Matrix3<f64>, CalibrationError> {
+fn matrix3(
+    data: &[f64],
+    rows: i32,
+    cols: i32,
+    path: &str,
+    key: &str,
+) -> Result<Matrix3<f64>, CalibrationError> {
     if (rows, cols) != (3, 3) || data.len() != 9 || data.iter().any(|x| !x.is_finite()) {
-        return Err(CalibrationError::Key { path: path.into(), key: key.into(), reason: format!("must be a finite 3x3 matrix, is {rows}x{cols}") });
+        return Err(CalibrationError::Key {
+            path: path.into(),
+            key: key.into(),
+            reason: format!("must be a finite 3x3 matrix, is {rows}x{cols}"),
+        });
     }
     Ok(Matrix3::from_row_slice(data))
 }
@@ -87,12 +117,69 @@ fn matrix3(data: &[f64], rows: i32, cols: i32, path: &str, key: &str) -> Result<
 /// Reads camera `index` (1 or 2: `M1`/`D1` or `M2`/`D2`) of a stereo intrinsics file.
 pub fn read_intrinsics(path: &Path, index: u8) -> Result<CameraCalibration, CalibrationError> {
     let (fs, p) = open(path)?;
-    let (mk, dk) = (format!("M{index}"), format!("D{index}"));
-    let (m, r, c) = read_matrix(&fs, &p, &mk)?;
-    let k = matrix3(&m, r, c, &p, &mk)?;
-    let (distortion, _, _) = read_matrix(&fs, &p, &dk)?;
+    read_pair(&fs, &p, &format!("M{index}"), &format!("D{index}"))
+}
+
+/// Reads one camera's calibration: `camera_matrix` and `distortion_coefficients` (what
+/// OpenCV's calibration sample writes), or else `M1` and `D1` (a stereo file's left
+/// camera).
+pub fn read_camera(path: &Path) -> Result<CameraCalibration, CalibrationError> {
+    let (fs, p) = open(path)?;
+    let has = |key: &str| fs.get(key).ok().is_some_and(|n| !n.empty().unwrap_or(true));
+    if has("camera_matrix") {
+        read_pair(&fs, &p, "camera_matrix", "distortion_coefficients")
+    } else if has("M1") {
+        read_pair(&fs, &p, "M1", "D1")
+    } else {
+        Err(CalibrationError::Key {
+            path: p,
+            key: "camera_matrix".into(),
+            reason: "is missing (and so is `M1`)".into(),
+        })
+    }
+}
+
+impl CameraCalibration {
+    /// A distortion-free camera with the intrinsics of `c`.
+    pub fn ideal(c: &vs_geometry::PinholeCamera) -> Self {
+        Self {
+            k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
+            distortion: vec![0.0; 5],
+        }
+    }
+
+    /// The calibration a deployment's `[scene]` describes: its `calibration_file`, or
+    /// else its ideal `camera`.
+    pub fn for_scene(
+        camera: &vs_geometry::PinholeCamera,
+        calibration_file: Option<&Path>,
+    ) -> Result<Self, CalibrationError> {
+        match calibration_file {
+            Some(path) => read_camera(path),
+            None => Ok(Self::ideal(camera)),
+        }
+    }
+}
+
+fn read_pair(
+    fs: &FileStorage,
+    p: &str,
+    mk: &str,
+    dk: &str,
+) -> Result<CameraCalibration, CalibrationError> {
+    let p = p.to_string();
+    let (m, r, c) = read_matrix(fs, &p, mk)?;
+    let k = matrix3(&m, r, c, &p, mk)?;
+    let (distortion, _, _) = read_matrix(fs, &p, dk)?;
     if ![4, 5, 8, 12, 14].contains(&distortion.len()) {
-        return Err(CalibrationError::Key { path: p, key: dk, reason: format!("has {} coefficients; OpenCV takes 4, 5, 8, 12 or 14", distortion.len()) });
+        return Err(CalibrationError::Key {
+            path: p,
+            key: dk.into(),
+            reason: format!(
+                "has {} coefficients; OpenCV takes 4, 5, 8, 12 or 14",
+                distortion.len()
+            ),
+        });
     }
     Ok(CameraCalibration { k, distortion })
 }
@@ -104,7 +191,11 @@ pub fn read_extrinsics(path: &Path) -> Result<(Matrix3<f64>, Vector3<f64>), Cali
     let r = matrix3(&r, rr, rc, &p, "R")?;
     let (t, _, _) = read_matrix(&fs, &p, "T")?;
     if t.len() != 3 {
-        return Err(CalibrationError::Key { path: p, key: "T".into(), reason: "must have 3 entries".into() });
+        return Err(CalibrationError::Key {
+            path: p,
+            key: "T".into(),
+            reason: "must have 3 entries".into(),
+        });
     }
     Ok((r, Vector3::new(t[0], t[1], t[2])))
 }

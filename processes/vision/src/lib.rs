@@ -12,6 +12,7 @@ pub mod chessboard;
 pub mod corner_parity;
 pub mod degeneracy;
 pub mod frame;
+pub mod frame_message;
 pub mod fundamental;
 pub mod homography;
 pub mod linear;

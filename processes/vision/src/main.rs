@@ -5,17 +5,15 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use iceoryx2::prelude::*;
-use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
-use nalgebra::Matrix3;
 use std::path::PathBuf;
 use vs_deployment::{announce_ready, init_logging};
-use vs_ipc_types::services::{process_node, open_epipole_measurements, open_frame_events, open_image_frames};
-use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, ImageFrame, MessageHeader, MeasurementStatus, PixelFormat};
-use vs_vision::calibration::{read_intrinsics, CameraCalibration};
-use vs_vision::chessboard::BoardSize;
-use vs_vision::frame::FrameProcessor;
+use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use vs_ipc_types::services::{
+    open_epipole_measurements, open_frame_events, open_image_frames, process_node,
+};
+use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader};
+use vs_vision::frame_message::FrameMeasurer;
 use vs_vision::process_config::VisionFile;
-use vs_vision::wire::{status_of, to_wire};
 
 #[derive(Parser)]
 #[command(name = "vs-vision", about = "Vision process: frames in, epipoles out")]
@@ -60,27 +58,37 @@ fn main() -> Result<()> {
     let file: VisionFile = vs_deployment::load_or_default(args.config.as_deref())?;
     let scene = file.scene;
     let cfg = file.vision.clone();
-    let Some(desired_path) = args.desired.or(cfg.desired_image.clone()) else { bail!("no desired image: pass --desired or set [vision] desired_image") };
-    let cal = match &cfg.calibration_file {
-        Some(path) => read_intrinsics(path, 1).with_context(|| format!("calibration {}", path.display()))?,
-        None => {
-            let c = scene.camera;
-            CameraCalibration { k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0), distortion: vec![0.0; 5] }
-        }
+    let Some(desired_path) = args.desired.or(cfg.desired_image.clone()) else {
+        bail!("no desired image: pass --desired or set [vision] desired_image")
     };
-    let desired = opencv::imgcodecs::imread(desired_path.to_string_lossy().as_ref(), opencv::imgcodecs::IMREAD_GRAYSCALE).with_context(|| format!("read {}", desired_path.display()))?;
-    let board = BoardSize { columns: scene.target.inner_columns, rows: scene.target.inner_rows };
-    let mut processor = FrameProcessor::new(cal, board, &desired, cfg.frame_config(&scene)).map_err(|e| anyhow!("desired image {}: {e}", desired_path.display()))?;
-    let desired_px = processor.desired_corners_px();
+    let mut measurer = FrameMeasurer::new(&scene, &cfg, &desired_path)?;
 
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
-    let frames = open_image_frames(&node)?.subscriber_builder().create().map_err(|e| anyhow!("subscribe to frames: {e:?}"))?;
-    let listener = open_frame_events(&node)?.listener_builder().create().map_err(|e| anyhow!("listen to frame events: {e:?}"))?;
-    let publisher = open_epipole_measurements(&node)?.publisher_builder().create().map_err(|e| anyhow!("publish measurements: {e:?}"))?;
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow!("create waitset: {e:?}"))?;
-    let frame_guard = waitset.attach_deadline(&listener, std::time::Duration::from_millis(cfg.frame_deadline_ms)).map_err(|e| anyhow!("attach frame events: {e:?}"))?;
-    let stats_guard = waitset.attach_interval(std::time::Duration::from_secs(5)).map_err(|e| anyhow!("attach stats interval: {e:?}"))?;
+    let frames = open_image_frames(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to frames: {e:?}"))?;
+    let listener = open_frame_events(&node)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("listen to frame events: {e:?}"))?;
+    let publisher = open_epipole_measurements(&node)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("publish measurements: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("create waitset: {e:?}"))?;
+    let frame_guard = waitset
+        .attach_deadline(
+            &listener,
+            std::time::Duration::from_millis(cfg.frame_deadline_ms),
+        )
+        .map_err(|e| anyhow!("attach frame events: {e:?}"))?;
+    let stats_guard = waitset
+        .attach_interval(std::time::Duration::from_secs(5))
+        .map_err(|e| anyhow!("attach stats interval: {e:?}"))?;
 
     let mut counts = FrameCounts::default();
     let mut missed_deadlines = 0u64;
@@ -90,18 +98,30 @@ fn main() -> Result<()> {
     tracing::info!(%prefix, desired = %desired_path.display(), "vision ready");
     let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
         if id.has_event_from(&stats_guard) {
-            tracing::info!(processed = counts.processed, superseded = counts.superseded, lost = counts.lost, "frame counts");
+            tracing::info!(
+                processed = counts.processed,
+                superseded = counts.superseded,
+                lost = counts.lost,
+                "frame counts"
+            );
             return CallbackProgression::Continue;
         }
         if id.has_missed_deadline(&frame_guard) {
             // The camera is silent: say so, so that control holds the robot now.
             missed_deadlines += 1;
             if missed_deadlines == 1 || missed_deadlines.is_multiple_of(20) {
-                tracing::warn!(deadline_ms = cfg.frame_deadline_ms, missed = missed_deadlines, "no camera frame within the deadline");
+                tracing::warn!(
+                    deadline_ms = cfg.frame_deadline_ms,
+                    missed = missed_deadlines,
+                    "no camera frame within the deadline"
+                );
             }
             let mut header = MessageHeader::new(sequence);
             header.stamps.vision_out_ns = monotonic_ns();
-            if let Err(e) = publisher.send_copy(EpipoleMeasurement::invalid(header, MeasurementStatus::NoFrame)) {
+            if let Err(e) = publisher.send_copy(EpipoleMeasurement::invalid(
+                header,
+                MeasurementStatus::NoFrame,
+            )) {
                 failure = Some(anyhow!("publish measurement: {e:?}"));
                 return CallbackProgression::Stop;
             }
@@ -129,13 +149,15 @@ fn main() -> Result<()> {
                 }
             }
         }
-        let Some(frame) = newest else { return CallbackProgression::Continue };
+        let Some(frame) = newest else {
+            return CallbackProgression::Continue;
+        };
         let vision_in_ns = monotonic_ns();
         let _span = tracing::debug_span!("frame", sequence = frame.header.sequence).entered();
         let mut header = MessageHeader::new(sequence);
         header.stamps = frame.header.stamps;
         header.stamps.vision_in_ns = vision_in_ns;
-        let message = measure(&mut processor, &frame, &desired_px, &scene, &cfg, header);
+        let message = measurer.measure(&frame, header);
         drop(frame); // release the shared-memory frame before publishing
         let mut message = message;
         message.header.stamps.vision_out_ns = monotonic_ns();
@@ -148,31 +170,16 @@ fn main() -> Result<()> {
         sequence += 1;
         CallbackProgression::Continue
     };
-    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))? == LoopEnd::Signal {
+    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))?
+        == LoopEnd::Signal
+    {
         tracing::info!("signal received, vision stopping");
     }
-    tracing::info!(processed = counts.processed, superseded = counts.superseded, lost = counts.lost, "vision stopped");
+    tracing::info!(
+        processed = counts.processed,
+        superseded = counts.superseded,
+        lost = counts.lost,
+        "vision stopped"
+    );
     failure.map_or(Ok(()), Err)
-}
-
-/// One frame to one message; never fails: a bad frame is a measurement with a reason.
-fn measure(processor: &mut FrameProcessor, frame: &ImageFrame, desired_px: &[[f64; 2]], scene: &vs_deployment::SceneConfig, cfg: &vs_vision::process_config::VisionConfig, header: MessageHeader) -> EpipoleMeasurement {
-    let c = scene.camera;
-    let same_camera = (frame.fx_px - c.fx_px).abs() < 1e-6 && (frame.fy_px - c.fy_px).abs() < 1e-6 && (frame.cx_px - c.cx_px).abs() < 1e-6 && (frame.cy_px - c.cy_px).abs() < 1e-6;
-    if !same_camera || frame.width_px != c.width_px || frame.height_px != c.height_px {
-        tracing::warn!(fx = frame.fx_px, width = frame.width_px, height = frame.height_px, "frame does not match [scene] camera");
-        return EpipoleMeasurement::invalid(header, MeasurementStatus::BadFrame);
-    }
-    let channels = match frame.format {
-        PixelFormat::Rgb8 => 3,
-        PixelFormat::Gray8 => 1,
-    };
-    let used = frame.used_bytes().min(frame.pixels.len());
-    match processor.process_buffer(&frame.pixels[..used], frame.width_px as usize, frame.height_px as usize, channels) {
-        Ok(m) => to_wire(header, &m, desired_px, &c, cfg.feature_norm),
-        Err(reason) => {
-            tracing::debug!(%reason, "no measurement");
-            EpipoleMeasurement::invalid(header, status_of(&reason))
-        }
-    }
 }

@@ -14,9 +14,6 @@ pub struct VisionConfig {
     /// The image taken at the goal pose. Required by the process; `vservo run` renders
     /// it for the simulated camera when this is not set.
     pub desired_image: Option<PathBuf>,
-    /// An OpenCV calibration (`M1`, `D1`) for lens distortion; without it the camera
-    /// of `[scene]` is taken as distortion-free.
-    pub calibration_file: Option<PathBuf>,
     /// Detect on an image downscaled by this factor (1: full resolution). Default 1:
     /// the default scene's board has 8.6-px squares, too small to find at half size.
     pub detection_downscale: u32,
@@ -37,7 +34,14 @@ pub struct VisionConfig {
 
 impl Default for VisionConfig {
     fn default() -> Self {
-        Self { desired_image: None, calibration_file: None, detection_downscale: 1, tracking_rms_px: 1.0, feature_norm: FeatureNorm::Centred, planar_motion: false, frame_deadline_ms: 150 }
+        Self {
+            desired_image: None,
+            detection_downscale: 1,
+            tracking_rms_px: 1.0,
+            feature_norm: FeatureNorm::Centred,
+            planar_motion: false,
+            frame_deadline_ms: 150,
+        }
     }
 }
 
@@ -45,15 +49,28 @@ impl VisionConfig {
     /// Checks the ranges.
     pub fn validate(&self) -> Result<(), InvalidKey> {
         if !(1..=4).contains(&self.detection_downscale) {
-            return Err(InvalidKey::new("vision.detection_downscale", format!("must be 1 to 4, got {}", self.detection_downscale)));
+            return Err(InvalidKey::new(
+                "vision.detection_downscale",
+                format!("must be 1 to 4, got {}", self.detection_downscale),
+            ));
         }
-        check_range("vision.frame_deadline_ms", self.frame_deadline_ms as f64, 10.0, 10_000.0)?;
+        check_range(
+            "vision.frame_deadline_ms",
+            self.frame_deadline_ms as f64,
+            10.0,
+            10_000.0,
+        )?;
         check_range("vision.tracking_rms_px", self.tracking_rms_px, 0.0, 10.0)
     }
 
     /// The library's per-frame configuration, with the metric focal distance of `scene`.
     pub fn frame_config(&self, scene: &SceneConfig) -> FrameConfig {
-        FrameConfig { focal_length_m: scene.camera.focal_length_m, detection_downscale: self.detection_downscale, tracking_rms_px: self.tracking_rms_px, planar_motion: self.planar_motion }
+        FrameConfig {
+            focal_length_m: scene.camera.focal_length_m,
+            detection_downscale: self.detection_downscale,
+            tracking_rms_px: self.tracking_rms_px,
+            planar_motion: self.planar_motion,
+        }
     }
 }
 

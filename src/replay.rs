@@ -1,0 +1,414 @@
+//! `vservo replay FILE.mcap --config CFG`: runs a recorded camera stream through the
+//! vision and control code again and compares every measurement and command with the
+//! recorded ones, for regression testing.
+//!
+//! The replay is in this process, not through the four processes: what the processes
+//! add (which frame vision took, which measurement control had at each tick) is
+//! nondeterministic timing, and the recording holds its outcome. The replay follows it:
+//! - vision processes exactly the frames the live vision measured, in its order (the
+//!   measurement carries the frame's capture stamp), through the same
+//!   [`FrameMeasurer`] as the vision process;
+//! - control ticks once per recorded command, with `dt` the process's
+//!   [`tick_period`](vs_control::ControlProcessConfig::tick_period), after consuming
+//!   the measurements the live control had consumed (each command carries the stamps
+//!   of the last one). The recorder must not miss commands
+//!   ([`SMALL_CHANNEL_BUFFER`](vs_ipc_types::services::SMALL_CHANNEL_BUFFER), a
+//!   recorder thread); a gap in their sequence numbers is an error.
+//!
+//! Three comparisons:
+//! - **control on the recorded measurements**: deterministic, so every command must
+//!   come out bit for bit;
+//! - **vision on the recorded frames**, then **control on those measurements**:
+//!   - frames recorded as PNG (`--record-images png`) are the pixels vision saw, so
+//!     every measurement and command must come out bit for bit;
+//!   - frames recorded as JPEG (the default) are not: see [`JPEG_TOLERANCE`].
+
+use crate::run::deployment_file::DeploymentFile;
+use anyhow::{bail, Context, Result};
+use opencv::core::{Mat, Vector};
+use opencv::prelude::*;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use vs_control::{Controller, Measurement};
+use vs_ipc_types::{EpipoleMeasurement, ImageFrame, MeasurementStatus, VelocityCommand};
+use vs_vision::calibration::CameraCalibration;
+use vs_vision::frame_message::FrameMeasurer;
+
+/// What `vservo replay` was asked to do.
+pub struct ReplayOptions {
+    /// The recording.
+    pub mcap: PathBuf,
+    /// The deployment file of the recorded run.
+    pub config: PathBuf,
+    /// Folder for the rendered desired image.
+    pub out: PathBuf,
+}
+
+/// How far vision on JPEG-recorded frames may depart from the live run.
+///
+/// JPEG at quality 95 changes pixels by about a gray level, as the camera's own noise
+/// does from one frame to the next, so the measurements move by a fraction of their
+/// frame-to-frame jitter (measured: the median epipole bearing moves by a tenth of the
+/// jitter, the heading by at most 0.003 rad; README, "Replay"). The tolerances leave
+/// a margin of about two and a half.
+///
+/// There is no per-command tolerance for JPEG frames, deliberately: the laws have
+/// switches (the dead-zone compensation's sign, the step thresholds, the finite-time
+/// law's sign terms), a measurement a hundredth of a pixel off can flip one, and the
+/// replay is open loop (the recorded images do not follow the replayed commands), so
+/// the command streams drift apart after a flip. What is bounded instead is when each
+/// step begins.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Tolerance {
+    /// Median bearing difference of the epipoles (`atan(e / f)`), in units of the
+    /// recorded run's median frame-to-frame bearing change.
+    pub median_bearing_jitters: f64,
+    /// Largest heading difference, rad.
+    pub max_heading_rad: f64,
+    /// Measurements whose validity may differ (a frame at the edge of detection).
+    pub status_mismatches: usize,
+    /// How much later or earlier steps 2 and 3 may begin, camera frames.
+    pub transition_frames: f64,
+}
+
+/// The tolerances for JPEG-recorded frames.
+pub const JPEG_TOLERANCE: Tolerance = Tolerance {
+    median_bearing_jitters: 0.25,
+    max_heading_rad: 0.01,
+    status_mismatches: 2,
+    transition_frames: 10.0,
+};
+
+/// How one replayed command stream compares with the recorded one.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct CommandAgreement {
+    /// Commands compared.
+    pub compared: usize,
+    /// Bit-for-bit equal `(v, omega, step, holding)`.
+    pub exact: usize,
+    /// Ticks in different steps.
+    pub step_mismatch_ticks: usize,
+    /// Largest `|dv|` over ticks in the same step, m/s.
+    pub max_abs_dv_m_s: f64,
+    /// Largest `|d omega|` over ticks in the same step, rad/s.
+    pub max_abs_domega_rad_s: f64,
+    /// Tick (counted from the recording's first command) at which steps 2, 3 and the
+    /// end (4) begin, recorded and replayed.
+    pub transitions: [[Option<u64>; 2]; 3],
+}
+
+impl CommandAgreement {
+    /// Every command came out bit for bit.
+    pub fn exact(&self) -> bool {
+        self.exact == self.compared
+    }
+}
+
+/// How the replayed measurements compare with the recorded ones.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MeasurementAgreement {
+    /// Measurements replayed from a recorded frame.
+    pub replayed: usize,
+    /// Measurements whose frame is not in the recording (kept as recorded).
+    pub frames_missing: usize,
+    /// Replayed measurements equal to the recorded ones bit for bit.
+    pub exact: usize,
+    /// Measurements valid in one run and not in the other.
+    pub status_mismatches: usize,
+    /// Largest bearing difference of an epipole (`atan(e / f)`), rad.
+    pub max_epipole_bearing_rad: f64,
+    /// Median bearing difference, rad.
+    pub median_epipole_bearing_rad: f64,
+    /// Largest heading difference, rad.
+    pub max_abs_heading_rad: f64,
+}
+
+/// The replay's verdict, as `vservo replay` prints it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplaySummary {
+    /// Frames, measurements and commands in the recording.
+    pub recorded: [usize; 3],
+    /// Every frame is PNG: the replay must then be exact end to end.
+    pub frames_lossless: bool,
+    /// Median frame-to-frame change of the recorded epipoles' bearings, rad.
+    pub bearing_jitter_rad: f64,
+    /// Control on the recorded measurements.
+    pub control_on_recorded_measurements: CommandAgreement,
+    /// Vision on the recorded frames.
+    pub vision_on_recorded_frames: MeasurementAgreement,
+    /// Control on the replayed measurements.
+    pub control_on_replayed_measurements: CommandAgreement,
+    /// The tolerances applied to JPEG frames (`None` for PNG: exact).
+    pub tolerance: Option<Tolerance>,
+    /// Control on the recorded measurements reproduced every command exactly.
+    pub control_exact: bool,
+    /// PNG frames: every measurement and command came out exactly. JPEG frames: the
+    /// measurements and transitions stayed within `tolerance`.
+    pub frames_agree: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The bearings `atan(e / f)` of both epipoles, if defined: bounded where the
+/// epipoles themselves run off to infinity (a baseline parallel to the image plane).
+fn bearings(m: &EpipoleMeasurement, focal_length_m: f64) -> Option<[f64; 2]> {
+    (m.status == MeasurementStatus::Valid && m.epipoles_defined).then(|| {
+        [
+            m.e_au_m.atan2(focal_length_m),
+            m.e_du_m.atan2(focal_length_m),
+        ]
+    })
+}
+
+fn bearing_difference(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).abs().max((a[1] - b[1]).abs())
+}
+
+/// Runs the controller over `measurements` as the live control consumed `recorded`
+/// (same positions), one tick per recorded command; compares with the commands.
+fn replay_control(
+    file: &DeploymentFile,
+    recorded: &[EpipoleMeasurement],
+    measurements: &[EpipoleMeasurement],
+    commands: &[VelocityCommand],
+) -> Result<CommandAgreement> {
+    let mut controller = Controller::new(file.control.law).context("control config")?;
+    let dt = file.control.tick_period().as_secs_f64();
+    let position: HashMap<u64, usize> = recorded
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m.header.stamps.vision_out_ns, i))
+        .collect();
+    // The last command is control's stop on SIGTERM, not a tick.
+    let last_is_stop = commands
+        .last()
+        .is_some_and(|c| c.holding && c.v_m_s == 0.0 && c.omega_rad_s == 0.0);
+    let ticks = &commands[..commands.len() - usize::from(last_is_stop)];
+    let mut agreement = CommandAgreement::default();
+    let mut fed: Option<usize> = None;
+    if ticks.first().is_some_and(|c| c.header.sequence != 0) {
+        bail!(
+            "the recording starts at command {}, after control did",
+            ticks[0].header.sequence
+        );
+    }
+    for (k, pair) in ticks.windows(2).enumerate() {
+        // Sequence 0 again: control restarted (a new controller, a late subscriber).
+        if pair[1].header.sequence != pair[0].header.sequence + 1 && pair[1].header.sequence != 0 {
+            bail!("the recording misses commands {} to {} (after {k} ticks): control cannot be replayed tick by tick", pair[0].header.sequence + 1, pair[1].header.sequence.saturating_sub(1));
+        }
+    }
+    for (i, cmd) in ticks.iter().enumerate() {
+        if i > 0 && cmd.header.sequence == 0 {
+            controller = Controller::new(file.control.law).context("control config")?;
+            fed = None;
+        }
+        let consumed = match cmd.header.stamps.vision_out_ns {
+            0 => None,
+            ns => Some(*position.get(&ns).with_context(|| {
+                format!(
+                    "command {} follows a measurement the recording does not hold",
+                    cmd.header.sequence
+                )
+            })?),
+        };
+        if let Some(last) = consumed {
+            // A late subscriber gets the newest sample only (history 1): at the first
+            // consumption, feed just that one.
+            let from = fed.map_or(last, |f| f + 1);
+            for m in &measurements[from.min(last + 1)..=last] {
+                match Measurement::from_wire(m) {
+                    Some(x) => controller.on_measurement(x),
+                    None => controller.on_invalid_measurement(),
+                }
+            }
+            fed = Some(last.max(fed.unwrap_or(0)));
+        }
+        let out = controller.tick(dt);
+        let (v, w, step, hold) = (
+            out.command.v_m_s,
+            out.command.omega_rad_s,
+            u32::from(out.phase.step()),
+            out.hold.is_some(),
+        );
+        agreement.compared += 1;
+        for (k, first_tick_of) in [2u32, 3, 4].into_iter().enumerate() {
+            let slot = &mut agreement.transitions[k];
+            if slot[0].is_none() && cmd.step == first_tick_of {
+                slot[0] = Some(i as u64);
+            }
+            if slot[1].is_none() && step == first_tick_of {
+                slot[1] = Some(i as u64);
+            }
+        }
+        if (v.to_bits(), w.to_bits(), step, hold)
+            == (
+                cmd.v_m_s.to_bits(),
+                cmd.omega_rad_s.to_bits(),
+                cmd.step,
+                cmd.holding,
+            )
+        {
+            agreement.exact += 1;
+        }
+        if step == cmd.step {
+            agreement.max_abs_dv_m_s = agreement.max_abs_dv_m_s.max((v - cmd.v_m_s).abs());
+            agreement.max_abs_domega_rad_s = agreement
+                .max_abs_domega_rad_s
+                .max((w - cmd.omega_rad_s).abs());
+        } else {
+            agreement.step_mismatch_ticks += 1;
+        }
+    }
+    Ok(agreement)
+}
+
+/// Decodes a recorded frame into a wire frame with `cal`'s intrinsics.
+fn decode(data: &[u8], size: (u32, u32), cal: &CameraCalibration) -> Result<Box<ImageFrame>> {
+    let buf: Vector<u8> = Vector::from_slice(data);
+    let image: Mat = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_UNCHANGED)
+        .context("decode a recorded frame")?;
+    if image.empty() {
+        bail!("a recorded frame does not decode");
+    }
+    let mut frame = ImageFrame::new_boxed();
+    [frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px] =
+        [cal.k[(0, 0)], cal.k[(1, 1)], cal.k[(0, 2)], cal.k[(1, 2)]];
+    vs_camera::frame_fill::fill_frame(&mut frame, &image, size)?;
+    Ok(frame)
+}
+
+/// Replays `opts.mcap`; returns the comparison.
+pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
+    let file: DeploymentFile = vs_deployment::load(&opts.config)?;
+    let rec = crate::recording::read(&opts.mcap, true)?;
+    let recorded: Vec<EpipoleMeasurement> = rec.measurements.iter().map(|(_, m)| *m).collect();
+    let commands: Vec<VelocityCommand> = rec.commands.iter().map(|(_, c)| *c).collect();
+    if recorded.is_empty() || commands.is_empty() {
+        bail!(
+            "{}: no measurements or no commands to replay",
+            opts.mcap.display()
+        );
+    }
+    let control_on_recorded_measurements = replay_control(&file, &recorded, &recorded, &commands)?;
+
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("create {}", opts.out.display()))?;
+    let desired = match &file.vision.desired_image {
+        Some(p) => p.clone(),
+        None => {
+            let p = opts.out.join("desired.png");
+            crate::run::render_desired_file(&opts.config, &p)?;
+            p
+        }
+    };
+    let mut measurer = FrameMeasurer::new(&file.scene, &file.vision, &desired)?;
+    let cal =
+        CameraCalibration::for_scene(&file.scene.camera, file.scene.calibration_file.as_deref())?;
+    let size = (file.scene.camera.width_px, file.scene.camera.height_px);
+    let frames: HashMap<u64, &crate::recording::RecordedFrame> =
+        rec.frames.iter().map(|f| (f.capture_ns, f)).collect();
+    let mut vision = MeasurementAgreement::default();
+    let mut replayed = Vec::with_capacity(recorded.len());
+    let mut bearing_diffs = Vec::new();
+    let f = file.scene.camera.focal_length_m;
+    let progress_every = (recorded.len() / 10).max(1);
+    for (i, m) in recorded.iter().enumerate() {
+        if i % progress_every == 0 {
+            eprintln!("replay: measurement {i} of {}", recorded.len());
+        }
+        let frame = (m.status != MeasurementStatus::NoFrame)
+            .then(|| frames.get(&m.header.stamps.capture_ns))
+            .flatten();
+        let again = match frame {
+            Some(f) => {
+                vision.replayed += 1;
+                measurer.measure(&*decode(&f.data, size, &cal)?, m.header)
+            }
+            None => {
+                vision.frames_missing += usize::from(m.status != MeasurementStatus::NoFrame);
+                *m
+            }
+        };
+        if serde_json::to_vec(&again)? == serde_json::to_vec(m)? {
+            vision.exact += 1;
+        }
+        if (again.status == MeasurementStatus::Valid) != (m.status == MeasurementStatus::Valid) {
+            vision.status_mismatches += 1;
+        }
+        if let (Some(a), Some(b)) = (bearings(&again, f), bearings(m, f)) {
+            let d = bearing_difference(a, b);
+            vision.max_epipole_bearing_rad = vision.max_epipole_bearing_rad.max(d);
+            bearing_diffs.push(d);
+            vision.max_abs_heading_rad = vision
+                .max_abs_heading_rad
+                .max((again.heading_error_rad - m.heading_error_rad).abs());
+        }
+        replayed.push(again);
+    }
+    vision.median_epipole_bearing_rad = median(bearing_diffs);
+    let control_on_replayed_measurements = replay_control(&file, &recorded, &replayed, &commands)?;
+
+    let defined: Vec<[f64; 2]> = recorded.iter().filter_map(|m| bearings(m, f)).collect();
+    let bearing_jitter_rad = median(
+        defined
+            .windows(2)
+            .map(|w| bearing_difference(w[1], w[0]))
+            .collect(),
+    );
+    let frames_lossless =
+        !rec.frames.is_empty() && rec.frames.iter().all(|f| f.data.starts_with(b"\x89PNG"));
+    let c = &control_on_replayed_measurements;
+    let (tolerance, frames_agree) = if frames_lossless {
+        (
+            None,
+            vision.frames_missing == 0 && vision.exact == vision.replayed && c.exact(),
+        )
+    } else {
+        let t = JPEG_TOLERANCE;
+        let ticks_per_frame = file.control.rate_hz / file.camera.rate_hz;
+        // Steps 2 and 3 only: the recording ends when the live run converged, so a
+        // replay a few frames behind it has no frames left to converge on.
+        let transitions_close = c.transitions[..2].iter().all(|tr| match tr {
+            [Some(a), Some(b)] => {
+                (*a as f64 - *b as f64).abs() <= t.transition_frames * ticks_per_frame
+            }
+            [None, None] => true,
+            _ => false,
+        });
+        let agree = vision.median_epipole_bearing_rad
+            <= t.median_bearing_jitters * bearing_jitter_rad
+            && vision.max_abs_heading_rad <= t.max_heading_rad
+            && vision.status_mismatches <= t.status_mismatches
+            && transitions_close;
+        (Some(t), agree)
+    };
+    Ok(ReplaySummary {
+        recorded: [rec.frame_count, recorded.len(), commands.len()],
+        frames_lossless,
+        bearing_jitter_rad,
+        control_exact: control_on_recorded_measurements.exact(),
+        control_on_recorded_measurements,
+        vision_on_recorded_frames: vision,
+        control_on_replayed_measurements,
+        tolerance,
+        frames_agree,
+    })
+}
+
+/// `vservo replay`'s exit code: 0 if control on the recorded measurements was exact
+/// and the frames agreed.
+pub fn exit_code(s: &ReplaySummary) -> i32 {
+    i32::from(!(s.control_exact && s.frames_agree))
+}
+
+/// Where the desired image goes by default.
+pub fn default_out(mcap: &Path) -> PathBuf {
+    mcap.with_extension("replay")
+}
