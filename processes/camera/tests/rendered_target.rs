@@ -148,3 +148,36 @@ fn tracking_survives_a_fast_rotation() {
     }
     eprintln!("{tracked} of 12 frames tracked");
 }
+
+/// At the goal position turned by 8 degrees, the baseline is zero: the per-frame path
+/// reports a pure rotation and gives the heading from a rotation-only fit: 0.007
+/// degrees off (the homography's decomposition: 0.31 degrees; Remark 1's case).
+/// 1 cm from the goal
+/// the baseline is still below what the corners can show; 50 cm from it (35 cm closer
+/// to the board: a 2.5% change of scale) it is not.
+#[test]
+fn a_pure_rotation_is_reported_and_still_gives_the_heading() {
+    let s = scene();
+    let r = Renderer::new(s.camera, s.target);
+    for (offset_m, turn_deg, pure) in [(0.0, 8.0, true), (0.01, 2.0, true), (0.5, 2.0, false)] {
+        let mut fp = renderer_and_processor(&s).1;
+        let pose = Pose2::new(
+            offset_m,
+            -offset_m,
+            DESIRED_POSE.theta_rad + f64::to_radians(turn_deg),
+        );
+        let m = fp.process(&image(&r, &pose)).unwrap();
+        eprintln!(
+            "{offset_m} m off, turned {turn_deg} deg: rotation-only {:.3} px against the homography's {:.3} px, pure rotation {}, heading {:.3} deg",
+            m.rotation_only_rms_px,
+            m.rms_px,
+            m.pure_rotation,
+            m.heading_error_rad.to_degrees()
+        );
+        assert_eq!(m.pure_rotation, pure, "{offset_m} m off: {m:?}");
+        assert!(
+            (m.heading_error_rad - pose.heading_error_rad()).abs() < 0.5f64.to_radians(),
+            "{m:?}"
+        );
+    }
+}

@@ -56,6 +56,52 @@ pub struct FrameMeasurement {
     pub rms_px: f64,
     /// Whether the corners were tracked from the previous frame (no full detection).
     pub tracked: bool,
+    /// RMS error of the best pure rotation `x2 ~ K R K^-1 x1` (no translation) over
+    /// the corners, pixels.
+    pub rotation_only_rms_px: f64,
+    /// A pure rotation explains the corners about as well as the homography does
+    /// ([`PURE_ROTATION_MARGIN_PX`]): the baseline is too small to measure (Remark 1's
+    /// case). `rotation` and `heading_error_rad` then come from that fit; the epipoles
+    /// are kept (steps 1 and 2 cannot act without them) but their direction is noise.
+    pub pure_rotation: bool,
+}
+
+/// A pure rotation whose RMS error exceeds the homography's by less than this counts
+/// as explaining the corners, pixels: three times the corners' noise (about 0.1 px on
+/// the rendered board).
+pub const PURE_ROTATION_MARGIN_PX: f64 = 0.3;
+
+/// The rotation `R` that best maps the rays of `x1` onto those of `x2` (orthogonal
+/// Procrustes on unit rays, `K^-1 x`), and its RMS reprojection error in image 2,
+/// pixels. `None` for fewer than 3 points or a singular `K`.
+pub fn rotation_only_fit(
+    k: &Matrix3<f64>,
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+) -> Option<(Matrix3<f64>, f64)> {
+    let k_inv = k.try_inverse()?;
+    if x1.len() < 3 || x1.len() != x2.len() {
+        return None;
+    }
+    let ray = |p: &Point2<f64>| (k_inv * Vector3::new(p.x, p.y, 1.0)).normalize();
+    let mut m = Matrix3::zeros();
+    for (a, b) in x1.iter().zip(x2) {
+        m += ray(b) * ray(a).transpose();
+    }
+    let svd = m.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let d = (u * vt).determinant().signum();
+    let r = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt;
+    let h = k * r * k_inv;
+    let sq: f64 = x1
+        .iter()
+        .zip(x2)
+        .map(|(a, b)| {
+            let v = h * Vector3::new(a.x, a.y, 1.0);
+            (Point2::new(v.x / v.z, v.y / v.z) - b).norm_squared()
+        })
+        .sum();
+    Some((r, (sq / x1.len() as f64).sqrt()))
 }
 
 /// Tuning of the per-frame pipeline.
@@ -311,6 +357,16 @@ impl FrameProcessor {
         let r: Matrix3<f64> = best.r;
         let t = best.t_over_d;
         let f = self.cfg.focal_length_m;
+        let rotation_only = rotation_only_fit(&self.cal.k, &self.desired, &current);
+        let rotation_only_rms_px = rotation_only.map_or(f64::INFINITY, |(_, rms)| rms);
+        let pure_rotation = rotation_only_rms_px <= rms_px + PURE_ROTATION_MARGIN_PX;
+        // Without a visible baseline the decomposition trades rotation for translation
+        // (0.3 degrees of an 8-degree turn on the default board); the 3-parameter fit
+        // does not. The epipoles keep the decomposition's `R` and `t`, as a pair.
+        let reported = match rotation_only {
+            Some((r_only, _)) if pure_rotation => r_only,
+            _ => r,
+        };
         let project = |v: &Vector3<f64>| {
             (t.norm() > 1e-9 && v.z.abs() > 1e-9 * v.norm()).then(|| f * v.x / v.z)
         };
@@ -322,14 +378,16 @@ impl FrameProcessor {
             e_du_m: project(&current_in_desired),
             desired_centre_behind: t.z < 0.0,
             rotation: [
-                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+                [reported[(0, 0)], reported[(0, 1)], reported[(0, 2)]],
+                [reported[(1, 0)], reported[(1, 1)], reported[(1, 2)]],
+                [reported[(2, 0)], reported[(2, 1)], reported[(2, 2)]],
             ],
-            heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
+            heading_error_rad: reported[(0, 2)].atan2(reported[(0, 0)]),
             inliers: pose.inliers,
             rms_px,
             tracked,
+            rotation_only_rms_px,
+            pure_rotation,
         })
     }
 

@@ -74,6 +74,8 @@ mod tests {
             inliers: 4,
             rms_px: 0.1,
             tracked: false,
+            rotation_only_rms_px: 3.0,
+            pure_rotation: false,
         }
     }
 
