@@ -33,17 +33,19 @@ while (($#)); do
   esac
 done
 bins=(vs-camera vs-vision vs-control vs-drive vservo)
+# Where cargo put them: CARGO_TARGET_DIR if set, as cargo itself does.
+release="${CARGO_TARGET_DIR:-target}/release"
 for b in "${bins[@]}"; do
-  [ -x "target/release/$b" ] || { echo "install: target/release/$b missing; run cargo build --release --workspace --bins" >&2; exit 1; }
+  [ -x "$release/$b" ] || { echo "install: $release/$b missing; run cargo build --release --workspace --bins" >&2; exit 1; }
 done
 # The deployment file must be valid before anything is installed (rendering checks it).
 tmp=$(mktemp --suffix=.png)
 trap 'rm -f "$tmp"' EXIT
-target/release/vservo render-desired --config "$config" --out "$tmp"
+"$release/vservo" render-desired --config "$config" --out "$tmp"
 [ -z "$desired" ] || [ -f "$desired" ] || { echo "install: $desired not found" >&2; exit 1; }
 [ -z "$calibration" ] || [ -f "$calibration" ] || { echo "install: $calibration not found" >&2; exit 1; }
 install -d "$root/usr/local/bin" "$root/etc/vservo" "$root/etc/systemd/system" "$root/usr/local/share/doc/vservo"
-for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$root/usr/local/bin/$b"; done
+for b in "${bins[@]}"; do install -m 0755 "$release/$b" "$root/usr/local/bin/$b"; done
 if [ -e "$root/etc/vservo/robot.toml" ]; then
   echo "install: keeping the existing $root/etc/vservo/robot.toml" >&2
 else
@@ -52,7 +54,7 @@ fi
 if [ -n "$desired" ]; then
   install -m 0644 "$desired" "$root/etc/vservo/desired.png"
 else
-  target/release/vservo render-desired --config "$root/etc/vservo/robot.toml" --out "$root/etc/vservo/desired.png"
+  "$release/vservo" render-desired --config "$root/etc/vservo/robot.toml" --out "$root/etc/vservo/desired.png"
 fi
 [ -z "$calibration" ] || install -m 0644 "$calibration" "$root/etc/vservo/camera.yml"
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
