@@ -44,9 +44,9 @@ impl Drop for Killed {
 
 /// A run from (2, 1, 0.3 pi) records its frames as PNG and as a video. Replaying the
 /// recording reproduces every measurement and command bit for bit. Playing the video
-/// back through the `file` backend (at its own 30 Hz) takes the controller through
-/// steps 1-3 to convergence again, in about the same time (measured: 0.1 s apart in
-/// two runs).
+/// back through the `file` backend (at its own 30 Hz, holding its last frame, the goal
+/// view, after the end) takes the controller through steps 1-3 to convergence again,
+/// in about the same time (measured: 0.1 s apart in two runs).
 ///
 /// What is not asserted: the simulated drive's final pose in the second run. The
 /// images no longer follow the drive (the video shows the first run's motion), so the
@@ -118,7 +118,7 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
         )
         .replace(
             "[vision]\n",
-            &format!("[camera.file]\npath = {video_path:?}\npace = \"source\"\n\n[vision]\n"),
+            &format!("[camera.file]\npath = {video_path:?}\npace = \"source\"\nat_end = \"hold\"\n\n[vision]\n"),
         )
     });
     assert_eq!(

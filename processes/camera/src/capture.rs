@@ -23,6 +23,10 @@ pub struct Capture {
     at_end: AtEnd,
     /// Frames read so far (across loops).
     frames_read: u64,
+    /// With `at_end = "hold"`: the newest image.
+    last: Option<Mat>,
+    /// Whether the source has ended and its last frame is being held.
+    holding: bool,
 }
 
 fn prop(cap: &VideoCapture, id: i32) -> f64 {
@@ -75,6 +79,8 @@ impl Capture {
             frame_rate_hz: if fps > 0.0 { fps } else { rate_hz },
             at_end: AtEnd::Stop,
             frames_read: 0,
+            last: None,
+            holding: false,
         })
     }
 
@@ -95,6 +101,8 @@ impl Capture {
                 frame_rate_hz: rate_hz,
                 at_end: cfg.at_end,
                 frames_read: 0,
+                last: None,
+                holding: false,
             });
         }
         if !path.is_file() {
@@ -118,6 +126,8 @@ impl Capture {
             frame_rate_hz,
             at_end: cfg.at_end,
             frames_read: 0,
+            last: None,
+            holding: false,
         })
     }
 
@@ -161,7 +171,17 @@ impl Capture {
             };
             if let Some(m) = image {
                 self.frames_read += 1;
+                if self.at_end == AtEnd::Hold {
+                    self.last = Some(m.try_clone()?);
+                }
                 return Ok(Some(m));
+            }
+            if let (AtEnd::Hold, Some(last)) = (self.at_end, &self.last) {
+                if !self.holding {
+                    tracing::info!(source = %self.name, frames = self.frames_read, "end of the source; holding its last frame");
+                    self.holding = true;
+                }
+                return Ok(Some(last.try_clone()?));
             }
             if attempt == 0 && self.at_end == AtEnd::Loop && self.frames_read > 0 {
                 self.rewind()?;
@@ -183,5 +203,67 @@ impl Capture {
             Source::Folder { next, .. } => *next = 0,
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::FilePace;
+    use opencv::core::{Scalar, Vector, CV_8UC1};
+
+    fn folder_of(levels: &[f64]) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        for (i, level) in levels.iter().enumerate() {
+            let m = Mat::new_rows_cols_with_default(4, 4, CV_8UC1, Scalar::all(*level)).unwrap();
+            let path = dir.path().join(format!("f{i}.png"));
+            assert!(opencv::imgcodecs::imwrite(
+                path.to_string_lossy().as_ref(),
+                &m,
+                &Vector::new()
+            )
+            .unwrap());
+        }
+        dir
+    }
+
+    fn levels(cfg: &FileConfig, reads: usize) -> Vec<Option<u8>> {
+        let mut c = Capture::open_file(cfg, 10.0).unwrap();
+        (0..reads)
+            .map(|_| c.read().unwrap().map(|m| m.data_bytes().unwrap()[0]))
+            .collect()
+    }
+
+    #[test]
+    fn a_folder_plays_once_loops_or_holds_its_last_frame() {
+        let dir = folder_of(&[10.0, 20.0]);
+        let cfg = |at_end| FileConfig {
+            path: Some(dir.path().to_path_buf()),
+            pace: FilePace::Source,
+            at_end,
+            vision_timeout_ms: 2000,
+        };
+        assert_eq!(levels(&cfg(AtEnd::Stop), 3), [Some(10), Some(20), None]);
+        assert_eq!(
+            levels(&cfg(AtEnd::Loop), 5),
+            [Some(10), Some(20), Some(10), Some(20), Some(10)]
+        );
+        assert_eq!(
+            levels(&cfg(AtEnd::Hold), 4),
+            [Some(10), Some(20), Some(20), Some(20)]
+        );
+    }
+
+    #[test]
+    fn a_missing_file_is_named() {
+        let cfg = FileConfig {
+            path: Some("/nonexistent/video.avi".into()),
+            ..FileConfig::default()
+        };
+        let err = Capture::open_file(&cfg, 30.0).err().unwrap().to_string();
+        assert!(
+            err.contains("/nonexistent/video.avi") && err.contains("no such"),
+            "{err}"
+        );
     }
 }

@@ -35,6 +35,9 @@ pub enum AtEnd {
     Stop,
     /// Start again from the first frame (vision's tracking restarts on the jump).
     Loop,
+    /// Keep sending the last frame, as a camera looking at a still scene: a recording
+    /// that ends at the goal then lets the controller settle however late it gets there.
+    Hold,
 }
 
 /// `[camera.device]`: a V4L2 camera. The image size asked for is `[scene] camera`'s
