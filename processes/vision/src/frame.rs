@@ -315,8 +315,30 @@ impl FrameProcessor {
         }
         self.previous_raw = None;
         self.before_previous_raw = None;
-        let raw = self.detect(&gray)?;
+        let mut raw = self.detect(&gray)?;
+        self.orient_like_desired(&gray, &mut raw);
         self.measure(raw, false)
+    }
+
+    /// Puts freshly detected corners in the desired image's order where the board
+    /// tells its two ends apart. `canonical_order` decides from the image alone (the
+    /// list runs down and to the right), which picks the wrong end of a board rolled
+    /// by more than about 90 degrees against the desired view: on the real rig, left02
+    /// against left01 gave a heading error of 167 degrees. With an odd number of
+    /// corners per row plus column (9x6, not 7x5) reversing the list swaps the checker
+    /// parity at every corner, so the parity says which order is the desired one.
+    fn orient_like_desired(&self, gray: &Mat, raw: &mut [Point2<f64>]) {
+        if (self.board.columns + self.board.rows) % 2 == 0 {
+            return; // both ends alike: the image-based order is all there is
+        }
+        let columns = self.board.columns as usize;
+        if parity_matches(&diagonal_contrast(gray, raw, columns), &self.desired_parity) {
+            return;
+        }
+        raw.reverse();
+        if !parity_matches(&diagonal_contrast(gray, raw, columns), &self.desired_parity) {
+            raw.reverse(); // neither order is clear (weak contrast): keep the image's
+        }
     }
 
     fn measure(

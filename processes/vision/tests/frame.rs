@@ -48,9 +48,17 @@ fn downscaled_detection_refines_to_full_resolution() {
             .process(&img)
             .unwrap_or_else(|e| panic!("left{i:02}: {e}"));
         let full = undistort(&find_corners(&img, BOARD).unwrap(), &cal).unwrap();
-        for (a, b) in m.corners_px.iter().zip(&full) {
-            worst = worst.max((a[0] - b.x).hypot(a[1] - b.y));
-        }
+        // The processor orders the corners like the desired image, which may be the
+        // reverse of the image-based order `find_corners` returns.
+        let largest = |full: &[nalgebra::Point2<f64>]| {
+            m.corners_px
+                .iter()
+                .zip(full)
+                .map(|(a, b)| (a[0] - b.x).hypot(a[1] - b.y))
+                .fold(0.0, f64::max)
+        };
+        let reversed: Vec<_> = full.iter().rev().copied().collect();
+        worst = worst.max(largest(&full).min(largest(&reversed)));
     }
     assert!(
         worst < 0.1,
@@ -111,4 +119,29 @@ fn frames_without_the_board_or_with_bad_buffers_give_typed_reasons() {
         .process_buffer(&bytes, img.cols() as usize, img.rows() as usize, 3)
         .unwrap();
     assert!(m.inliers >= 50, "{} inliers", m.inliers);
+}
+
+/// Corners detected afresh are put in the desired image's order by the checker parity,
+/// not by the image alone. left02-left05 against left01: the image-based order ran
+/// from the board's other end, and the heading error came out 152-168 degrees; in the
+/// parity's order it is 1.8-46.5 degrees.
+#[test]
+fn a_board_seen_from_its_other_end_is_ordered_like_the_desired_image() {
+    for i in 2..=5 {
+        let mut fp = processor(FrameConfig {
+            tracking_rms_px: 0.0,
+            ..FrameConfig::default()
+        });
+        let m = fp.process(&left(i)).unwrap();
+        eprintln!(
+            "left{i:02}: heading error {:.2} deg, residual {:.3} px",
+            m.heading_error_rad.to_degrees(),
+            m.rms_px
+        );
+        assert!(
+            m.heading_error_rad.abs() < 50f64.to_radians(),
+            "left{i:02}: {m:?}"
+        );
+        assert!(m.rms_px < 0.5, "left{i:02}: {m:?}");
+    }
 }
