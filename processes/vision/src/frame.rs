@@ -328,7 +328,7 @@ impl FrameProcessor {
     /// corners per row plus column (9x6, not 7x5) reversing the list swaps the checker
     /// parity at every corner, so the parity says which order is the desired one.
     fn orient_like_desired(&self, gray: &Mat, raw: &mut [Point2<f64>]) {
-        if (self.board.columns + self.board.rows) % 2 == 0 {
+        if (self.board.columns + self.board.rows).is_multiple_of(2) {
             return; // both ends alike: the image-based order is all there is
         }
         let columns = self.board.columns as usize;
