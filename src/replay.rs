@@ -278,19 +278,23 @@ fn replay_control(
     Ok(agreement)
 }
 
-/// Decodes a recorded frame into a wire frame with `cal`'s intrinsics.
-fn decode(data: &[u8], size: (u32, u32), cal: &CameraCalibration) -> Result<Box<ImageFrame>> {
+/// Decodes a recorded frame into `frame` (reused from frame to frame: a wire frame is
+/// 2.8 MB), with `cal`'s intrinsics.
+fn decode_into(
+    frame: &mut ImageFrame,
+    data: &[u8],
+    size: (u32, u32),
+    cal: &CameraCalibration,
+) -> Result<()> {
     let buf: Vector<u8> = Vector::from_slice(data);
     let image: Mat = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_UNCHANGED)
         .context("decode a recorded frame")?;
     if image.empty() {
         bail!("a recorded frame does not decode");
     }
-    let mut frame = ImageFrame::new_boxed();
     [frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px] =
         [cal.k[(0, 0)], cal.k[(1, 1)], cal.k[(0, 2)], cal.k[(1, 2)]];
-    vs_camera::frame_fill::fill_frame(&mut frame, &image, size)?;
-    Ok(frame)
+    vs_camera::frame_fill::fill_frame(frame, &image, size)
 }
 
 /// Replays `opts.mcap`; returns the comparison.
@@ -324,6 +328,7 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
         rec.frames.iter().map(|f| (f.capture_ns, f)).collect();
     let mut vision = MeasurementAgreement::default();
     let mut replayed = Vec::with_capacity(recorded.len());
+    let mut wire_frame = ImageFrame::new_boxed();
     let mut bearing_diffs = Vec::new();
     let mut heading_diffs = Vec::new();
     let f = file.scene.camera.focal_length_m;
@@ -338,7 +343,8 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
         let again = match frame {
             Some(f) => {
                 vision.replayed += 1;
-                measurer.measure(&*decode(&f.data, size, &cal)?, m.header)
+                decode_into(&mut wire_frame, &f.data, size, &cal)?;
+                measurer.measure(&wire_frame, m.header)
             }
             None => {
                 vision.frames_missing += usize::from(m.status != MeasurementStatus::NoFrame);

@@ -34,6 +34,18 @@ fn prop(cap: &VideoCapture, id: i32) -> f64 {
 }
 
 impl Capture {
+    fn new(source: Source, name: String, frame_rate_hz: f64, at_end: AtEnd) -> Self {
+        Self {
+            source,
+            name,
+            frame_rate_hz,
+            at_end,
+            frames_read: 0,
+            last: None,
+            holding: false,
+        }
+    }
+
     /// Opens a V4L2 camera and asks it for `width_px` x `height_px` at `rate_hz`.
     /// Fails if the device is missing or delivers another size: the calibration (and
     /// vision's check of every frame) is for one size.
@@ -73,15 +85,13 @@ impl Capture {
         if (fps - rate_hz).abs() > 0.5 {
             tracing::warn!(camera = %name, asked_hz = rate_hz, delivered_hz = fps, "the camera runs at another rate");
         }
-        Ok(Self {
-            source: Source::Video(cap),
+        let frame_rate_hz = if fps > 0.0 { fps } else { rate_hz };
+        Ok(Self::new(
+            Source::Video(cap),
             name,
-            frame_rate_hz: if fps > 0.0 { fps } else { rate_hz },
-            at_end: AtEnd::Stop,
-            frames_read: 0,
-            last: None,
-            holding: false,
-        })
+            frame_rate_hz,
+            AtEnd::Stop,
+        ))
     }
 
     /// Opens a video file, a folder of images or a pattern. A folder's images come at
@@ -95,15 +105,12 @@ impl Capture {
         if path.is_dir() || is_pattern(&path) {
             let files = list_images(&path)?;
             tracing::info!(source = %name, images = files.len(), rate_hz, "image folder");
-            return Ok(Self {
-                source: Source::Folder { files, next: 0 },
+            return Ok(Self::new(
+                Source::Folder { files, next: 0 },
                 name,
-                frame_rate_hz: rate_hz,
-                at_end: cfg.at_end,
-                frames_read: 0,
-                last: None,
-                holding: false,
-            });
+                rate_hz,
+                cfg.at_end,
+            ));
         }
         if !path.is_file() {
             bail!("{name}: no such video, folder or pattern");
@@ -120,15 +127,12 @@ impl Capture {
             rate_hz
         };
         tracing::info!(source = %name, frames = prop(&cap, videoio::CAP_PROP_FRAME_COUNT), frame_rate_hz, "video file");
-        Ok(Self {
-            source: Source::Video(cap),
+        Ok(Self::new(
+            Source::Video(cap),
             name,
             frame_rate_hz,
-            at_end: cfg.at_end,
-            frames_read: 0,
-            last: None,
-            holding: false,
-        })
+            cfg.at_end,
+        ))
     }
 
     /// The rate at which frames are due, Hz.
