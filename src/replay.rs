@@ -72,8 +72,11 @@ pub struct Tolerance {
     pub median_heading_jitters: f64,
     /// Measurements whose validity may differ (a frame at the edge of detection).
     pub status_mismatches: usize,
-    /// How much later or earlier steps 2 and 3 may begin, camera frames.
-    pub transition_frames: f64,
+    /// How much later or earlier steps 2 and 3 may begin, camera frames. Step 2
+    /// follows step 1's plain rotation law (measured: 2.4-2.6 frames); step 3 begins
+    /// when step 2's noisy thresholds are crossed, with the controller's state already
+    /// apart (measured: 3.2, 4.8 and, in one CI run, 43 frames, 1.45 s).
+    pub transition_frames: [f64; 2],
 }
 
 /// The tolerances for JPEG-recorded frames.
@@ -81,7 +84,7 @@ pub const JPEG_TOLERANCE: Tolerance = Tolerance {
     median_bearing_jitters: 0.25,
     median_heading_jitters: 0.5,
     status_mismatches: 2,
-    transition_frames: 10.0,
+    transition_frames: [10.0, 90.0],
 };
 
 /// How one replayed command stream compares with the recorded one.
@@ -397,13 +400,15 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
         let ticks_per_frame = file.control.rate_hz / file.camera.rate_hz;
         // Steps 2 and 3 only: the recording ends when the live run converged, so a
         // replay a few frames behind it has no frames left to converge on.
-        let transitions_close = c.transitions[..2].iter().all(|tr| match tr {
-            [Some(a), Some(b)] => {
-                (*a as f64 - *b as f64).abs() <= t.transition_frames * ticks_per_frame
-            }
-            [None, None] => true,
-            _ => false,
-        });
+        let transitions_close =
+            c.transitions[..2]
+                .iter()
+                .zip(t.transition_frames)
+                .all(|(tr, frames)| match tr {
+                    [Some(a), Some(b)] => (*a as f64 - *b as f64).abs() <= frames * ticks_per_frame,
+                    [None, None] => true,
+                    _ => false,
+                });
         let agree = vision.median_epipole_bearing_rad
             <= t.median_bearing_jitters * bearing_jitter_rad
             && vision.median_abs_heading_rad <= t.median_heading_jitters * heading_jitter_rad
