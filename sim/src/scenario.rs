@@ -51,6 +51,43 @@ pub fn paper_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
     )
 }
 
+/// Where [`deep_target_scene`] adds its points: beyond the paper scene, 19-40 m out.
+pub const DEEP_TARGET_REGION: Region = Region {
+    min: [-3.0, 19.0, -4.0],
+    max: [3.0, 40.0, 4.0],
+};
+
+/// Seed of [`deep_target_scene`]'s added points.
+pub const DEEP_TARGET_SEED: u64 = 0;
+
+/// The non-planar target for the fundamental-matrix path: the paper scene's ten points
+/// and twenty more drawn (seed [`DEEP_TARGET_SEED`]) from [`DEEP_TARGET_REGION`], under
+/// the same visibility rule.
+///
+/// Why: the paper scene's 15-19 m band is nearly one depth seen from 5-10 m. Where
+/// every point has the same depth, a rotation and a shift of the epipole move the
+/// image alike (the flow is `(1 - s) x + s e + c` with one scale `s`), so `F`
+/// separates them only through the spread of `s`: about 0.05 here, against 0.16 with
+/// points out to 40 m. Measured with 0.5 px of noise on the frames near the desired
+/// axis (`cargo run --release -p vs-vision --example closed_loop_vision`): the
+/// per-frame median epipole error is 4-9 px with the paper scene and 0.4-2 px with
+/// this one, and only this one brings the Table 1 starts within 2 cm and 0.5 degrees.
+pub fn deep_target_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
+    let mut views = vec![DESIRED_POSE];
+    views.extend_from_slice(&TABLE1_STARTS);
+    let mut scene = paper_scene(camera)?;
+    let deep = Scene::random_visible(
+        DEEP_TARGET_SEED,
+        20,
+        &DEEP_TARGET_REGION,
+        camera,
+        &views,
+        5.0,
+    )?;
+    scene.points.extend(deep.points);
+    Ok(scene)
+}
+
 /// Rates, noise and limits of a simulated run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

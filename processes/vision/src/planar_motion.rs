@@ -169,35 +169,8 @@ mod tests {
             rng.random_range(-1.0..1.0),
         )
         .normalize();
-        let (mut x1, mut x2) = (vec![], vec![]);
-        let n = rand_distr::Normal::new(0.0, noise_px.max(1e-300)).unwrap();
-        use rand_distr::Distribution;
-        while x1.len() < 20 {
-            let p = Vector3::new(
-                rng.random_range(-3.0..3.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(4.0..9.0),
-            );
-            let q = r * p + t;
-            if q.z < 1.0 {
-                continue;
-            }
-            let jitter = |rng: &mut rand_chacha::ChaCha8Rng| {
-                if noise_px > 0.0 {
-                    n.sample(rng)
-                } else {
-                    0.0
-                }
-            };
-            x1.push(Point2::new(
-                500.0 * p.x / p.z + jitter(&mut rng),
-                500.0 * p.y / p.z + jitter(&mut rng),
-            ));
-            x2.push(Point2::new(
-                500.0 * q.x / q.z + jitter(&mut rng),
-                500.0 * q.y / q.z + jitter(&mut rng),
-            ));
-        }
+        let (x1, x2) =
+            crate::test_scenes::planar_motion_views(&mut rng, &r, &t, 20, noise_px, (500.0, 500.0));
         (x1, x2, r, t)
     }
 

@@ -102,3 +102,43 @@ pub fn random_scene(n: usize, noise_px: f64, outlier_ratio: f64, seed: u64) -> S
     debug_assert!(fundamental::sampson_sq(&out.f_true, &out.x1[0], &out.x2[0]).is_finite());
     out
 }
+
+/// Two views (centred pixels, focal lengths `fx_px`, `fy_px`) of `count` points drawn
+/// from `rng` 4-9 m in front of camera 1, the second camera at `X_2 = R X_1 + t`;
+/// points closer than 1 m to camera 2 are redrawn. Gaussian noise of `noise_px` on
+/// every coordinate, drawn from `rng` after each point.
+pub fn planar_motion_views(
+    rng: &mut ChaCha8Rng,
+    r: &Matrix3<f64>,
+    t: &Vector3<f64>,
+    count: usize,
+    noise_px: f64,
+    (fx_px, fy_px): (f64, f64),
+) -> (Vec<Point2<f64>>, Vec<Point2<f64>>) {
+    let noise = Normal::new(0.0, noise_px.max(1e-300)).ok();
+    let (mut x1, mut x2) = (vec![], vec![]);
+    while x1.len() < count {
+        let p = Vector3::new(
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(4.0..9.0),
+        );
+        let q = r * p + t;
+        if q.z < 1.0 {
+            continue;
+        }
+        let mut jitter = || match (noise, noise_px > 0.0) {
+            (Some(n), true) => n.sample(rng),
+            _ => 0.0,
+        };
+        x1.push(Point2::new(
+            fx_px * p.x / p.z + jitter(),
+            fy_px * p.y / p.z + jitter(),
+        ));
+        x2.push(Point2::new(
+            fx_px * q.x / q.z + jitter(),
+            fy_px * q.y / q.z + jitter(),
+        ));
+    }
+    (x1, x2)
+}

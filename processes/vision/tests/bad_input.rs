@@ -5,6 +5,7 @@ use opencv::core::{Mat, Scalar, CV_8UC1, CV_8UC3};
 use opencv::prelude::*;
 use proptest::prelude::*;
 use vs_vision::chessboard::{find_corners, BoardError, BoardSize};
+use vs_vision::epipolar_measurement::{EpipolarConfig, EpipolarMeasurer};
 use vs_vision::fundamental::{eight_point, FundamentalSolver};
 use vs_vision::homography::{dlt, HomographySolver};
 use vs_vision::planar_motion::{planar_fundamental, PlanarMotionSolver};
@@ -36,6 +37,20 @@ proptest! {
         let _ = estimate(&FundamentalSolver { x1: &x1, x2: &x2 }, ransac, 1);
         let _ = estimate(&HomographySolver { x1: &x1, x2: &x2 }, Method::Lmeds { iterations: 20 }, 1);
         let _ = estimate(&PlanarMotionSolver { x1: &x1, x2: &x2 }, ransac, 1);
+    }
+
+    /// The per-frame measurement from matched points: a typed reason, or finite numbers.
+    #[test]
+    fn the_epipolar_measurement_gives_a_reason_or_finite_numbers(pts in prop::collection::vec((coord(), coord(), coord(), coord()), 0..40)) {
+        let x1: Vec<_> = pts.iter().map(|p| Point2::new(p.0, p.1)).collect();
+        let x2: Vec<_> = pts.iter().map(|p| Point2::new(p.2, p.3)).collect();
+        let k = nalgebra::Matrix3::new(185.0, 0.0, 320.0, 0.0, 185.0, 240.0, 0.0, 0.0, 1.0);
+        let mut m = EpipolarMeasurer::new(k, EpipolarConfig::default());
+        if let Ok(out) = m.measure(&x1, &x2) {
+            prop_assert!(out.heading_error_rad.is_finite() && out.rms_px.is_finite());
+            prop_assert!(out.rotation.iter().all(|v| v.is_finite()));
+            prop_assert!(out.e_au_m.is_none_or(f64::is_finite) && out.e_du_m.is_none_or(f64::is_finite));
+        }
     }
 
     /// Collinear points define no homography or fundamental matrix worth using: the
