@@ -10,9 +10,11 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use vs_ipc_types::{DriveState, EpipoleMeasurement, VelocityCommand};
 
-/// Frames waiting to be encoded before new ones are dropped (and counted): 16
-/// 640x480 frames are 15 MB, half a second of video.
-pub const MAX_QUEUED_FRAMES: usize = 16;
+/// Frames waiting to be encoded before new ones are dropped (and counted): 64
+/// 640x480 RGB frames are 59 MB, two seconds of video. With 16, a PNG recording lost
+/// 85 frames while other builds loaded both cores of this machine (the encoder keeps
+/// up on an idle one).
+pub const MAX_QUEUED_FRAMES: usize = 64;
 
 enum Item {
     Frame(RawFrame, u64),

@@ -66,107 +66,146 @@ fn main() {
         f();
         t.elapsed().as_secs_f64() * 1e3
     };
-    let mut rows = vec![];
-    // Detection on every frame (no tracking), ours and OpenCV's.
-    let mut p = FrameProcessor::new(
-        cal.clone(),
-        board,
-        &frames[0],
+    // Ours as configured (saddle-point detection first), ours with OpenCV's
+    // sector-based detector alone (the previous pipeline, the baseline of this run),
+    // and OpenCV's default call.
+    let variants = [
+        FrameConfig::default(),
         FrameConfig {
-            tracking_rms_px: 0.0,
+            saddle_detection: false,
             ..FrameConfig::default()
         },
-    )
-    .expect("processor");
-    let ours: Vec<f64> = frames
-        .iter()
-        .map(|f| {
-            time(&mut || {
-                let _ = std::hint::black_box(p.process(f));
+    ];
+    let processor = |cfg: FrameConfig| {
+        FrameProcessor::new(cal.clone(), board, &frames[0], cfg).expect("processor")
+    };
+    type Row = (&'static str, Vec<(f64, f64)>);
+    let mut rows: Vec<Row> = vec![];
+    // Detection on every frame (no tracking).
+    let mut detected = vec![];
+    for cfg in variants {
+        let mut p = processor(FrameConfig {
+            tracking_rms_px: 0.0,
+            ..cfg
+        });
+        detected.push(stats(
+            frames
+                .iter()
+                .map(|f| {
+                    time(&mut || {
+                        let _ = std::hint::black_box(p.process(f));
+                    })
+                })
+                .collect(),
+        ));
+    }
+    detected.push(stats(
+        frames
+            .iter()
+            .map(|f| {
+                time(&mut || {
+                    std::hint::black_box(opencv_default(f));
+                })
             })
-        })
-        .collect();
-    let cv: Vec<f64> = frames
-        .iter()
-        .map(|f| {
-            time(&mut || {
-                std::hint::black_box(opencv_default(f));
-            })
-        })
-        .collect();
-    rows.push(("25 real frames, detected", stats(ours), stats(cv)));
-    // Tracking: each frame processed twice, the second time tracked.
-    let mut t = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default())
-        .expect("processor");
-    let tracked: Vec<f64> = frames
-        .iter()
-        .map(|f| {
-            let _ = t.process(f);
-            time(&mut || {
-                let _ = std::hint::black_box(t.process(f));
-            })
-        })
-        .collect();
-    rows.push((
-        "25 real frames, tracked",
-        stats(tracked),
-        (f64::NAN, f64::NAN),
+            .collect(),
     ));
+    rows.push(("25 real frames, detected", detected));
+    // Tracking: each frame processed twice, the second time tracked.
+    let mut tracked = vec![];
+    for cfg in variants {
+        let mut t = processor(cfg);
+        tracked.push(stats(
+            frames
+                .iter()
+                .map(|f| {
+                    let _ = t.process(f);
+                    time(&mut || {
+                        let _ = std::hint::black_box(t.process(f));
+                    })
+                })
+                .collect(),
+        ));
+    }
+    tracked.push((f64::NAN, f64::NAN));
+    rows.push(("25 real frames, tracked", tracked));
     for (name, frame) in [
         ("black frame (5 runs)", &black),
         ("uniform noise frame (5 runs)", &noise),
     ] {
-        let mut q = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default())
-            .expect("processor");
-        let ours: Vec<f64> = (0..5)
-            .map(|_| {
-                time(&mut || {
-                    let _ = std::hint::black_box(q.process(frame));
+        let mut row = vec![];
+        for cfg in variants {
+            let mut q = processor(cfg);
+            row.push(stats(
+                (0..5)
+                    .map(|_| {
+                        time(&mut || {
+                            let _ = std::hint::black_box(q.process(frame));
+                        })
+                    })
+                    .collect(),
+            ));
+        }
+        row.push(stats(
+            (0..5)
+                .map(|_| {
+                    time(&mut || {
+                        std::hint::black_box(opencv_default(frame));
+                    })
                 })
-            })
-            .collect();
-        let cv: Vec<f64> = (0..5)
-            .map(|_| {
-                time(&mut || {
-                    std::hint::black_box(opencv_default(frame));
-                })
-            })
-            .collect();
-        rows.push((name, stats(ours), stats(cv)));
+                .collect(),
+        ));
+        rows.push((name, row));
     }
     // A stream: each real frame held for 10 frames (slow motion: tracking), a black
     // frame (occlusion) after every fifth real frame, then re-acquisition.
-    let mut s = FrameProcessor::new(cal.clone(), board, &frames[0], FrameConfig::default())
-        .expect("processor");
-    let mut stream_ours = vec![];
-    let mut stream_cv = vec![];
-    for (i, f) in frames.iter().enumerate() {
-        for _ in 0..10 {
-            stream_ours.push(time(&mut || {
-                let _ = std::hint::black_box(s.process(f));
-            }));
-            stream_cv.push(time(&mut || {
-                std::hint::black_box(opencv_default(f));
-            }));
-        }
-        if i % 5 == 4 {
-            stream_ours.push(time(&mut || {
-                let _ = std::hint::black_box(s.process(&black));
-            }));
-            stream_cv.push(time(&mut || {
-                std::hint::black_box(opencv_default(&black));
-            }));
-        }
+    let stream: Vec<&Mat> = frames
+        .iter()
+        .enumerate()
+        .flat_map(|(i, f)| {
+            let occlusion = (i % 5 == 4).then_some(&black);
+            std::iter::repeat_n(f, 10).chain(occlusion)
+        })
+        .collect();
+    let mut row = vec![];
+    for cfg in variants {
+        let mut s = processor(cfg);
+        row.push(stats(
+            stream
+                .iter()
+                .map(|f| {
+                    time(&mut || {
+                        let _ = std::hint::black_box(s.process(f));
+                    })
+                })
+                .collect(),
+        ));
     }
-    rows.push((
-        "stream of 255 frames (tracking, occlusions)",
-        stats(stream_ours),
-        stats(stream_cv),
+    row.push(stats(
+        stream
+            .iter()
+            .map(|f| {
+                time(&mut || {
+                    std::hint::black_box(opencv_default(f));
+                })
+            })
+            .collect(),
     ));
-    println!(
-        "| frames | ours median / p99 (ms) | OpenCV default median / p99 (ms) |\n|---|---|---|"
-    );
-    for (name, (om, op), (cm, cp)) in rows {
-        println!("| {name} | {om:.1} / {op:.1} | {cm:.1} / {cp:.1} |");
+    rows.push(("stream of 255 frames (tracking, occlusions)", row));
+    println!("| frames | ours, median / p99 (ms) | ours with OpenCV's sector-based detector only | OpenCV default | ours / sector-based only, p99 |\n|---|---|---|---|---|");
+    for (name, r) in rows {
+        let cell = |(m, p): (f64, f64)| {
+            if m.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{m:.1} / {p:.1}")
+            }
+        };
+        println!(
+            "| {name} | {} | {} | {} | {:.2} |",
+            cell(r[0]),
+            cell(r[1]),
+            cell(r[2]),
+            r[0].1 / r[1].1
+        );
     }
 }

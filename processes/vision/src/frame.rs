@@ -11,6 +11,7 @@ use crate::chessboard::{
 use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::homography::{dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
+use crate::saddle_grid::{find_saddle_grid, SaddleGrid};
 use crate::two_view::homography_pose;
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
@@ -121,6 +122,10 @@ pub struct FrameConfig {
     /// homography's yaw and `t / d` only ([`crate::planar_homography`]). Default off
     /// (the general case); the vision process turns it on for the robot.
     pub planar_motion: bool,
+    /// Detect with [`crate::saddle_grid`] first, OpenCV's sector-based detector only
+    /// where its saddle points form no grid. Default on; off, OpenCV's detector alone
+    /// (the benchmark's comparison).
+    pub saddle_detection: bool,
 }
 
 impl Default for FrameConfig {
@@ -130,6 +135,7 @@ impl Default for FrameConfig {
             detection_downscale: 2,
             tracking_rms_px: 1.0,
             planar_motion: false,
+            saddle_detection: true,
         }
     }
 }
@@ -218,11 +224,14 @@ impl FrameProcessor {
         })
     }
 
-    /// Detects the board on the downscaled image with OpenCV's sector-based detector
-    /// (`findChessboardCornersSB`), and refines the corners at full resolution.
+    /// Detects the board on the downscaled image, and refines the corners at full
+    /// resolution. First [`crate::saddle_grid`] (with [`FrameConfig::saddle_detection`]):
+    /// a frame with fewer saddle points than half the board's corners holds no board;
+    /// one whose saddle points form no grid of the board's size goes on to OpenCV's
+    /// sector-based detector (`findChessboardCornersSB`).
     ///
-    /// Measured on the 25 real left images (640x512), a uniform-noise and a black
-    /// frame, single-threaded:
+    /// Measured for OpenCV's detectors on the 25 real left images (640x512), a
+    /// uniform-noise and a black frame, single-threaded:
     /// - half size, sector-based: 25/25 boards, 12.4 ms median (26.6 max), 9 ms on
     ///   noise, 6 ms on black;
     /// - half size, classic detector with adaptive threshold: 25/25, 0.6 s on noise;
@@ -231,6 +240,13 @@ impl FrameProcessor {
     fn detect(&self, gray: &Mat) -> Result<Vec<Point2<f64>>, NoMeasurement> {
         let s = self.cfg.detection_downscale.max(1);
         let size = Size::new(self.board.columns as i32, self.board.rows as i32);
+        if self.cfg.saddle_detection {
+            match find_saddle_grid(gray, self.board, s) {
+                Ok(SaddleGrid::Found(coarse)) => return self.refine_detection(gray, &coarse, s),
+                Ok(SaddleGrid::TooFewSaddles) => return Err(NoMeasurement::NoTarget),
+                Ok(SaddleGrid::NoGrid { .. }) | Err(_) => {} // OpenCV's detector decides
+            }
+        }
         if s > 1 {
             let mut small = Mat::default();
             let dsize = Size::new(gray.cols() / s as i32, gray.rows() / s as i32);
@@ -251,16 +267,28 @@ impl FrameProcessor {
                     )
                 })
                 .collect();
-            let half = subpix_half_window(&scaled, self.board);
-            let mut refined = refine_corners(gray, &scaled, half.min(5 + 2 * s as i32))?;
-            refined = refine_corners(gray, &refined, half)?;
-            canonical_order(&mut refined, self.board);
-            return Ok(refined);
+            return self.refine_detection(gray, &scaled, s);
         }
         find_corners(gray, self.board).map_err(|e| match e {
             BoardError::NotFound => NoMeasurement::NoTarget,
             other => NoMeasurement::BadFrame(other.to_string()),
         })
+    }
+
+    /// Refines corners found on an image downscaled by `s` at full resolution: a window
+    /// of at most `5 + 2 s` pixels first (the coarse corners are within about `s`
+    /// pixels), then the board's own window; canonical order.
+    fn refine_detection(
+        &self,
+        gray: &Mat,
+        coarse: &[Point2<f64>],
+        s: u32,
+    ) -> Result<Vec<Point2<f64>>, NoMeasurement> {
+        let half = subpix_half_window(coarse, self.board);
+        let mut refined = refine_corners(gray, coarse, half.min(5 + 2 * s as i32))?;
+        refined = refine_corners(gray, &refined, half)?;
+        canonical_order(&mut refined, self.board);
+        Ok(refined)
     }
 
     /// The desired image's undistorted corner pixels, in canonical order.

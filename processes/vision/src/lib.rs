@@ -25,6 +25,7 @@ pub mod planar_motion;
 pub mod planar_refine;
 pub mod process_config;
 pub mod robust;
+pub mod saddle_grid;
 pub mod test_scenes;
 pub mod two_view;
 pub mod wire;

@@ -26,6 +26,9 @@ pub struct VisionConfig {
     /// plane, its axis horizontal). Default off: not better in the default scene
     /// (see [`crate::planar_homography`]).
     pub planar_motion: bool,
+    /// Detect the board from its saddle points first ([`crate::saddle_grid`]), OpenCV's
+    /// sector-based detector only where they form no grid. Default on.
+    pub saddle_detection: bool,
     /// Without a frame for this long, vision publishes "no frame" measurements (so
     /// control holds the robot at once, not only at its own deadline), ms. Default
     /// 150: four and a half frames at 30 Hz.
@@ -40,6 +43,7 @@ impl Default for VisionConfig {
             tracking_rms_px: 1.0,
             feature_norm: FeatureNorm::Centred,
             planar_motion: false,
+            saddle_detection: true,
             frame_deadline_ms: 150,
         }
     }
@@ -70,6 +74,7 @@ impl VisionConfig {
             detection_downscale: self.detection_downscale,
             tracking_rms_px: self.tracking_rms_px,
             planar_motion: self.planar_motion,
+            saddle_detection: self.saddle_detection,
         }
     }
 }
