@@ -181,3 +181,25 @@ fn a_pure_rotation_is_reported_and_still_gives_the_heading() {
         );
     }
 }
+
+/// The saddle-point detector finds the simulated board by itself, without OpenCV's
+/// fallback, from the goal out to 22 m (8 m behind it), where the squares shrink from
+/// 8.6 to 5.5 px.
+#[test]
+fn the_saddle_detector_finds_the_rendered_board_out_to_22_m() {
+    use vs_vision::saddle_grid::{find_saddle_grid, SaddleGrid};
+    let s = scene();
+    let r = Renderer::new(s.camera, s.target);
+    let board = BoardSize {
+        columns: s.target.inner_columns,
+        rows: s.target.inner_rows,
+    };
+    for y_m in [0.0, -2.0, -4.0, -6.0, -8.0] {
+        let pose = Pose2::new(0.0, y_m, std::f64::consts::FRAC_PI_2);
+        let found = find_saddle_grid(&image(&r, &pose), board, 1).unwrap();
+        assert!(
+            matches!(found, SaddleGrid::Found(_)),
+            "from y = {y_m} m: {found:?}"
+        );
+    }
+}

@@ -4,7 +4,8 @@
 //!
 //! `cargo bench -p vs-vision --bench per_frame`
 
-use opencv::core::{Mat, Point2f, Scalar, Size, Vector, CV_8UC3};
+use opencv::core::{Mat, Point2f, Scalar, Size, Vector, CV_8UC1, CV_8UC3};
+use opencv::prelude::*;
 use opencv::{calib3d, imgcodecs, imgproc};
 use std::time::Instant;
 use vs_vision::calibration::read_intrinsics;
@@ -19,7 +20,11 @@ fn stats(mut v: Vec<f64>) -> (f64, f64) {
 
 fn opencv_default(img: &Mat) -> bool {
     let mut gray = Mat::default();
-    imgproc::cvt_color(img, &mut gray, imgproc::COLOR_BGR2GRAY, 0).expect("gray");
+    if img.channels() == 1 {
+        gray = img.clone();
+    } else {
+        imgproc::cvt_color(img, &mut gray, imgproc::COLOR_BGR2GRAY, 0).expect("gray");
+    }
     let mut c = Vector::<Point2f>::new();
     let found = calib3d::find_chessboard_corners(
         &gray,
@@ -128,9 +133,14 @@ fn main() {
     }
     tracked.push((f64::NAN, f64::NAN));
     rows.push(("25 real frames, tracked", tracked));
+    let gray_black =
+        Mat::new_rows_cols_with_default(512, 640, CV_8UC1, Scalar::all(0.0)).expect("black");
+    let mut gray_noise = gray_black.clone();
+    opencv::core::randu(&mut gray_noise, &Scalar::all(0.0), &Scalar::all(255.0)).expect("noise");
     for (name, frame) in [
         ("black frame (5 runs)", &black),
-        ("uniform noise frame (5 runs)", &noise),
+        ("uniform noise frame, RGB (5 runs)", &noise),
+        ("uniform noise frame, gray (5 runs)", &gray_noise),
     ] {
         let mut row = vec![];
         for cfg in variants {

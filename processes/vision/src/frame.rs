@@ -226,8 +226,9 @@ impl FrameProcessor {
 
     /// Detects the board on the downscaled image, and refines the corners at full
     /// resolution. First [`crate::saddle_grid`] (with [`FrameConfig::saddle_detection`]):
-    /// a frame with fewer saddle points than half the board's corners holds no board;
-    /// one whose saddle points form no grid of the board's size goes on to OpenCV's
+    /// a frame with fewer saddle points than half the board's corners, or whose largest
+    /// lattice of them is smaller than half the board, holds no board; one whose
+    /// saddle points form a larger lattice but not the board's goes on to OpenCV's
     /// sector-based detector (`findChessboardCornersSB`).
     ///
     /// Measured for OpenCV's detectors on the 25 real left images (640x512), a
@@ -244,6 +245,13 @@ impl FrameProcessor {
             match find_saddle_grid(gray, self.board, s) {
                 Ok(SaddleGrid::Found(coarse)) => return self.refine_detection(gray, &coarse, s),
                 Ok(SaddleGrid::TooFewSaddles) => return Err(NoMeasurement::NoTarget),
+                // A board in view gives most of its lattice even where a few corners
+                // are missed; less than half of it is texture or noise.
+                Ok(SaddleGrid::NoGrid { largest_lattice })
+                    if 2 * largest_lattice < self.board.corners() =>
+                {
+                    return Err(NoMeasurement::NoTarget)
+                }
                 Ok(SaddleGrid::NoGrid { .. }) | Err(_) => {} // OpenCV's detector decides
             }
         }

@@ -33,8 +33,8 @@ pub enum SaddleGrid {
     /// (a black, white or blank frame).
     TooFewSaddles,
     /// No lattice of the board's size among the saddle points. The board may still be
-    /// there with some corners missed (the rendered board's 35 corners were found with
-    /// no spare): the caller should try another detector.
+    /// there with some corners missed: a caller can try another detector where the
+    /// largest lattice is most of the board.
     NoGrid {
         /// Cells of the largest lattice grown, for the caller to judge whether a board
         /// is likely there at all.
@@ -45,6 +45,9 @@ pub enum SaddleGrid {
 /// Radius of the four-sector test, pixels of the working scale: inside the smallest
 /// squares this detector is for (7 px at the working scale).
 const SECTOR_RADIUS_PX: f64 = 3.0;
+/// Least correlation of opposite points on the sector test's circle, relative to the
+/// ring's variance: 1 for an ideal corner.
+const POINT_SYMMETRY: f32 = 0.5;
 /// Saddle candidates kept, strongest first.
 const MAX_CANDIDATES: usize = 400;
 /// Seeds tried before giving up.
@@ -201,7 +204,10 @@ fn saddles(image: &Field) -> opencv::Result<Vec<Point2<f64>>> {
 }
 
 /// Around a chessboard corner the intensity on a small circle crosses its mean exactly
-/// four times (two dark and two bright sectors), with some contrast.
+/// four times (two dark and two bright sectors), with some contrast, and opposite
+/// sectors are alike: point symmetry, which perspective keeps and which texture and
+/// noise rarely have (without it, a uniform-noise frame left hundreds of candidates and
+/// took 3.5 ms to reject).
 fn four_sectors(image: &Field, x: i32, y: i32) -> bool {
     const SAMPLES: usize = 16;
     let ring: Vec<f32> = (0..SAMPLES)
@@ -221,7 +227,13 @@ fn four_sectors(image: &Field, x: i32, y: i32) -> bool {
     let crossings = (0..SAMPLES)
         .filter(|&k| (ring[k] > mean) != (ring[(k + 1) % SAMPLES] > mean))
         .count();
-    crossings == 4
+    let (mut opposite, mut energy) = (0f32, 0f32);
+    for k in 0..SAMPLES {
+        let (a, b) = (ring[k] - mean, ring[(k + SAMPLES / 2) % SAMPLES] - mean);
+        opposite += a * b;
+        energy += a * a;
+    }
+    crossings == 4 && opposite > POINT_SYMMETRY * energy
 }
 
 /// Grows a lattice from candidate `seed`: the board's corners as rows of `columns`
