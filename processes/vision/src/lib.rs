@@ -17,6 +17,7 @@ pub mod frame_message;
 pub mod fundamental;
 pub mod homography;
 pub mod linear;
+pub mod marker_frame;
 pub mod marker_target;
 pub mod natural_scene;
 pub mod normalize;

@@ -103,3 +103,68 @@ fn correspondences_survive_markers_leaving_the_view() {
         }
     }
 }
+
+/// The per-frame API on rendered images of the marker target: the fundamental-matrix
+/// path, with the heading and epipoles near the true geometry; a frame without markers
+/// is a typed reason. Measured at the two poses: heading 0.38 and 0.10 degrees off,
+/// epipole bearings 0.5-1.6 degrees (the errors share a sign: with three walls 0.8 m
+/// deep at 4 m, rotation and sideways translation still trade against each other).
+#[test]
+fn the_marker_frame_processor_measures_the_true_geometry() {
+    use vs_vision::calibration::CameraCalibration;
+    use vs_vision::epipolar_measurement::{EpipolarConfig, EpipolarModel};
+    use vs_vision::frame::NoMeasurement;
+    use vs_vision::marker_frame::MarkerFrameProcessor;
+    let cam = PinholeCamera::paper_kinect();
+    let target = MarkerTarget::three_walls(4.0);
+    let cfg = EpipolarConfig {
+        focal_length_m: cam.focal_length_m,
+        ..EpipolarConfig::default()
+    };
+    let desired = target.render(&cam, &DESIRED_POSE).unwrap();
+    let mut p = MarkerFrameProcessor::new(CameraCalibration::ideal(&cam), &desired, cfg).unwrap();
+    assert_eq!(p.desired_markers(), 9);
+    for pose in [
+        Pose2::new(0.6, -1.0, 0.55 * std::f64::consts::PI),
+        Pose2::new(-0.8, -0.5, 0.45 * std::f64::consts::PI),
+    ] {
+        let out = p.process(&target.render(&cam, &pose).unwrap()).unwrap();
+        let m = &out.epipolar;
+        let truth = vs_geometry::epipoles::by_projection(&pose, cam.focal_length_m).unwrap();
+        let bearing = |e: f64| (e / cam.focal_length_m).atan().to_degrees();
+        let errors = (
+            (m.heading_error_rad - pose.heading_error_rad()).to_degrees(),
+            bearing(m.e_au_m.unwrap()) - bearing(truth.e_au_m),
+            bearing(m.e_du_m.unwrap()) - bearing(truth.e_du_m),
+        );
+        eprintln!(
+            "{pose:?}: {:?}, {} markers, errors (heading, e_au, e_du bearings) {errors:.3?} deg",
+            m.model,
+            out.common_ids.len()
+        );
+        assert_eq!(m.model, EpipolarModel::Fundamental);
+        assert_eq!(m.desired_centre_behind, truth.desired_centre_behind);
+        assert!(
+            errors.0.abs() < 0.5 && errors.1.abs() < 2.0 && errors.2.abs() < 2.0,
+            "{errors:?}"
+        );
+    }
+    let blank = opencv::core::Mat::new_rows_cols_with_default(
+        480,
+        640,
+        opencv::core::CV_8UC1,
+        opencv::core::Scalar::all(255.0),
+    )
+    .unwrap();
+    assert_eq!(p.process(&blank).unwrap_err(), NoMeasurement::NoTarget);
+    let wide = opencv::core::Mat::new_rows_cols_with_default(
+        480,
+        640,
+        opencv::core::CV_16UC1,
+        opencv::core::Scalar::all(0.0),
+    )
+    .unwrap();
+    for bad in [opencv::core::Mat::default(), wide] {
+        assert!(matches!(p.process(&bad), Err(NoMeasurement::BadFrame(_))));
+    }
+}
