@@ -107,6 +107,14 @@ fn the_pipeline_converges_on_rendered_images() {
         &run.dir.path().join("run.mcap"),
         &run.dir.path().join("deployment.toml"),
     );
+    let v = &replay["vision_on_recorded_frames"];
+    eprintln!(
+        "JPEG replay: median bearing change {:.3} jitters, median heading change {:.3} jitters, {} status mismatches, transitions {}",
+        v["median_epipole_bearing_rad"].as_f64().unwrap_or(f64::NAN) / replay["bearing_jitter_rad"].as_f64().unwrap_or(f64::NAN),
+        v["median_abs_heading_rad"].as_f64().unwrap_or(f64::NAN) / replay["heading_jitter_rad"].as_f64().unwrap_or(f64::NAN),
+        v["status_mismatches"],
+        replay["control_on_replayed_measurements"]["transitions"],
+    );
     assert_eq!(replay["frames_lossless"], false);
     assert_eq!(replay["control_exact"], true, "{replay:#}");
     assert_eq!(replay["frames_agree"], true, "{replay:#}");
