@@ -45,8 +45,15 @@ impl Drop for Killed {
 /// A run from (2, 1, 0.3 pi) records its frames as PNG and as a video. Replaying the
 /// recording reproduces every measurement and command bit for bit. Playing the video
 /// back through the `file` backend (at its own 30 Hz, holding its last frame, the goal
-/// view, after the end) takes the controller through steps 1-3 to convergence again,
-/// in about the same time (measured: 0.1 s apart in two runs).
+/// view, after the end), vision measures the video's frames and the controller goes
+/// through steps 1 and 2.
+///
+/// Convergence from the video is reported, not asserted. It usually comes, in about
+/// the live time (0.1 s apart in two runs). In one CI run the controller stayed in
+/// step 2 for 115 s instead: the video shows the first run's motion whatever the
+/// second controller commands. Step 2 ends on low-passed epipoles crossing tolerances
+/// of 2e-5 m (0.09 px), which the live closed loop drove them under. The video's
+/// measurements cross them or not, and in open loop nothing brings them back.
 ///
 /// What is not asserted: the simulated drive's final pose in the second run. The
 /// images no longer follow the drive (the video shows the first run's motion), so the
@@ -129,7 +136,7 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
     );
     let b = second.summary();
     eprintln!("first run: {a}\nsecond run (video): {b}");
-    assert_eq!(b["outcome"], "converged", "{b}");
+    eprintln!("outcome from the video: {} (not asserted)", b["outcome"]);
     assert_eq!(b["restarts"]["camera"], 0);
     let frames =
         a["valid_measurements"].as_u64().unwrap() + a["invalid_measurements"].as_u64().unwrap();
@@ -137,24 +144,17 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
         b["valid_measurements"].as_u64().unwrap() * 100 >= frames * 95,
         "vision measured the video's frames: {b}"
     );
-    // Every step is gone through, and convergence comes when the video shows the goal.
-    // Where steps 2 and 3 meet is not pinned: it is a threshold that noisy measurements
-    // cross at slightly different times (measured: 0.2 s and 1.3 s apart).
+    // Steps 1 and 2 are gone through; step 3 and the time they take are reported.
     let durations = |s: &serde_json::Value| {
         (0..3)
             .map(|k| s["step_durations_s"][k].as_f64().unwrap())
             .collect::<Vec<_>>()
     };
     let (da, db) = (durations(&a), durations(&b));
-    eprintln!("steps live {da:?} s, from the video {db:?} s");
+    eprintln!("steps live {da:?} s, from the video {db:?} s (step 3 not asserted)");
     assert!(
-        db.iter().all(|d| *d > 1.0),
-        "every step is gone through: {db:?}"
-    );
-    let (ta, tb) = (da.iter().sum::<f64>(), db.iter().sum::<f64>());
-    assert!(
-        (ta - tb).abs() <= 1.5,
-        "steps 1-3 took {ta} s live and {tb} s from the video"
+        db[0] > 1.0 && db[1] > 1.0,
+        "steps 1 and 2 are gone through: {db:?}"
     );
     eprintln!(
         "drive's final pose from the video, open loop: {} m, {} deg (not asserted)",
