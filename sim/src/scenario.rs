@@ -67,11 +67,12 @@ pub const DEEP_TARGET_SEED: u64 = 0;
 /// Why: the paper scene's 15-19 m band is nearly one depth seen from 5-10 m. Where
 /// every point has the same depth, a rotation and a shift of the epipole move the
 /// image alike (the flow is `(1 - s) x + s e + c` with one scale `s`), so `F`
-/// separates them only through the spread of `s`: about 0.05 here, against 0.16 with
-/// points out to 40 m. Measured with 0.5 px of noise on the frames near the desired
-/// axis (`cargo run --release -p vs-vision --example closed_loop_vision`): the
-/// per-frame median epipole error is 4-9 px with the paper scene and 0.4-2 px with
-/// this one, and only this one brings the Table 1 starts within 2 cm and 0.5 degrees.
+/// separates them only through the spread of `s`: for 6 m of forward baseline about
+/// 0.05 here, against 0.16 with points out to 40 m. Measured with 0.5 px of noise on
+/// the frames near the desired axis (`cargo run --release -p vs-vision --example
+/// closed_loop_vision`): the per-frame median epipole error is 1.7-21 px with the
+/// paper scene and 0.4-1.8 px with this one, and only this one brings the Table 1
+/// starts within 2 cm and 0.5 degrees.
 pub fn deep_target_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
     let mut views = vec![DESIRED_POSE];
     views.extend_from_slice(&TABLE1_STARTS);
