@@ -29,6 +29,7 @@ use crate::homography::{
 use crate::planar_motion::{planar_pose, PlanarMotionSolver};
 use crate::planar_refine::{angles_of, pose_of, refine_planar_angles};
 use crate::robust::{estimate, Method};
+use crate::two_view::choose_by_normal;
 use nalgebra::{Matrix3, Point2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -281,9 +282,7 @@ impl EpipolarMeasurer {
         let prior = self
             .previous_normal
             .unwrap_or_else(|| Vector3::from(self.cfg.normal_prior));
-        let motion = decompose(h, &self.k, &self.k, in1)
-            .into_iter()
-            .max_by(|a, b| a.n.dot(&prior).total_cmp(&b.n.dot(&prior)))
+        let motion = choose_by_normal(&decompose(h, &self.k, &self.k, in1), &prior)
             .ok_or_else(|| NoMeasurement::Degenerate("no physically valid decomposition".into()))?;
         self.previous_normal = Some(motion.n);
         Ok(self.measurement_of_pose(

@@ -196,6 +196,7 @@ mod tests {
             refined[0] += (end.0 - a).abs();
             refined[1] += (end.1 - psi).abs();
         }
+        eprintln!("summed errors over 30 scenes, rad: refined {refined:?}, linear {linear:?}");
         assert!(
             refined[0] < linear[0] && refined[1] < linear[1],
             "refined {refined:?}, linear {linear:?} (rad, summed over 30 scenes)"

@@ -71,8 +71,7 @@ pub fn find_saddle_grid(
     } else {
         gray.clone()
     };
-    let image = Field::from_mat(&small)?;
-    let candidates = saddles(&image)?;
+    let candidates = saddles(&small)?;
     let needed = board.corners();
     if 2 * candidates.len() < needed {
         return Ok(SaddleGrid::TooFewSaddles);
@@ -104,12 +103,6 @@ struct Field {
 }
 
 impl Field {
-    fn from_mat(m: &Mat) -> opencv::Result<Self> {
-        let mut f = Mat::default();
-        m.convert_to(&mut f, CV_32F, 1.0 / 255.0, 0.0)?;
-        Self::from_f32(&f)
-    }
-
     fn from_f32(f: &Mat) -> opencv::Result<Self> {
         let f = if f.is_continuous() {
             f.clone()
@@ -129,20 +122,20 @@ impl Field {
     }
 }
 
-/// Saddle points passing the four-sector test, strongest first, working-scale pixels.
-fn saddles(image: &Field) -> opencv::Result<Vec<Point2<f64>>> {
-    let mut src =
-        Mat::new_rows_cols_with_data(image.rows, image.cols, &image.values)?.try_clone()?;
-    let mut blurred = Mat::default();
+/// Saddle points of an 8-bit image passing the four-sector test, strongest first,
+/// pixels of that image.
+fn saddles(image: &Mat) -> opencv::Result<Vec<Point2<f64>>> {
+    let mut unit = Mat::default();
+    image.convert_to(&mut unit, CV_32F, 1.0 / 255.0, 0.0)?;
+    let mut src = Mat::default();
     imgproc::gaussian_blur(
-        &src,
-        &mut blurred,
+        &unit,
+        &mut src,
         Size::new(0, 0),
         1.0,
         1.0,
         core::BORDER_REFLECT,
     )?;
-    src = blurred;
     let derivative = |dx: i32, dy: i32| -> opencv::Result<Field> {
         let mut out = Mat::default();
         imgproc::sobel(
@@ -168,10 +161,9 @@ fn saddles(image: &Field) -> opencv::Result<Vec<Point2<f64>>> {
     if !(max > 1e-6) {
         return Ok(vec![]);
     }
-    // Low: the four-sector test, not the response, rejects edges and texture; a high
-    // threshold lost the corners of a board seen at an angle under uneven light.
+    // Low: the four-sector test, not the response, rejects edges and texture.
     let threshold = 0.01 * max;
-    let (cols, rows) = (image.cols, image.rows);
+    let (cols, rows) = (smooth.cols, smooth.rows);
     let r_at = |x: i32, y: i32| response[(y * cols + x) as usize];
     let mut found: Vec<(f32, Point2<f64>)> = vec![];
     let border = SECTOR_RADIUS_PX as i32 + 2;
