@@ -1,8 +1,9 @@
 //! A fast chessboard detector: saddle points of the image, grown into the board's grid.
 //!
-//! OpenCV's sector-based detector takes 5-18 ms on a half-size 640x512 frame of the
-//! real rig, whatever the board's share of the image (cropping to the board did not
-//! help), so a frame that needs a full re-detection stalls the per-frame budget. Inner
+//! With OpenCV's sector-based detector on a half-size image, a full re-detection of a
+//! real 640x512 frame took 14.4 ms median and 28.9 ms p99 (`cargo bench -p vs-vision
+//! --bench per_frame`, the baseline column), beyond the per-frame budget; cropping to
+//! the board first did not bring it under 10 ms in a throwaway experiment. Inner
 //! chessboard corners are saddle points of the intensity: the Hessian's determinant is
 //! strongly negative there, and around them the intensity alternates dark, bright,
 //! dark, bright. This detector
