@@ -7,6 +7,7 @@
 
 mod args;
 mod plots;
+mod rearm;
 mod recording;
 mod replay;
 mod report;
@@ -77,6 +78,10 @@ enum Command {
     },
     /// Start the camera, vision, control and drive processes under supervision.
     Run(run::RunOptions),
+    /// Re-arm the drive after a motor-board fault (emergency stop, motor fault,
+    /// over-current) has cleared: check the robot first. Exits 0 once the drive
+    /// executes commands again, 1 if it refused or did not answer.
+    Rearm(rearm::RearmOptions),
     /// Render the simulated camera's view from the goal pose: the desired image of a
     /// deployment (what `vservo run` does for itself; systemd units need the file).
     RenderDesired {
@@ -183,10 +188,13 @@ fn main() -> Result<()> {
             json,
         } => two_view_cmd::run(&left, &right, &calib, board, &json),
         Command::Run(opts) => {
+            // Only SIGINT and SIGTERM stop the run (and the robot, first).
+            vs_ipc_types::shutdown::install()?;
             let summary = run::run(&opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(opts.until_converged));
         }
+        Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
         Command::Report { mcap, out } => {
             print!("{}", report::write(&mcap, &out)?);

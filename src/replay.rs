@@ -174,7 +174,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The bearings `atan(e / f)` of both epipoles, if defined: bounded where the
 /// epipoles themselves run off to infinity (a baseline parallel to the image plane).
 fn bearings(m: &EpipoleMeasurement, focal_length_m: f64) -> Option<[f64; 2]> {
-    (m.status == MeasurementStatus::Valid && m.epipoles_defined).then(|| {
+    (m.status == MeasurementStatus::Valid && m.epipoles_defined.is_true()).then(|| {
         [
             m.e_au_m.atan2(focal_length_m),
             m.e_du_m.atan2(focal_length_m),
@@ -204,7 +204,7 @@ fn replay_control(
     // The last command is control's stop on SIGTERM, not a tick.
     let last_is_stop = commands
         .last()
-        .is_some_and(|c| c.holding && c.v_m_s == 0.0 && c.omega_rad_s == 0.0);
+        .is_some_and(|c| c.holding.is_true() && c.v_m_s == 0.0 && c.omega_rad_s == 0.0);
     let ticks = &commands[..commands.len() - usize::from(last_is_stop)];
     let mut agreement = CommandAgreement::default();
     let mut fed: Option<usize> = None;
@@ -246,7 +246,13 @@ fn replay_control(
             }
             fed = Some(last.max(fed.unwrap_or(0)));
         }
-        let out = controller.tick(dt);
+        // The live control measured the measurement's age at the tick's clock reading,
+        // which it stamped as the command's `control_out_ns`.
+        let age_s = vs_control::measurement_age_s(
+            cmd.header.stamps.capture_ns,
+            cmd.header.stamps.control_out_ns,
+        );
+        let out = controller.tick_with_measurement_age(dt, age_s);
         let (v, w, step, hold) = (
             out.command.v_m_s,
             out.command.omega_rad_s,
@@ -268,7 +274,7 @@ fn replay_control(
                 cmd.v_m_s.to_bits(),
                 cmd.omega_rad_s.to_bits(),
                 cmd.step,
-                cmd.holding,
+                cmd.holding.is_true(),
             )
         {
             agreement.exact += 1;
@@ -387,7 +393,7 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
     );
     let headings: Vec<f64> = recorded
         .iter()
-        .filter(|m| m.status == MeasurementStatus::Valid && m.rotation_defined)
+        .filter(|m| m.status == MeasurementStatus::Valid && m.rotation_defined.is_true())
         .map(|m| m.heading_error_rad)
         .collect();
     let heading_jitter_rad = median(headings.windows(2).map(|w| (w[1] - w[0]).abs()).collect());

@@ -50,7 +50,7 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let epi = |f: fn(&EpipoleMeasurement) -> f64| {
         valid
             .iter()
-            .filter(|(_, m)| m.epipoles_defined)
+            .filter(|(_, m)| m.epipoles_defined.is_true())
             .map(|(t, m)| (*t, f(m).clamp(-0.1, 0.1)))
             .collect::<Vec<_>>()
     };
@@ -86,7 +86,7 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     )?;
     let d: Vec<(f64, f64)> = valid
         .iter()
-        .filter(|(_, m)| m.feature_error_defined && m.desired_norm_sq_m2 > 0.0)
+        .filter(|(_, m)| m.feature_error_defined.is_true() && m.desired_norm_sq_m2 > 0.0)
         .map(|(t, m)| (*t, m.d_m2 / m.desired_norm_sq_m2))
         .collect();
     chart(

@@ -248,7 +248,10 @@ fn the_real_images_go_through_the_file_backend_and_vision_measures_every_one() {
             } else {
                 (decoded, PixelFormat::Gray8)
             };
-            assert_eq!((f.width_px, f.height_px, f.format), (640, 512, format));
+            assert_eq!(
+                (f.width_px, f.height_px, f.format),
+                (640, 512, format.into())
+            );
             assert_eq!(
                 (f.fx_px, f.cx_px),
                 (k[(0, 0)], k[(0, 2)]),

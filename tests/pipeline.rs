@@ -51,8 +51,21 @@ fn the_pipeline_converges_on_rendered_images() {
     );
     let bytes = std::fs::read(run.dir.path().join("run.mcap")).unwrap();
     let mut per_topic = std::collections::BTreeMap::<String, (u64, String)>::new();
+    // Issue 16: no command that moves the robot acts on a measurement older than
+    // control's staleness limit (0.2 s) plus one control period (5 ms).
+    let (mut moving_commands, mut oldest_acted_on_ns) = (0u64, 0u64);
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
+        if message.channel.topic == "/control/velocity" {
+            let c: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+            if c["holding"] == false {
+                let stamps = &c["header"]["stamps"];
+                let age = stamps["control_out_ns"].as_u64().unwrap()
+                    - stamps["capture_ns"].as_u64().unwrap();
+                moving_commands += 1;
+                oldest_acted_on_ns = oldest_acted_on_ns.max(age);
+            }
+        }
         let schema = message
             .channel
             .schema
@@ -64,6 +77,15 @@ fn the_pipeline_converges_on_rendered_images() {
             .or_insert((0, schema))
             .0 += 1;
     }
+    eprintln!(
+        "{moving_commands} moving commands; the oldest measurement acted on was {:.1} ms old",
+        oldest_acted_on_ns as f64 * 1e-6
+    );
+    assert!(moving_commands > 1000);
+    assert!(
+        oldest_acted_on_ns <= 205_000_000,
+        "a moving command acted on a measurement {oldest_acted_on_ns} ns old"
+    );
     let minutes = s["wall_time_s"].as_f64().unwrap() / 60.0;
     eprintln!(
         "recording: {} bytes, {:.1} MB per minute, {per_topic:?}",

@@ -1,6 +1,7 @@
 //! Vision -> control.
 
 use crate::header::MessageHeader;
+use crate::wire::{WireBool, WireEnum};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -8,9 +9,8 @@ use serde::{Deserialize, Serialize};
 pub const MAX_FEATURES: usize = 64;
 
 /// Whether a measurement is valid, and if not, why.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vs::MeasurementStatus")]
-#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u32)]
 pub enum MeasurementStatus {
     /// Valid: the fields flagged as present may be used.
     #[default]
@@ -31,6 +31,21 @@ pub enum MeasurementStatus {
     NoFrame,
 }
 
+crate::wire_code!(
+    MeasurementStatus,
+    "vs::MeasurementStatus",
+    [
+        Valid,
+        NoTarget,
+        TooFewFeatures,
+        FeaturesOutOfView,
+        Degenerate,
+        BadFrame,
+        EstimationFailed,
+        NoFrame
+    ]
+);
+
 /// Features, epipoles and rotation estimated from one frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vs::EpipoleMeasurement")]
@@ -39,25 +54,25 @@ pub struct EpipoleMeasurement {
     /// Sequence and stage stamps (capture and vision).
     pub header: MessageHeader,
     /// Validity; when not [`MeasurementStatus::Valid`], nothing else may be used.
-    pub status: MeasurementStatus,
+    pub status: WireEnum<MeasurementStatus>,
     /// Whether the epipolar geometry is defined (Remark 1: not at `y = 0` or
     /// `phi - theta = pi/2`); `e_au_m`, `e_du_m` and `desired_centre_behind` are
     /// meaningful only then.
-    pub epipoles_defined: bool,
+    pub epipoles_defined: WireBool,
     /// Epipole in the current image, metres on the metric image plane.
     pub e_au_m: f64,
     /// Epipole in the desired image, metres.
     pub e_du_m: f64,
     /// Cheirality: the desired camera centre lies behind the current camera.
-    pub desired_centre_behind: bool,
+    pub desired_centre_behind: WireBool,
     /// Whether `rotation` and `heading_error_rad` are meaningful.
-    pub rotation_defined: bool,
+    pub rotation_defined: WireBool,
     /// Rotation from the desired to the current camera frame, row-major.
     pub rotation: [[f64; 3]; 3],
     /// Heading error `theta - pi/2` from `rotation`, radians (Remark 1).
     pub heading_error_rad: f64,
     /// Whether the step-3 feature error is meaningful.
-    pub feature_error_defined: bool,
+    pub feature_error_defined: WireBool,
     /// Step 3's `D`, m^2.
     pub d_m2: f64,
     /// `sum ||p_d||^2`, m^2.
@@ -77,15 +92,15 @@ impl Default for EpipoleMeasurement {
     fn default() -> Self {
         Self {
             header: MessageHeader::default(),
-            status: MeasurementStatus::Valid,
-            epipoles_defined: false,
+            status: MeasurementStatus::Valid.into(),
+            epipoles_defined: WireBool::FALSE,
             e_au_m: 0.0,
             e_du_m: 0.0,
-            desired_centre_behind: false,
-            rotation_defined: false,
+            desired_centre_behind: WireBool::FALSE,
+            rotation_defined: WireBool::FALSE,
             rotation: [[0.0; 3]; 3],
             heading_error_rad: 0.0,
-            feature_error_defined: false,
+            feature_error_defined: WireBool::FALSE,
             d_m2: 0.0,
             desired_norm_sq_m2: 0.0,
             feature_count: 0,
@@ -101,7 +116,7 @@ impl EpipoleMeasurement {
     pub fn invalid(header: MessageHeader, status: MeasurementStatus) -> Self {
         Self {
             header,
-            status,
+            status: status.into(),
             ..Self::default()
         }
     }

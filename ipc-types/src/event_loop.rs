@@ -12,19 +12,22 @@ pub enum LoopEnd {
     Stopped,
 }
 
-/// Runs `waitset` until a signal arrives or `on_event` returns
-/// [`CallbackProgression::Stop`].
+/// Runs `waitset` until SIGINT or SIGTERM arrives ([`crate::shutdown::requested`]) or
+/// `on_event` returns [`CallbackProgression::Stop`]. A wait interrupted by any other
+/// signal (SIGCONT after a SIGSTOP, SIGURG, ...) is only a wake-up.
 pub fn run_until_signal(
     waitset: &WaitSet<ipc::Service>,
     mut on_event: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> CallbackProgression,
 ) -> Result<LoopEnd, WaitSetRunError> {
     loop {
+        if crate::shutdown::requested() {
+            return Ok(LoopEnd::Signal);
+        }
         match waitset.wait_and_process_once(&mut on_event)? {
-            WaitSetRunResult::AllEventsHandled => {}
+            WaitSetRunResult::AllEventsHandled | WaitSetRunResult::Interrupt => {}
             WaitSetRunResult::StopRequest => return Ok(LoopEnd::Stopped),
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
-                return Ok(LoopEnd::Signal)
-            }
+            // iceoryx2's own flag; ours is set by the same signals.
+            WaitSetRunResult::TerminationRequest => return Ok(LoopEnd::Signal),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Camera -> vision: one image of up to 1280x720 RGB and the geometry to interpret it.
 
 use crate::header::MessageHeader;
+use crate::wire::WireEnum;
 use iceoryx2::prelude::*;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeStruct, Serializer};
@@ -18,9 +19,8 @@ pub const MAX_HEIGHT_PX: u32 = 720;
 pub const IMAGE_CAPACITY_BYTES: usize = (MAX_WIDTH_PX * MAX_HEIGHT_PX * 3) as usize;
 
 /// Layout of `pixels`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vs::PixelFormat")]
-#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u32)]
 pub enum PixelFormat {
     /// 8-bit RGB, row-major, 3 bytes per pixel.
     #[default]
@@ -28,6 +28,8 @@ pub enum PixelFormat {
     /// 8-bit gray in the first `width * height` bytes.
     Gray8,
 }
+
+crate::wire_code!(PixelFormat, "vs::PixelFormat", [Rgb8, Gray8]);
 
 /// One camera frame, with room for 2.8 MB of pixels: never build one on the stack; use
 /// [`ImageFrame::new_boxed`], or loan it from shared memory and fill it in place.
@@ -42,7 +44,7 @@ pub struct ImageFrame {
     /// Height in use, pixels (at most [`MAX_HEIGHT_PX`]).
     pub height_px: u32,
     /// Pixel layout.
-    pub format: PixelFormat,
+    pub format: WireEnum<PixelFormat>,
     /// Horizontal focal length, pixels.
     pub fx_px: f64,
     /// Vertical focal length, pixels.
@@ -59,9 +61,9 @@ impl ImageFrame {
     /// An all-black 640x480 RGB frame on the heap.
     pub fn new_boxed() -> Box<Self> {
         let zeroed = Box::<Self>::new_zeroed();
-        // SAFETY: every field is an integer, a float, an array of those, or an enum
-        // whose discriminant 0 is a valid variant (`PixelFormat::Rgb8`); all-zero
-        // bytes are a valid value of each.
+        // SAFETY: every field is an integer, a float, or an array of those (the format
+        // is a `u32` code; 0 is `PixelFormat::Rgb8`); all-zero bytes are a valid value
+        // of each.
         let mut frame = unsafe { zeroed.assume_init() };
         frame.width_px = DEFAULT_WIDTH_PX;
         frame.height_px = DEFAULT_HEIGHT_PX;
@@ -83,18 +85,23 @@ impl ImageFrame {
     }
 
     /// Bytes of `pixels` in use for the declared size and format (more than the
-    /// capacity if the declared size is too large: check [`ImageFrame::fits`]).
+    /// capacity if the declared size is too large, or `usize::MAX` for a format code
+    /// that names no format: check [`ImageFrame::fits`]).
     pub fn used_bytes(&self) -> usize {
         let px = self.width_px as usize * self.height_px as usize;
-        match self.format {
-            PixelFormat::Rgb8 => px * 3,
-            PixelFormat::Gray8 => px,
+        match self.format.get() {
+            Some(PixelFormat::Rgb8) => px * 3,
+            Some(PixelFormat::Gray8) => px,
+            None => usize::MAX,
         }
     }
 
-    /// Whether the declared size is within [`MAX_WIDTH_PX`] x [`MAX_HEIGHT_PX`].
+    /// Whether the declared size is within [`MAX_WIDTH_PX`] x [`MAX_HEIGHT_PX`] and
+    /// the format code names a format.
     pub fn fits(&self) -> bool {
-        self.width_px <= MAX_WIDTH_PX && self.height_px <= MAX_HEIGHT_PX
+        self.width_px <= MAX_WIDTH_PX
+            && self.height_px <= MAX_HEIGHT_PX
+            && self.format.get().is_some()
     }
 }
 

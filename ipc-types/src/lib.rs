@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use vs_ipc_types::{VelocityCommand, MessageHeader};
-//! let cmd = VelocityCommand { header: MessageHeader::new(7), v_m_s: 0.2, omega_rad_s: -0.1, step: 2, holding: false };
+//! let cmd = VelocityCommand { header: MessageHeader::new(7), v_m_s: 0.2, omega_rad_s: -0.1, step: 2, holding: false.into(), session_token: 0 };
 //! let json = serde_json::to_string(&cmd).unwrap();
 //! assert_eq!(serde_json::from_str::<VelocityCommand>(&json).unwrap(), cmd);
 //! ```
@@ -22,8 +22,12 @@ pub mod event_loop;
 pub mod header;
 pub mod image_frame;
 pub mod pose;
+pub mod rearm_request;
 pub mod services;
+pub mod session;
+pub mod shutdown;
 pub mod velocity_command;
+pub mod wire;
 
 pub use clock::monotonic_ns;
 pub use drive_state::{DriveFault, DriveState};
@@ -34,4 +38,6 @@ pub use image_frame::{
     MAX_HEIGHT_PX, MAX_WIDTH_PX,
 };
 pub use pose::PoseMsg;
+pub use rearm_request::RearmRequest;
 pub use velocity_command::VelocityCommand;
+pub use wire::{WireBool, WireEnum};

@@ -1,6 +1,6 @@
 //! Service names and the `open_*` helpers that both ends of each channel call.
 
-use crate::{DriveState, EpipoleMeasurement, ImageFrame, VelocityCommand};
+use crate::{DriveState, EpipoleMeasurement, ImageFrame, RearmRequest, VelocityCommand};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -14,6 +14,8 @@ pub const EPIPOLE_MEASUREMENTS: &str = "vs/vision/epipoles";
 pub const VELOCITY_COMMANDS: &str = "vs/control/velocity";
 /// Drive state.
 pub const DRIVE_STATE: &str = "vs/drive/state";
+/// Re-arm requests to the drive (`vservo rearm`).
+pub const REARM_REQUESTS: &str = "vs/drive/rearm";
 
 /// Why a service could not be opened.
 #[derive(Debug, Error)]
@@ -145,7 +147,8 @@ pub fn open_velocity_commands(
     )
 }
 
-/// Drive state to the simulated camera, control and recorders.
+/// Drive state to the simulated camera, control, the supervisor, and tools
+/// (`vservo rearm`, tests).
 pub fn open_drive_state(
     node: &Node<ipc::Service>,
 ) -> Result<PortFactory<ipc::Service, DriveState, ()>, OpenServiceError> {
@@ -155,8 +158,24 @@ pub fn open_drive_state(
         Qos {
             buffer: SMALL_CHANNEL_BUFFER,
             history: 1,
-            subscribers: 4,
+            subscribers: 6,
             borrowed: 2,
+        },
+    )
+}
+
+/// Re-arm requests to the drive: one operator at a time, and the newest request only.
+pub fn open_rearm_requests(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, RearmRequest, ()>, OpenServiceError> {
+    open(
+        node,
+        REARM_REQUESTS,
+        Qos {
+            buffer: 4,
+            history: 0,
+            subscribers: 2,
+            borrowed: 1,
         },
     )
 }

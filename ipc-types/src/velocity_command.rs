@@ -1,6 +1,7 @@
 //! Control -> drive.
 
 use crate::header::MessageHeader;
+use crate::wire::WireBool;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -17,6 +18,10 @@ pub struct VelocityCommand {
     pub omega_rad_s: f64,
     /// The paper's step (1-3; 0 before the start, 4 when converged).
     pub step: u32,
-    /// The controller is holding the robot still (stale or invalid input).
-    pub holding: bool,
+    /// The controller is holding the robot still (stale or invalid input): the drive
+    /// brakes at once.
+    pub holding: WireBool,
+    /// The run's session token ([`crate::session`]): a drive started with a token acts
+    /// only on commands that carry it; 0 when control was started without one.
+    pub session_token: u64,
 }

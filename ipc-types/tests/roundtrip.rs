@@ -16,10 +16,10 @@ fn header(seq: u64) -> MessageHeader {
 fn measurement() -> EpipoleMeasurement {
     let mut m = EpipoleMeasurement {
         header: header(3),
-        epipoles_defined: true,
+        epipoles_defined: true.into(),
         e_au_m: 0.01,
         e_du_m: -0.02,
-        desired_centre_behind: true,
+        desired_centre_behind: true.into(),
         feature_count: 2,
         inliers: 2,
         ..Default::default()
@@ -38,7 +38,7 @@ fn drive_state() -> DriveState {
             theta_rad: 0.3,
         },
         applied_v_m_s: 0.1,
-        fault: DriveFault::CommandTimeout,
+        fault: DriveFault::CommandTimeout.into(),
         ..Default::default()
     }
 }
@@ -50,7 +50,8 @@ fn small_messages_round_trip_through_serde() {
         v_m_s: -0.3,
         omega_rad_s: 1.2,
         step: 3,
-        holding: true,
+        holding: true.into(),
+        session_token: 0x1234,
     };
     assert_eq!(
         serde_json::from_str::<VelocityCommand>(&serde_json::to_string(&cmd).unwrap()).unwrap(),
@@ -129,7 +130,8 @@ fn messages_cross_shared_memory_unchanged_and_frames_are_written_in_place() {
         v_m_s: 0.25,
         omega_rad_s: -0.5,
         step: 2,
-        holding: false,
+        holding: false.into(),
+        session_token: 0,
     };
     cmd_tx
         .loan_uninit()

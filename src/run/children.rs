@@ -1,5 +1,5 @@
-//! The supervised child processes: spawning, readiness, crash detection, restart with
-//! backoff, and an orderly stop.
+//! One supervised child process: how it is started, its restart policy, crash
+//! detection, and how it is stopped.
 
 use anyhow::{Context, Result};
 use std::io::{BufRead, BufReader};
@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
+use vs_geometry::Pose2;
 
 /// A child's readiness report: its name and the generation (restart count) it
 /// belongs to.
@@ -20,8 +21,38 @@ pub struct ChildSpec {
     pub name: &'static str,
     /// The executable.
     pub program: PathBuf,
-    /// Its arguments.
+    /// Its arguments, but for `--initial`.
     pub args: Vec<String>,
+    /// The pose it starts from (`--initial X,Y,THETA`), for the drive: the run's
+    /// initial pose at first, the last reported pose when it is restarted, so that a
+    /// restarted drive does not jump the robot back to the start.
+    pub initial: Option<Pose2>,
+    /// Environment variables it gets beyond the supervisor's own.
+    pub env: Vec<(String, String)>,
+}
+
+impl ChildSpec {
+    fn command_args(&self) -> Vec<String> {
+        let mut a = self.args.clone();
+        if let Some(p) = self.initial {
+            a.push("--initial".into());
+            a.push(format!("{},{},{}", p.x_m, p.y_m, p.theta_rad));
+        }
+        a
+    }
+}
+
+/// When a crashed process is started again, and when the run gives up on it.
+#[derive(Debug, Clone, Copy)]
+pub struct RestartPolicy {
+    /// First delay.
+    pub initial: Duration,
+    /// Longest delay.
+    pub max: Duration,
+    /// Uptime after which the delay is reset.
+    pub reset_after: Duration,
+    /// Restarts after which the run is abandoned.
+    pub max_restarts: u32,
 }
 
 /// One supervised process.
@@ -29,6 +60,7 @@ pub struct ChildSpec {
 pub struct Supervised {
     /// How it is started.
     pub spec: ChildSpec,
+    policy: RestartPolicy,
     child: Option<Child>,
     started_at: Instant,
     /// Restarts after crashes so far.
@@ -39,18 +71,7 @@ pub struct Supervised {
     pub log_path: PathBuf,
 }
 
-/// Restart policy.
-#[derive(Debug, Clone, Copy)]
-pub struct Backoff {
-    /// First delay.
-    pub initial: Duration,
-    /// Longest delay.
-    pub max: Duration,
-    /// Uptime after which the delay is reset.
-    pub reset_after: Duration,
-}
-
-/// Sends SIGTERM (or SIGKILL) to a child.
+/// Sends `sig` to a child.
 fn signal(child: &Child, sig: libc::c_int) {
     // SAFETY: kill(2) with a pid we own; at worst it fails with ESRCH.
     unsafe {
@@ -61,10 +82,16 @@ fn signal(child: &Child, sig: libc::c_int) {
 impl Supervised {
     /// Starts the process. Its stdout is watched for the `READY` line, its stderr
     /// appended to `logs/NAME.log`.
-    pub fn start(spec: ChildSpec, log_dir: &Path, ready: &Sender<ReadyReport>) -> Result<Self> {
+    pub fn start(
+        spec: ChildSpec,
+        policy: RestartPolicy,
+        log_dir: &Path,
+        ready: &Sender<ReadyReport>,
+    ) -> Result<Self> {
         let log_path = log_dir.join(format!("{}.log", spec.name));
         let mut s = Self {
             spec,
+            policy,
             child: None,
             started_at: Instant::now(),
             restarts: 0,
@@ -84,20 +111,27 @@ impl Supervised {
             .with_context(|| format!("open {}", self.log_path.display()))?;
         let mut command = Command::new(&self.spec.program);
         command
-            .args(&self.spec.args)
+            .args(self.spec.command_args())
+            .envs(self.spec.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::from(log))
             // Its own process group: a Ctrl-C at the terminal reaches the supervisor
             // only, which then stops the robot before it stops the processes.
             .process_group(0);
-        // SAFETY: the closure runs in the forked child before exec and only makes an
-        // async-signal-safe system call.
+        // SAFETY: getpid before the fork; the closure runs in the forked child before
+        // exec and makes only async-signal-safe system calls.
+        let supervisor = unsafe { libc::getpid() };
         let mut child = unsafe {
-            command.pre_exec(|| {
+            command.pre_exec(move || {
                 // If the supervisor dies (even by SIGKILL), the child gets SIGTERM:
                 // no orphaned pipeline keeps driving the robot.
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // The supervisor may have died between the fork and the prctl: then
+                // the death signal will never come, so do not start at all.
+                if libc::getppid() != supervisor {
+                    libc::_exit(1);
+                }
                 Ok(())
             })
         }
@@ -122,7 +156,14 @@ impl Supervised {
         self.child.as_ref().map(Child::id)
     }
 
-    /// Reaps the child if it has exited; returns its exit description.
+    /// Whether a process is running (or exited and not yet reaped).
+    pub fn is_running(&self) -> bool {
+        self.child.is_some()
+    }
+
+    /// Reaps the child if it has exited; returns its exit description. If the status
+    /// cannot be read, the child is killed and waited for, so that it can never be
+    /// replaced while it still runs.
     pub fn reap(&mut self) -> Option<String> {
         let child = self.child.as_mut()?;
         match child.try_wait() {
@@ -131,19 +172,28 @@ impl Supervised {
                 Some(status.to_string())
             }
             Ok(None) => None,
-            Err(e) => Some(format!("wait failed: {e}")),
+            Err(e) => {
+                let _ = child.kill();
+                let waited = child.wait();
+                self.child = None;
+                Some(format!("status unreadable ({e}); killed ({waited:?})"))
+            }
         }
     }
 
-    /// Schedules a restart after the current backoff, doubling it for next time.
-    pub fn schedule_restart(&mut self, policy: &Backoff) -> Duration {
-        if self.started_at.elapsed() >= policy.reset_after || self.backoff.is_zero() {
-            self.backoff = policy.initial;
+    /// Schedules a restart after the current backoff, doubling it for next time;
+    /// returns the delay, or `None` when the policy's restarts are used up.
+    pub fn schedule_restart(&mut self) -> Option<Duration> {
+        if self.restarts >= self.policy.max_restarts {
+            return None;
+        }
+        if self.started_at.elapsed() >= self.policy.reset_after || self.backoff.is_zero() {
+            self.backoff = self.policy.initial;
         } else {
-            self.backoff = (self.backoff * 2).min(policy.max);
+            self.backoff = (self.backoff * 2).min(self.policy.max);
         }
         self.restart_due = Some(Instant::now() + self.backoff);
-        self.backoff
+        Some(self.backoff)
     }
 
     /// Restarts the process if its restart is due; returns whether it did.
@@ -159,8 +209,14 @@ impl Supervised {
         }
     }
 
-    /// Asks the process to stop (SIGTERM).
-    pub fn terminate(&self) {
+    /// Cancels a pending restart.
+    pub fn cancel_restart(&mut self) {
+        self.restart_due = None;
+    }
+
+    /// Asks the process to stop (SIGTERM), and cancels a pending restart.
+    pub fn terminate(&mut self) {
+        self.restart_due = None;
         if let Some(c) = &self.child {
             signal(c, libc::SIGTERM);
         }
@@ -189,11 +245,12 @@ impl Supervised {
 }
 
 impl Drop for Supervised {
-    /// Never leave a child behind, whatever path the supervisor leaves by.
+    /// Never leave a child behind, whatever path the supervisor leaves by: SIGTERM
+    /// first (the drive then commands its motors to zero), SIGKILL if it lingers.
     fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
+        if self.child.is_some() {
+            self.terminate();
+            self.wait_or_kill(Duration::from_secs(2));
         }
     }
 }

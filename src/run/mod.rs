@@ -1,5 +1,7 @@
 //! `vservo run`: starts the four processes under supervision, shows progress, restarts
-//! crashed processes, stops the robot first on a signal, and writes a summary.
+//! crashed processes, stops the robot first on a signal or an error, and writes a
+//! summary. The phases are in [`supervisor`]; a child and its restart policy in
+//! `children.rs`.
 
 mod children;
 pub mod deployment_file;
@@ -8,21 +10,17 @@ pub use latency::StageLatency;
 mod monitor;
 pub mod recorder;
 mod recorder_thread;
+pub mod supervisor;
 
-use anyhow::{anyhow, bail, Context, Result};
-use children::{Backoff, ChildSpec, ReadyReport, Supervised};
+use anyhow::{Context, Result};
 use deployment_file::DeploymentFile;
-use iceoryx2::prelude::*;
 use latency::StageFigures;
-use monitor::Monitor;
 use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{channel, Receiver};
-use std::time::{Duration, Instant};
+use supervisor::{Plan, Supervisor};
 use vs_geometry::{Pose2, DESIRED_POSE};
-use vs_ipc_types::services::{config_with_prefix, remove_dead_nodes};
 
 /// What `vservo run` was asked to do (its command line).
 #[derive(Debug, Clone, clap::Args)]
@@ -74,6 +72,9 @@ pub enum Outcome {
     Interrupted,
     /// A process crashed more than `supervisor.max_restarts` times.
     TooManyRestarts,
+    /// The supervisor itself failed (the summary's `error` says how); the robot was
+    /// stopped first all the same.
+    Failed,
 }
 
 /// The JSON summary.
@@ -81,6 +82,9 @@ pub enum Outcome {
 pub struct RunSummary {
     /// How the run ended.
     pub outcome: Outcome,
+    /// What failed, when the outcome is [`Outcome::Failed`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
     /// Whether the controller reported convergence.
     pub converged: bool,
     /// From the processes being ready to the end, s.
@@ -101,6 +105,10 @@ pub struct RunSummary {
     pub valid_measurements: u64,
     /// Invalid measurements received (no target, bad frame, ...).
     pub invalid_measurements: u64,
+    /// The drive's faults: how often it entered each (`CommandTimeout` counts the
+    /// stops for want of a fresh command; board faults and `AwaitingRearm` the
+    /// motor board's), and the fault it ended with.
+    pub drive: monitor::DriveFaultSummary,
     /// Latency per stage.
     pub latency: Vec<StageFigures>,
     /// Frames left out of `--record`'s file because its encoder fell behind.
@@ -150,231 +158,54 @@ pub fn render_desired_file(config: &Path, out: &Path) -> Result<()> {
     render_desired(&file, out)
 }
 
-fn bin_dir(opts: &RunOptions) -> Result<PathBuf> {
-    if let Some(d) = opts
-        .bin_dir
-        .clone()
-        .or_else(|| std::env::var_os("VSERVO_BIN_DIR").map(PathBuf::from))
-    {
-        return Ok(d);
-    }
-    let exe = std::env::current_exe().context("locate vservo")?;
-    exe.parent()
-        .map(Path::to_path_buf)
-        .ok_or_else(|| anyhow!("vservo has no parent directory"))
-}
-
-/// Waits for `name`'s READY (generation `generation`) or fails after `timeout`.
-fn await_ready(
-    ready: &Receiver<ReadyReport>,
-    child: &mut Supervised,
-    timeout: Duration,
-) -> Result<()> {
-    let until = Instant::now() + timeout;
-    loop {
-        if let Some(status) = child.reap() {
-            bail!(
-                "{} exited during start-up ({status}); see {}",
-                child.spec.name,
-                child.log_path.display()
-            );
-        }
-        match ready.recv_timeout(Duration::from_millis(20)) {
-            Ok((name, generation)) if name == child.spec.name && generation == child.restarts => {
-                return Ok(())
-            }
-            Ok(_) | Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-            Err(e) => bail!("readiness channel: {e}"),
-        }
-        if Instant::now() >= until {
-            bail!(
-                "{} not ready within {timeout:?}; see {}",
-                child.spec.name,
-                child.log_path.display()
-            );
-        }
-    }
-}
-
-/// Runs the pipeline; returns the summary (already written to `--json`).
+/// Runs the pipeline; returns the summary (already written to `--json`). On an
+/// error after the start, the robot is stopped first, then the summary is written with
+/// outcome `failed`, then the error is returned.
 pub fn run(opts: &RunOptions) -> Result<RunSummary> {
-    // Everything is checked before anything starts.
-    let file: DeploymentFile = vs_deployment::load(&opts.config)?;
-    let prefix = opts
-        .prefix
-        .clone()
-        .unwrap_or_else(|| file.iceoryx.prefix.clone());
-    let ipc_config = config_with_prefix(&prefix).context("prefix")?;
-    let initial = opts.initial.unwrap_or(file.scene.initial_pose.pose());
-    let bins = bin_dir(opts)?;
-    for name in ["vs-drive", "vs-camera", "vs-vision", "vs-control"] {
-        if !bins.join(name).is_file() {
-            bail!("{} not found in {}: build the processes with `cargo build --release --workspace --bins`", name, bins.display());
-        }
-    }
-    let log_dir = opts.out.join("logs");
-    std::fs::create_dir_all(&log_dir).with_context(|| format!("create {}", log_dir.display()))?;
-    let desired = match &file.vision.desired_image {
-        Some(p) => p.clone(),
-        None => {
-            let p = opts.out.join("desired.png");
-            render_desired(&file, &p)?;
-            p
-        }
+    // Phase 1: everything is checked before anything starts.
+    let plan = Plan::prepare(opts)?;
+    let initial = plan.initial;
+    let mut sup = Supervisor::new(plan, opts)?;
+    // Phases 2 and 3.
+    let result = sup
+        .start()
+        .and_then(|()| sup.supervise(opts.until_converged));
+    let wall_time_s = sup.started.map_or(0.0, |t| t.elapsed().as_secs_f64());
+    tracing::info!(outcome = ?result.as_ref().ok(), wall_time_s, "stopping the robot, then the processes");
+    // Phase 4, whatever ended the run.
+    sup.stop();
+    let recording = sup.monitor.finish_recording();
+    // A failed recording reports its cause when it is closed: that is the error.
+    let result = match (result, &recording) {
+        (Err(e), Err(cause)) => Err(e.context(format!("{cause:#}"))),
+        (r, _) => r,
     };
-    let cleaned = remove_dead_nodes(&ipc_config);
-    if cleaned > 0 {
-        tracing::warn!(cleaned, %prefix, "removed resources of dead nodes from an earlier run");
-    }
-    let node = NodeBuilder::new()
-        .config(&ipc_config)
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("create supervisor node: {e:?}"))?;
-    let mut monitor = Monitor::new(&node)?;
-    if let Some(path) = &opts.record {
-        monitor.record(&node, recorder::Recorder::create(path, opts.record_images)?)?;
-    }
-
-    let config_arg = opts.config.to_string_lossy().to_string();
-    let common = |extra: &[String]| -> Vec<String> {
-        let mut a = vec![
-            "--config".to_string(),
-            config_arg.clone(),
-            "--prefix".to_string(),
-            prefix.clone(),
-        ];
-        if opts.log_json {
-            a.push("--log-json".into());
-        }
-        a.extend_from_slice(extra);
-        a
+    let (outcome, error) = match &result {
+        Ok(o) => (*o, None),
+        Err(e) => (Outcome::Failed, Some(format!("{e:#}"))),
     };
-    let specs = [
-        ChildSpec {
-            name: "drive",
-            program: bins.join("vs-drive"),
-            args: common(&[
-                "--initial".into(),
-                format!("{},{},{}", initial.x_m, initial.y_m, initial.theta_rad),
-            ]),
-        },
-        ChildSpec {
-            name: "camera",
-            program: bins.join("vs-camera"),
-            args: common(&[]),
-        },
-        ChildSpec {
-            name: "vision",
-            program: bins.join("vs-vision"),
-            args: common(&["--desired".into(), desired.to_string_lossy().to_string()]),
-        },
-        ChildSpec {
-            name: "control",
-            program: bins.join("vs-control"),
-            args: common(&[]),
-        },
-    ];
-    let sup = file.supervisor;
-    let (ready_tx, ready_rx) = channel();
-    let mut children: Vec<Supervised> = Vec::new();
-    for spec in specs {
-        let mut child = Supervised::start(spec, &log_dir, &ready_tx)?;
-        if let Err(e) = await_ready(
-            &ready_rx,
-            &mut child,
-            Duration::from_secs_f64(sup.ready_timeout_s),
-        ) {
-            children.push(child);
-            shutdown(
-                &mut children,
-                &mut monitor,
-                &node,
-                Duration::from_millis(sup.stop_timeout_ms),
-            );
-            remove_dead_nodes(&ipc_config);
-            return Err(e);
-        }
-        tracing::info!(name = child.spec.name, pid = child.pid(), "ready");
-        children.push(child);
-    }
-
-    let backoff = Backoff {
-        initial: Duration::from_millis(sup.restart_backoff_initial_ms),
-        max: Duration::from_millis(sup.restart_backoff_max_ms),
-        reset_after: Duration::from_secs_f64(sup.restart_backoff_reset_s),
-    };
-    let start = Instant::now();
-    let mut next_progress = Instant::now();
-    let outcome = loop {
-        monitor.poll()?;
-        if opts.until_converged && monitor.converged() {
-            break Outcome::Converged;
-        }
-        if start.elapsed().as_secs_f64() >= sup.max_run_s {
-            break if monitor.converged() {
-                Outcome::Converged
-            } else {
-                Outcome::TimeLimit
-            };
-        }
-        let mut too_many = false;
-        for c in children.iter_mut() {
-            if let Some(status) = c.reap() {
-                let cleaned = remove_dead_nodes(&ipc_config);
-                let delay = c.schedule_restart(&backoff);
-                tracing::warn!(name = c.spec.name, %status, cleaned, ?delay, restarts = c.restarts, "process exited; restarting");
-                too_many |= c.restarts >= sup.max_restarts;
-            }
-            if c.restart_if_due(&ready_tx)? {
-                tracing::info!(
-                    name = c.spec.name,
-                    pid = c.pid(),
-                    restarts = c.restarts,
-                    "restarted"
-                );
-            }
-        }
-        while let Ok((name, generation)) = ready_rx.try_recv() {
-            tracing::info!(name, generation, "ready again");
-        }
-        if too_many {
-            break Outcome::TooManyRestarts;
-        }
-        if Instant::now() >= next_progress {
-            let restarts = children.iter().map(|c| c.restarts).sum();
-            eprintln!(
-                "{}",
-                monitor.progress_line(start.elapsed().as_secs_f64(), restarts)
-            );
-            next_progress += Duration::from_secs_f64(sup.progress_interval_s);
-        }
-        if node.wait(Duration::from_millis(10)).is_err() {
-            break Outcome::Interrupted;
-        }
-    };
-    let wall_time_s = start.elapsed().as_secs_f64();
-    tracing::info!(
-        ?outcome,
-        wall_time_s,
-        "stopping the robot, then the processes"
-    );
-    shutdown(
-        &mut children,
-        &mut monitor,
-        &node,
-        Duration::from_millis(sup.stop_timeout_ms),
-    );
-
-    let dropped_frames = monitor.finish_recording()?;
+    let dropped_frames = *recording.as_ref().unwrap_or(&0);
     if dropped_frames > 0 {
         tracing::warn!(
             dropped_frames,
             "the recording misses frames: the recorder fell behind"
         );
     }
+    let restarts = sup
+        .children
+        .iter()
+        .map(|c| (c.spec.name, c.restarts))
+        .collect();
+    let logs = sup
+        .children
+        .iter()
+        .map(|c| (c.spec.name, c.log_path.clone()))
+        .collect();
+    let monitor = &sup.monitor;
     let pose = monitor.pose();
     let summary = RunSummary {
         outcome,
+        error,
         converged: monitor.converged(),
         wall_time_s,
         initial_pose: [initial.x_m, initial.y_m, initial.theta_rad],
@@ -382,69 +213,27 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         position_error_m: pose.map(|p| p.distance_to_origin_m()),
         heading_error_deg: pose.map(|p| p.heading_error_rad().abs().to_degrees()),
         step_durations_s: monitor.step_durations_s(wall_time_s),
-        restarts: children.iter().map(|c| (c.spec.name, c.restarts)).collect(),
+        restarts,
         valid_measurements: monitor.valid_measurements,
         invalid_measurements: monitor.invalid_measurements,
+        drive: monitor.drive_faults(),
         latency: monitor.latency.figures(),
         recording_dropped_frames: dropped_frames,
-        logs: children
-            .iter()
-            .map(|c| (c.spec.name, c.log_path.clone()))
-            .collect(),
+        logs,
     };
-    drop(monitor);
-    drop(node);
-    remove_dead_nodes(&ipc_config);
-    // Every node of this prefix is gone: the per-prefix management segment can go too.
-    // SAFETY: the children have exited and this process's only node is dropped; a
-    // concurrent user of the same prefix would be a second deployment with the same
-    // name, which the prefix exists to prevent.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&ipc_config) };
+    let ipc_config = sup.plan.ipc_config.clone();
+    drop(sup);
+    supervisor::remove_prefix_resources(&ipc_config);
     if let Some(path) = &opts.json {
         std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n")
             .with_context(|| format!("write {}", path.display()))?;
     }
+    result?;
+    recording?;
     if let Some(path) = &opts.record {
         let dir = opts.out.join("report");
         crate::report::write(path, &dir).context("write the run report")?;
         tracing::info!(report = %dir.join("report.md").display(), "report written");
     }
     Ok(summary)
-}
-
-/// Stops the robot first (control sends a last zero, held command and exits; the
-/// drive brakes), waits until the drive reports it stopped, then stops the others.
-fn shutdown(
-    children: &mut [Supervised],
-    monitor: &mut Monitor,
-    node: &Node<ipc::Service>,
-    stop_timeout: Duration,
-) {
-    let by_name =
-        |children: &mut [Supervised], name: &str| children.iter().position(|c| c.spec.name == name);
-    if let Some(i) = by_name(children, "control") {
-        children[i].terminate();
-        children[i].wait_or_kill(stop_timeout);
-    }
-    let until = Instant::now() + stop_timeout;
-    while Instant::now() < until {
-        let _ = monitor.poll();
-        if monitor
-            .state
-            .is_some_and(|s| s.applied_v_m_s == 0.0 && s.applied_omega_rad_s == 0.0)
-        {
-            break;
-        }
-        let _ = node.wait(Duration::from_millis(5));
-    }
-    for name in ["camera", "vision", "drive"] {
-        if let Some(i) = by_name(children, name) {
-            children[i].terminate();
-        }
-    }
-    for c in children.iter_mut() {
-        if !c.wait_or_kill(Duration::from_secs(3)) {
-            tracing::warn!(name = c.spec.name, "did not exit on SIGTERM; killed");
-        }
-    }
 }

@@ -8,17 +8,55 @@ use super::recorder_thread::RecorderThread;
 use anyhow::{anyhow, Result};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::time::Instant;
 use vs_geometry::Pose2;
 use vs_ipc_types::services::{
     open_drive_state, open_epipole_measurements, open_image_frames, open_velocity_commands,
 };
 use vs_ipc_types::{
-    monotonic_ns, DriveState, EpipoleMeasurement, ImageFrame, MeasurementStatus, VelocityCommand,
+    monotonic_ns, DriveFault, DriveState, EpipoleMeasurement, ImageFrame, MeasurementStatus,
+    VelocityCommand,
 };
 
 /// The step value of a converged controller on the wire.
 pub const DONE_STEP: u32 = 4;
+
+/// The drive's faults over a run, for the summary.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct DriveFaultSummary {
+    /// How often the drive entered each fault (`"None"` is not counted).
+    pub entered: BTreeMap<String, u64>,
+    /// The fault in the last state received.
+    pub final_fault: Option<String>,
+    /// Commands refused as older than the deadline, over every drive generation.
+    pub stale_commands_refused: u64,
+    /// Commands refused for want of the run's session token.
+    pub foreign_commands_refused: u64,
+    /// Commands refused for a field that was not a valid value.
+    pub malformed_commands_refused: u64,
+}
+
+/// A counter the drive publishes, summed over restarts (a new drive counts from 0).
+#[derive(Debug, Clone, Copy, Default)]
+struct Accumulated {
+    earlier_generations: u64,
+    current: u64,
+}
+
+impl Accumulated {
+    fn update(&mut self, value: u64) {
+        if value < self.current {
+            self.earlier_generations += self.current;
+        }
+        self.current = value;
+    }
+
+    fn total(&self) -> u64 {
+        self.earlier_generations + self.current
+    }
+}
 
 /// What the supervisor has seen.
 pub struct Monitor {
@@ -39,6 +77,9 @@ pub struct Monitor {
     pub invalid_measurements: u64,
     /// Per-stage latency.
     pub latency: StageLatency,
+    fault: Option<DriveFault>,
+    faults_entered: BTreeMap<String, u64>,
+    refused: [Accumulated; 3],
     /// With `--record`: the recorder and its frame subscription.
     recorder: Option<(RecorderThread, Subscriber<ipc::Service, ImageFrame, ()>)>,
     start: Instant,
@@ -67,6 +108,9 @@ impl Monitor {
             valid_measurements: 0,
             invalid_measurements: 0,
             latency: StageLatency::new(),
+            fault: None,
+            faults_entered: BTreeMap::new(),
+            refused: [Accumulated::default(); 3],
             recorder: None,
             start: Instant::now(),
         })
@@ -101,7 +145,15 @@ impl Monitor {
                 .receive()
                 .map_err(|e| anyhow!("receive frame: {e:?}"))?
             {
-                rec.frame(RawFrame::copy_of(&f), monotonic_ns())?;
+                match RawFrame::copy_of(&f) {
+                    Some(raw) => rec.frame(raw, monotonic_ns())?,
+                    None => tracing::warn!(
+                        format = f.format.raw(),
+                        width = f.width_px,
+                        height = f.height_px,
+                        "a frame with an invalid size or format is not recorded"
+                    ),
+                }
             }
         }
         let mut rec = self.recorder.as_mut().map(|(r, _)| r);
@@ -113,6 +165,26 @@ impl Monitor {
             self.latency.record(&s.header.stamps);
             if let Some(r) = rec.as_deref_mut() {
                 r.state(&s, monotonic_ns())?;
+            }
+            let fault = s.fault.get();
+            if fault != self.fault {
+                if fault != Some(DriveFault::None) {
+                    *self
+                        .faults_entered
+                        .entry(format!("{:?}", s.fault))
+                        .or_default() += 1;
+                }
+                if fault.is_some_and(DriveFault::blocks_commands) {
+                    tracing::error!(fault = ?s.fault, "the drive reports a fault");
+                }
+                self.fault = fault;
+            }
+            for (acc, v) in self.refused.iter_mut().zip([
+                s.stale_commands_refused,
+                s.foreign_commands_refused,
+                s.malformed_commands_refused,
+            ]) {
+                acc.update(v);
             }
             self.state = Some(*s);
         }
@@ -148,6 +220,17 @@ impl Monitor {
         Ok(())
     }
 
+    /// The drive's faults so far.
+    pub fn drive_faults(&self) -> DriveFaultSummary {
+        DriveFaultSummary {
+            entered: self.faults_entered.clone(),
+            final_fault: self.state.map(|s| format!("{:?}", s.fault)),
+            stale_commands_refused: self.refused[0].total(),
+            foreign_commands_refused: self.refused[1].total(),
+            malformed_commands_refused: self.refused[2].total(),
+        }
+    }
+
     /// Whether the controller reports convergence.
     pub fn converged(&self) -> bool {
         self.command.is_some_and(|c| c.step == DONE_STEP)
@@ -178,15 +261,15 @@ impl Monitor {
     /// One line of progress.
     pub fn progress_line(&self, elapsed_s: f64, restarts: u32) -> String {
         let step = self.command.map_or("-".to_string(), |c| {
-            if c.holding {
+            if c.holding.is_true() {
                 format!("{} (holding)", c.step)
             } else {
                 c.step.to_string()
             }
         });
         let epipoles = match &self.measurement {
-            Some(m) if m.status == MeasurementStatus::Valid && m.epipoles_defined => {
-                let d = if m.feature_error_defined && m.desired_norm_sq_m2 > 0.0 {
+            Some(m) if m.status == MeasurementStatus::Valid && m.epipoles_defined.is_true() => {
+                let d = if m.feature_error_defined.is_true() && m.desired_norm_sq_m2 > 0.0 {
                     format!(" D/sum|p_d|^2 {:+.1e}", m.d_m2 / m.desired_norm_sq_m2)
                 } else {
                     String::new()
@@ -209,8 +292,18 @@ impl Monitor {
         let v = self.command.map_or(String::new(), |c| {
             format!(" | cmd ({:+.3} m/s, {:+.3} rad/s)", c.v_m_s, c.omega_rad_s)
         });
+        let fault = match self.state.map(|s| s.fault.get()) {
+            Some(Some(f)) if f.blocks_commands() => format!(" | DRIVE {f:?}"),
+            Some(None) => " | DRIVE fault code invalid".to_string(),
+            _ => String::new(),
+        };
+        let rearm = if self.fault == Some(DriveFault::AwaitingRearm) {
+            " (check the robot, then `vservo rearm`)"
+        } else {
+            ""
+        };
         format!(
-            "t {elapsed_s:6.1} s | step {step} | {epipoles} | goal {pose}{v} | restarts {restarts}"
+            "t {elapsed_s:6.1} s | step {step} | {epipoles} | goal {pose}{v} | restarts {restarts}{fault}{rearm}"
         )
     }
 }

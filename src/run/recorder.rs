@@ -86,22 +86,37 @@ pub struct RawFrame {
 }
 
 impl RawFrame {
-    /// Copies the pixels in use of `frame`.
-    pub fn copy_of(frame: &ImageFrame) -> Self {
+    /// Copies the pixels in use of `frame`; `None` for a frame whose size or format
+    /// code is not valid (nothing to encode).
+    pub fn copy_of(frame: &ImageFrame) -> Option<Self> {
+        if !frame.fits() {
+            return None;
+        }
         let used = frame.used_bytes().min(frame.pixels.len());
-        Self {
+        Some(Self {
             capture_ns: frame.header.stamps.capture_ns,
             width_px: frame.width_px,
             height_px: frame.height_px,
-            format: frame.format,
+            format: frame.format.get()?,
             pixels: frame.pixels[..used].to_vec(),
-        }
+        })
     }
+}
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+/// Discards a writer whose output failed, without running its `Drop`: `mcap` 0.24's
+/// `Drop` finishes the file, and after a failed write (a full disk) that panics
+/// ("self.writer should never be None"). The file stays as written so far; the error
+/// that caused this is what the caller reports.
+fn abandon(writer: McapWriter) {
+    std::mem::forget(writer);
 }
 
 /// The recorder.
 pub struct Recorder {
-    writer: mcap::Writer<BufWriter<File>>,
+    /// `None` once a write failed (see [`abandon`]).
+    writer: Option<McapWriter>,
     encoding: ImageEncoding,
     channels: [u16; 4],
     sequences: [u32; 4],
@@ -116,6 +131,21 @@ impl Recorder {
             .profile("")
             .create(BufWriter::new(file))
             .context("start the MCAP file")?;
+        match Self::add_channels(&mut writer) {
+            Ok(channels) => Ok(Self {
+                writer: Some(writer),
+                encoding,
+                channels,
+                sequences: [0; 4],
+            }),
+            Err(e) => {
+                abandon(writer);
+                Err(e.context(format!("start the recording {}", path.display())))
+            }
+        }
+    }
+
+    fn add_channels(writer: &mut McapWriter) -> Result<[u16; 4]> {
         let image = writer.add_schema(
             "foxglove.CompressedImage",
             "jsonschema",
@@ -142,12 +172,7 @@ impl Recorder {
             let id = writer.add_schema(name, "jsonschema", &schema)?;
             channels[i + 1] = writer.add_channel(id, TOPICS[i + 1], "json", &BTreeMap::new())?;
         }
-        Ok(Self {
-            writer,
-            encoding,
-            channels,
-            sequences: [0; 4],
-        })
+        Ok(channels)
     }
 
     fn write(
@@ -164,9 +189,17 @@ impl Recorder {
             publish_time: publish_time_ns,
         };
         self.sequences[index] = self.sequences[index].wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, data)
-            .context("write to the MCAP file")
+        let writer = self
+            .writer
+            .as_mut()
+            .context("the recording failed earlier")?;
+        if let Err(e) = writer.write_to_known_channel(&header, data) {
+            if let Some(w) = self.writer.take() {
+                abandon(w);
+            }
+            return Err(anyhow::Error::new(e).context("write to the MCAP file"));
+        }
+        Ok(())
     }
 
     fn write_json<T: Serialize>(
@@ -242,7 +275,13 @@ impl Recorder {
 
     /// Writes the summary and closes the file.
     pub fn finish(mut self) -> Result<()> {
-        self.writer.finish().context("finish the MCAP file")?;
-        Ok(())
+        let mut writer = self.writer.take().context("the recording failed earlier")?;
+        match writer.finish() {
+            Ok(_) => Ok(()),
+            Err(e) => {
+                abandon(writer);
+                Err(anyhow::Error::new(e).context("finish the MCAP file"))
+            }
+        }
     }
 }

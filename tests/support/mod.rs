@@ -225,7 +225,7 @@ impl Probe {
     pub fn saw_hold(&self) -> bool {
         let mut seen = false;
         while let Some(c) = self.commands.receive().unwrap() {
-            seen |= c.holding && c.v_m_s == 0.0 && c.omega_rad_s == 0.0;
+            seen |= c.holding.is_true() && c.v_m_s == 0.0 && c.omega_rad_s == 0.0;
         }
         seen
     }

@@ -32,7 +32,7 @@ pub fn fill_frame(frame: &mut ImageFrame, image: &Mat, expected: (u32, u32)) -> 
     let pixels = (w * h) as usize;
     let code = match image.channels() {
         1 => {
-            frame.format = PixelFormat::Gray8;
+            frame.format = PixelFormat::Gray8.into();
             let src = if image.is_continuous() {
                 image.clone()
             } else {
@@ -45,7 +45,7 @@ pub fn fill_frame(frame: &mut ImageFrame, image: &Mat, expected: (u32, u32)) -> 
         4 => imgproc::COLOR_BGRA2RGB,
         n => bail!("an image with {n} channels"),
     };
-    frame.format = PixelFormat::Rgb8;
+    frame.format = PixelFormat::Rgb8.into();
     let buffer = &mut frame.pixels[..3 * pixels];
     let start = buffer.as_ptr();
     let mut target = Mat::new_rows_cols_with_bytes_mut::<Vec3b>(h, w, buffer)?;
@@ -71,7 +71,7 @@ mod tests {
         fill_frame(&mut frame, &bgr, (6, 4)).unwrap();
         assert_eq!(
             (frame.width_px, frame.height_px, frame.format),
-            (6, 4, PixelFormat::Rgb8)
+            (6, 4, PixelFormat::Rgb8.into())
         );
         assert_eq!(&frame.pixels[..6], &[30, 20, 10, 30, 20, 10]);
         assert_eq!(frame.used_bytes(), 72);

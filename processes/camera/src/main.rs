@@ -81,6 +81,8 @@ impl FrameOut {
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
+    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
+    vs_ipc_types::shutdown::install()?;
     let file: CameraFile = vs_deployment::load_or_default(args.config.as_deref())?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let cal =
@@ -117,7 +119,7 @@ fn sleep_until(node: &Node<ipc::Service>, next: &mut Instant, period: Duration) 
     if *next < now {
         *next = now; // fell behind: do not burst
     }
-    node.wait(*next - now).is_ok()
+    vs_ipc_types::shutdown::sleep_until(node, *next)
 }
 
 /// Backend `sim`: renders from the drive's true pose at `camera.rate_hz`.
@@ -167,7 +169,7 @@ fn run_sim(
             let _span = tracing::debug_span!("frame", sequence = out.sequence).entered();
             let capture_ns = out.publish(monotonic_ns(), |frame| {
                 (frame.width_px, frame.height_px, frame.format) =
-                    (width as u32, height as u32, PixelFormat::Rgb8);
+                    (width as u32, height as u32, PixelFormat::Rgb8.into());
                 let pixels = &mut frame.pixels[..3 * width * height];
                 if gray.is_empty() {
                     renderer.render_rgb(&pose, pixels);
@@ -238,7 +240,7 @@ fn run_capture(
             .map_err(|e| anyhow!("receive measurement: {e:?}"))?
             .is_none()
         {
-            if node.wait(Duration::from_millis(5)).is_err() {
+            if !vs_ipc_types::shutdown::sleep(node, Duration::from_millis(5)) {
                 return Ok(());
             }
         }
@@ -250,7 +252,7 @@ fn run_capture(
                 frames = capture.frames_read(),
                 "end of the source: no more frames"
             );
-            while node.wait(Duration::from_secs(1)).is_ok() {}
+            while vs_ipc_types::shutdown::sleep(node, Duration::from_secs(1)) {}
             return Ok(());
         };
         let capture_ns = out.publish(monotonic_ns(), |frame| fill_frame(frame, &image, size))?;
@@ -271,12 +273,12 @@ fn run_capture(
                 if measured {
                     break true;
                 }
-                if node.wait(Duration::from_micros(500)).is_err() {
+                if !vs_ipc_types::shutdown::sleep(node, Duration::from_micros(500)) {
                     break false;
                 }
             }
         } else if is_device {
-            node.wait(Duration::ZERO).is_ok() // the device paces the loop
+            vs_ipc_types::shutdown::sleep(node, Duration::ZERO) // the device paces the loop
         } else {
             sleep_until(node, &mut next, period)
         };

@@ -163,12 +163,30 @@ impl Controller {
         self.estimate = None;
     }
 
-    /// One control period of `dt_s` seconds.
+    /// One control period of `dt_s` seconds. The newest measurement's age is counted
+    /// in ticks: right for the simulator, whose ticks are its clock. A process whose
+    /// ticks can be late (a stalled or frozen process) uses
+    /// [`Controller::tick_with_measurement_age`].
     pub fn tick(&mut self, dt_s: f64) -> ControlOutput {
+        let age_s = self.age_s + dt_s;
+        self.tick_with_measurement_age(dt_s, age_s)
+    }
+
+    /// One control period of `dt_s` seconds, with the newest measurement's age, s,
+    /// as the caller's clock measures it from the frame's capture stamp. A measurement
+    /// older than `measurement_timeout_s`, or an age that is not a finite,
+    /// non-negative number, holds the robot, however few ticks have passed: after
+    /// the process was frozen for a second, the measurement it still holds is a
+    /// second old, not one tick.
+    pub fn tick_with_measurement_age(&mut self, dt_s: f64, age_s: f64) -> ControlOutput {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return self.hold(HoldReason::NonFinite);
         }
-        self.age_s += dt_s;
+        self.age_s = if age_s.is_finite() && age_s >= 0.0 {
+            age_s
+        } else {
+            f64::INFINITY
+        };
         let Some(m) = self.latest else {
             return self.hold(HoldReason::NoMeasurement);
         };
@@ -208,6 +226,13 @@ impl Controller {
             d_hat_m: self.d_hat_m,
             epipoles: acted_on,
         }
+    }
+
+    /// Holds the robot for a reason outside the controller (the drive reports a
+    /// fault): a zero command, as for any hold, and the acceleration limit restarts
+    /// from rest.
+    pub fn hold_for(&mut self, reason: HoldReason) -> ControlOutput {
+        self.hold(reason)
     }
 
     fn hold(&mut self, reason: HoldReason) -> ControlOutput {

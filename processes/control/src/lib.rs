@@ -42,7 +42,7 @@ pub use config::{
     Strategy,
 };
 pub use controller::{ControlOutput, Controller};
-pub use measurement::{FeatureError, FeatureNorm, Measurement};
+pub use measurement::{measurement_age_s, FeatureError, FeatureNorm, Measurement};
 pub use phase::{HoldReason, Phase};
 pub use process_config::{ControlFile, ControlProcessConfig};
 pub use twist::Twist;

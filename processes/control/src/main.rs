@@ -2,17 +2,25 @@
 //! three-step controller (or the baseline) at a fixed rate, publishes velocity commands
 //! and signals each one to the drive. All control logic is in the library; this file
 //! only wires it to iceoryx2 and the clock.
+//!
+//! Staleness is measured by the clock: each tick passes the newest measurement's age,
+//! `now - capture_ns`, to the controller, which holds the robot past
+//! `measurement_timeout_s` however few ticks have run (a frozen process wakes up to a
+//! measurement as old as it is). The tick's clock reading is the command's
+//! `control_out_ns`, so `vservo replay` recomputes the same age from the recording.
+//! While the drive reports a motor-board fault or a pending re-arm, control holds.
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use std::path::PathBuf;
 use std::time::Instant;
-use vs_control::{ControlFile, Controller, Measurement, Strategy};
+use vs_control::{measurement_age_s, ControlFile, Controller, HoldReason, Measurement, Strategy};
 use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_ipc_types::services::{
-    open_command_events, open_epipole_measurements, open_velocity_commands, process_node,
+    open_command_events, open_drive_state, open_epipole_measurements, open_velocity_commands,
+    process_node,
 };
-use vs_ipc_types::{monotonic_ns, MessageHeader, VelocityCommand};
+use vs_ipc_types::{monotonic_ns, DriveFault, MessageHeader, VelocityCommand};
 
 #[derive(Parser)]
 #[command(
@@ -40,6 +48,8 @@ struct Args {
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
+    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
+    vs_ipc_types::shutdown::install()?;
     let mut file: ControlFile = vs_deployment::load_or_default(args.config.as_deref())?;
     if let Some(rate) = args.rate_hz {
         file.control.rate_hz = rate;
@@ -56,6 +66,7 @@ fn main() -> Result<()> {
     }
     file.validate()
         .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    let session_token = vs_ipc_types::session::token_from_env().map_err(|e| anyhow!(e))?;
     let cfg = file.control;
     let mut controller = Controller::new(cfg.law).context("control config")?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
@@ -64,10 +75,18 @@ fn main() -> Result<()> {
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("subscribe to measurements: {e:?}"))?;
+    let drive_states = open_drive_state(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
     let publisher = open_velocity_commands(&node)?
         .publisher_builder()
         .create()
-        .map_err(|e| anyhow!("publish velocity commands: {e:?}"))?;
+        .map_err(|e| {
+            anyhow!(
+                "publish velocity commands (is another vs-control running on this prefix?): {e:?}"
+            )
+        })?;
     let notifier = open_command_events(&node)?
         .notifier_builder()
         .create()
@@ -83,9 +102,10 @@ fn main() -> Result<()> {
     };
     let period = cfg.tick_period();
     let mut header = MessageHeader::new(0);
+    let mut drive_fault = DriveFault::None;
     let mut next = Instant::now();
     announce_ready();
-    tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, "control ready");
+    tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, session = session_token != 0, "control ready");
     loop {
         while let Some(sample) = subscriber
             .receive()
@@ -98,14 +118,34 @@ fn main() -> Result<()> {
                 None => controller.on_invalid_measurement(),
             }
         }
-        let out = controller.tick(period.as_secs_f64());
-        header.stamps.control_out_ns = monotonic_ns();
+        while let Some(state) = drive_states
+            .receive()
+            .map_err(|e| anyhow!("receive drive state: {e:?}"))?
+        {
+            // A fault code that names no fault is garbage: hold as for a fault.
+            let fault = state.fault.get().unwrap_or(DriveFault::MotorFault);
+            if fault.blocks_commands() != drive_fault.blocks_commands() {
+                tracing::warn!(?fault, "drive fault changed");
+            }
+            drive_fault = fault;
+        }
+        let now = monotonic_ns();
+        let out = if drive_fault.blocks_commands() {
+            controller.hold_for(HoldReason::DriveFault)
+        } else {
+            controller.tick_with_measurement_age(
+                period.as_secs_f64(),
+                measurement_age_s(header.stamps.capture_ns, now),
+            )
+        };
+        header.stamps.control_out_ns = now;
         send(VelocityCommand {
             header,
             v_m_s: out.command.v_m_s,
             omega_rad_s: out.command.omega_rad_s,
             step: u32::from(out.phase.step()),
-            holding: out.hold.is_some(),
+            holding: out.hold.is_some().into(),
+            session_token,
         })?;
         header.sequence += 1;
         next += period;
@@ -113,8 +153,8 @@ fn main() -> Result<()> {
         if next < now {
             next = now; // overran a period: keep the rate, do not burst
         }
-        if node.wait(next - now).is_err() {
-            tracing::info!("signal received, control stopping");
+        if !vs_ipc_types::shutdown::sleep_until(&node, next) {
+            tracing::info!(signal = ?vs_ipc_types::shutdown::signal(), "signal received, control stopping");
             break;
         }
     }
@@ -125,6 +165,7 @@ fn main() -> Result<()> {
         v_m_s: 0.0,
         omega_rad_s: 0.0,
         step: u32::from(controller.phase().step()),
-        holding: true,
+        holding: true.into(),
+        session_token,
     })
 }

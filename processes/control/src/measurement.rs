@@ -81,22 +81,41 @@ pub struct Measurement {
     pub features: Option<FeatureError>,
 }
 
+/// The age, s, at `now_ns` of a measurement captured at `capture_ns` (both ns of
+/// `CLOCK_MONOTONIC`): infinite when there is no capture stamp (0) or it is later than
+/// now (not from this clock), so that such a measurement is never fresh. What the
+/// control process passes to
+/// [`Controller::tick_with_measurement_age`](crate::Controller::tick_with_measurement_age),
+/// and `vservo replay` recomputes from the recorded stamps.
+pub fn measurement_age_s(capture_ns: u64, now_ns: u64) -> f64 {
+    if capture_ns == 0 || capture_ns > now_ns {
+        f64::INFINITY
+    } else {
+        (now_ns - capture_ns) as f64 * 1e-9
+    }
+}
+
 impl Measurement {
     /// The controller's view of a measurement on the wire; `None` if vision flagged
-    /// it invalid (the control process then calls
-    /// [`Controller::on_invalid_measurement`](crate::Controller::on_invalid_measurement)).
+    /// it invalid, or if a flag or the status is not a valid value (garbage in shared
+    /// memory): the control process then calls
+    /// [`Controller::on_invalid_measurement`](crate::Controller::on_invalid_measurement).
     pub fn from_wire(m: &EpipoleMeasurement) -> Option<Self> {
-        if m.status != MeasurementStatus::Valid {
+        if m.status.get() != Some(MeasurementStatus::Valid) {
             return None;
         }
+        let epipoles_defined = m.epipoles_defined.get()?;
+        let desired_centre_behind = m.desired_centre_behind.get()?;
+        let rotation_defined = m.rotation_defined.get()?;
+        let feature_error_defined = m.feature_error_defined.get()?;
         Some(Self {
-            epipoles: m.epipoles_defined.then_some(Epipoles {
+            epipoles: epipoles_defined.then_some(Epipoles {
                 e_au_m: m.e_au_m,
                 e_du_m: m.e_du_m,
-                desired_centre_behind: m.desired_centre_behind,
+                desired_centre_behind,
             }),
-            heading_error_rad: m.rotation_defined.then_some(m.heading_error_rad),
-            features: m.feature_error_defined.then_some(FeatureError {
+            heading_error_rad: rotation_defined.then_some(m.heading_error_rad),
+            features: feature_error_defined.then_some(FeatureError {
                 d_m2: m.d_m2,
                 desired_norm_sq_m2: m.desired_norm_sq_m2,
             }),

@@ -56,6 +56,9 @@ pub enum HoldReason {
     MissingFeatures,
     /// A law produced a non-finite value, or `dt` was not a positive number.
     NonFinite,
+    /// The drive is not executing commands: a motor-board fault (emergency stop,
+    /// motor fault, over-current) or one that has cleared and awaits a re-arm.
+    DriveFault,
     /// The phase logic did not settle within one tick. Cannot happen with the
     /// handovers as written; the robot is held rather than left to a runaway loop.
     PhaseLoop,

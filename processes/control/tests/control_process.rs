@@ -7,7 +7,9 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 use vs_geometry::{epipoles, Pose2};
 use vs_ipc_types::services::{open_epipole_measurements, open_velocity_commands};
-use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand};
+use vs_ipc_types::{
+    monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand,
+};
 
 struct Killed(Child);
 
@@ -23,13 +25,15 @@ fn measurement(pose: &Pose2, seq: u64) -> EpipoleMeasurement {
         header: MessageHeader::new(seq),
         ..Default::default()
     };
+    // Control judges a measurement's age by its capture stamp.
+    m.header.stamps.capture_ns = monotonic_ns();
     if let Ok(e) = epipoles::by_projection(pose, 0.04) {
-        m.epipoles_defined = true;
+        m.epipoles_defined = true.into();
         m.e_au_m = e.e_au_m;
         m.e_du_m = e.e_du_m;
-        m.desired_centre_behind = e.desired_centre_behind;
+        m.desired_centre_behind = e.desired_centre_behind.into();
     }
-    m.rotation_defined = true;
+    m.rotation_defined = true.into();
     m.heading_error_rad = pose.heading_error_rad();
     m
 }
@@ -82,7 +86,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         std::thread::sleep(Duration::from_millis(33));
         while let Some(c) = cmd_rx.receive().unwrap() {
             last = *c;
-            saw_step_one_turning_left |= c.step == 1 && c.omega_rad_s > 0.0 && !c.holding;
+            saw_step_one_turning_left |= c.step == 1 && c.omega_rad_s > 0.0 && c.holding == false;
             saw_step_two |= c.step == 2;
         }
         let dt = t_last.elapsed().as_secs_f64();
@@ -104,7 +108,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         assert!(Instant::now() < watchdog, "watchdog: no hold after silence");
         std::thread::sleep(Duration::from_millis(20));
         if let Some(c) = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s)).last() {
-            if c.holding && c.v_m_s == 0.0 && c.omega_rad_s == 0.0 {
+            if c.holding.is_true() && c.v_m_s == 0.0 && c.omega_rad_s == 0.0 {
                 break;
             }
         }
@@ -121,7 +125,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
     let c = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s))
         .last()
         .expect("commands keep coming");
-    assert!(c.holding && c.v_m_s == 0.0);
+    assert!(c.holding.is_true() && c.v_m_s == 0.0);
     // SIGTERM: a last zero command, then a clean exit.
     assert!(Command::new("kill")
         .args(["-TERM", &child.0.id().to_string()])
@@ -144,7 +148,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         .last()
         .expect("a final command");
     assert!(
-        final_cmd.holding && final_cmd.v_m_s == 0.0 && final_cmd.omega_rad_s == 0.0,
+        final_cmd.holding.is_true() && final_cmd.v_m_s == 0.0 && final_cmd.omega_rad_s == 0.0,
         "{final_cmd:?}"
     );
     drop((meas_tx, cmd_rx, node));

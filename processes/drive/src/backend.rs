@@ -1,7 +1,7 @@
 //! The drive process's backend, chosen by `[drive] backend`.
 
 use crate::config::{DriveBackend, DriveConfig};
-use crate::{DriveSim, SerialBase};
+use crate::{DriveSim, RearmRefused, SerialBase, Verdict};
 use vs_control::Twist;
 use vs_geometry::Pose2;
 use vs_ipc_types::DriveFault;
@@ -31,19 +31,36 @@ impl Backend {
         }
     }
 
-    /// A command arrived.
-    pub fn on_command(&mut self, cmd: Twist, now_ns: u64) {
+    /// A command issued at `issued_ns` arrived at `now_ns`.
+    pub fn on_command(&mut self, cmd: Twist, issued_ns: u64, now_ns: u64) -> Verdict {
         match self {
-            Backend::Sim(d) => d.on_command(cmd, now_ns),
-            Backend::Serial(d) => d.on_command(cmd, now_ns),
+            Backend::Sim(d) => d.on_command(cmd, issued_ns, now_ns),
+            Backend::Serial(d) => d.on_command(cmd, issued_ns, now_ns),
         }
     }
 
     /// A holding command arrived: brake now.
-    pub fn on_hold(&mut self, now_ns: u64) {
+    pub fn on_hold(&mut self, issued_ns: u64, now_ns: u64) -> Verdict {
         match self {
-            Backend::Sim(d) => d.on_hold(now_ns),
-            Backend::Serial(d) => d.on_hold(now_ns),
+            Backend::Sim(d) => d.on_hold(issued_ns, now_ns),
+            Backend::Serial(d) => d.on_hold(issued_ns, now_ns),
+        }
+    }
+
+    /// A re-arm request (after a latched board fault).
+    pub fn rearm(&mut self) -> Result<(), RearmRefused> {
+        match self {
+            Backend::Sim(d) => d.rearm(),
+            Backend::Serial(d) => d.rearm(),
+        }
+    }
+
+    /// Brakes now and, on hardware, writes a zero wheel command to the board: the
+    /// last thing the drive does on every way out.
+    pub fn stop_now(&mut self) {
+        match self {
+            Backend::Sim(d) => d.stop_now(),
+            Backend::Serial(d) => d.stop_now(),
         }
     }
 

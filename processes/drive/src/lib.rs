@@ -13,7 +13,7 @@ pub mod command_gate;
 pub mod serial;
 
 pub use backend::Backend;
-pub use command_gate::CommandGate;
+pub use command_gate::{CommandGate, RearmRefused, Verdict};
 pub use serial::SerialBase;
 
 use vs_control::{LimitsConfig, Twist};
@@ -37,14 +37,20 @@ impl DriveSim {
         }
     }
 
-    /// A command arrived at `now_ns`; see [`CommandGate::on_command`].
-    pub fn on_command(&mut self, cmd: Twist, now_ns: u64) {
-        self.gate.on_command(cmd, now_ns);
+    /// A command issued at `issued_ns` arrived at `now_ns`; see
+    /// [`CommandGate::on_command`].
+    pub fn on_command(&mut self, cmd: Twist, issued_ns: u64, now_ns: u64) -> Verdict {
+        self.gate.on_command(cmd, issued_ns, now_ns)
     }
 
     /// A holding command arrived: brake now; see [`CommandGate::on_hold`].
-    pub fn on_hold(&mut self, now_ns: u64) {
-        self.gate.on_hold(now_ns);
+    pub fn on_hold(&mut self, issued_ns: u64, now_ns: u64) -> Verdict {
+        self.gate.on_hold(issued_ns, now_ns)
+    }
+
+    /// A re-arm request; the simulated base has no board faults to latch.
+    pub fn rearm(&mut self) -> Result<(), RearmRefused> {
+        self.gate.rearm()
     }
 
     /// Advances the base by `dt_s` at time `now_ns`; returns the applied velocity.
@@ -52,6 +58,12 @@ impl DriveSim {
         let applied = self.gate.step(dt_s, now_ns);
         self.pose = vs_sim::unicycle::step(&self.pose, applied.v_m_s, applied.omega_rad_s, dt_s);
         applied
+    }
+
+    /// Brakes now: the simulated base stops at once.
+    pub fn stop_now(&mut self) {
+        self.gate.on_hold(0, 0);
+        self.gate.step(0.0, u64::MAX);
     }
 
     /// The simulated robot's pose.
@@ -96,12 +108,12 @@ mod tests {
     #[test]
     fn a_hold_stops_at_once_without_the_ramp() {
         let mut d = drive();
-        d.on_command(Twist::new(0.5, 0.0), 0);
+        d.on_command(Twist::new(0.5, 0.0), 0, 0);
         for k in 0..1000u64 {
             d.step(1e-3, k * MS / 20);
         }
         assert_eq!(d.applied().v_m_s, 0.5);
-        d.on_hold(50 * MS);
+        d.on_hold(50 * MS, 50 * MS);
         assert_eq!(d.step(1e-3, 51 * MS), Twist::ZERO);
         assert_eq!(d.fault(), DriveFault::None, "a hold is a valid command");
     }
@@ -109,7 +121,7 @@ mod tests {
     #[test]
     fn a_fresh_command_moves_the_robot_within_the_limits() {
         let mut d = drive();
-        d.on_command(Twist::new(5.0, 0.0), 0);
+        d.on_command(Twist::new(5.0, 0.0), 0, 0);
         for k in 0..2000u64 {
             d.step(1e-3, k * MS / 20);
         }
@@ -120,7 +132,7 @@ mod tests {
     #[test]
     fn no_command_within_the_deadline_stops_the_robot() {
         let mut d = drive();
-        d.on_command(Twist::new(0.3, 0.2), 0);
+        d.on_command(Twist::new(0.3, 0.2), 0, 0);
         for k in 0..100 {
             d.step(1e-3, k * MS);
         }
@@ -132,11 +144,11 @@ mod tests {
     #[test]
     fn a_nan_command_stops_the_robot_at_once() {
         let mut d = drive();
-        d.on_command(Twist::new(0.3, 0.0), 0);
+        d.on_command(Twist::new(0.3, 0.0), 0, 0);
         for k in 0..50 {
             d.step(1e-3, k * MS);
         }
-        d.on_command(Twist::new(f64::NAN, 0.0), 50 * MS);
+        d.on_command(Twist::new(f64::NAN, 0.0), 50 * MS, 50 * MS);
         assert_eq!(d.step(1e-3, 51 * MS), Twist::ZERO);
         assert_eq!(d.fault(), DriveFault::NonFiniteCommand);
     }

@@ -2,6 +2,12 @@
 //! an iceoryx2 WaitSet: an interval at the integration rate, and the command events
 //! attached with the command deadline, so a silent controller is noticed by the
 //! WaitSet itself. Publishes the drive state.
+//!
+//! Commands are judged by their issue stamp (`control_out_ns`): one older than the
+//! deadline is refused, so a queue that filled while the drive was frozen is not
+//! replayed. With a session token ([`vs_ipc_types::session`]) only commands that
+//! carry it are obeyed. Every way out (a signal, an error, a panic: the serial
+//! backend's `Drop`) ends with the motors commanded to zero.
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
@@ -10,12 +16,14 @@ use std::path::PathBuf;
 use std::time::Duration;
 use vs_control::Twist;
 use vs_deployment::{announce_ready, init_logging, Validate};
+use vs_drive::Verdict;
 use vs_drive::{Backend, DriveFile};
 use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use vs_ipc_types::services::{
-    open_command_events, open_drive_state, open_velocity_commands, process_node,
+    open_command_events, open_drive_state, open_rearm_requests, open_velocity_commands,
+    process_node,
 };
-use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, PoseMsg};
+use vs_ipc_types::{monotonic_ns, DriveFault, DriveState, MessageHeader, PoseMsg};
 
 #[derive(Parser)]
 #[command(
@@ -63,15 +71,32 @@ fn pose_msg(p: &vs_geometry::Pose2) -> PoseMsg {
     }
 }
 
+/// Commands refused, by reason, for the drive state and the logs.
+#[derive(Debug, Default, Clone, Copy)]
+struct Refused {
+    stale: u64,
+    foreign: u64,
+    malformed: u64,
+}
+
+/// Logs the first of a kind and then every `EVERY`th, so a flood stays readable.
+fn log_every(count: u64) -> bool {
+    const EVERY: u64 = 200;
+    count == 1 || count.is_multiple_of(EVERY)
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
+    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
+    vs_ipc_types::shutdown::install()?;
     let mut file: DriveFile = vs_deployment::load_or_default(args.config.as_deref())?;
     if let Some(d) = args.deadline_ms {
         file.drive.deadline_ms = d;
     }
     file.validate()
         .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    let session_token = vs_ipc_types::session::token_from_env().map_err(|e| anyhow!(e))?;
     let cfg = file.drive;
     let initial = args.initial.unwrap_or(file.scene.initial_pose.pose());
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
@@ -84,6 +109,10 @@ fn main() -> Result<()> {
         .listener_builder()
         .create()
         .map_err(|e| anyhow!("listen to command events: {e:?}"))?;
+    let rearm_requests = open_rearm_requests(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to re-arm requests: {e:?}"))?;
     let publisher = open_drive_state(&node)?
         .publisher_builder()
         .create()
@@ -92,6 +121,7 @@ fn main() -> Result<()> {
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("create waitset: {e:?}"))?;
     let deadline = Duration::from_millis(cfg.deadline_ms);
+    let deadline_ns = cfg.deadline_ms * 1_000_000;
     let command_guard = waitset
         .attach_deadline(&listener, deadline)
         .map_err(|e| anyhow!("attach command deadline: {e:?}"))?;
@@ -100,14 +130,17 @@ fn main() -> Result<()> {
         .attach_interval(period)
         .map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
 
+    // From here on the backend exists: every way out of `main` ends in `stop_now`
+    // (below) or, on a panic, in the serial backend's `Drop`.
     let mut drive = Backend::new(&cfg, initial);
     let mut header = MessageHeader::new(0);
     let mut steps = 0u64;
     let mut last_step_ns = monotonic_ns();
     let mut deadline_misses = 0u64;
+    let mut refused = Refused::default();
+    let mut publisher_id = None;
     let mut failure: Option<anyhow::Error> = None;
-    // Publish the initial pose at once, so the simulated camera can render.
-    let state = |drive: &Backend, header: MessageHeader| DriveState {
+    let state = |drive: &Backend, header: MessageHeader, refused: Refused| DriveState {
         header,
         true_pose: pose_msg(&drive.true_pose()),
         odometry: pose_msg(&drive.odometry()),
@@ -115,36 +148,81 @@ fn main() -> Result<()> {
         commanded_omega_rad_s: drive.command().omega_rad_s,
         applied_v_m_s: drive.applied().v_m_s,
         applied_omega_rad_s: drive.applied().omega_rad_s,
-        fault: drive.fault(),
+        fault: drive.fault().into(),
+        published_ns: monotonic_ns(),
+        stale_commands_refused: refused.stale,
+        foreign_commands_refused: refused.foreign,
+        malformed_commands_refused: refused.malformed,
     };
+    // Publish the initial pose at once, so the simulated camera can render.
     publisher
-        .send_copy(state(&drive, header))
+        .send_copy(state(&drive, header, refused))
         .map_err(|e| anyhow!("send drive state: {e:?}"))?;
     header.sequence += 1;
     announce_ready();
-    tracing::info!(%prefix, rate_hz = cfg.rate_hz, deadline_ms = cfg.deadline_ms, ?initial, "drive ready");
+    tracing::info!(%prefix, rate_hz = cfg.rate_hz, deadline_ms = cfg.deadline_ms, ?initial, session = session_token != 0, "drive ready");
     let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
         if id.has_event_from(&command_guard) {
             let _ = listener.try_wait(|_| {});
             // Newest command wins; older ones queued since are superseded.
             loop {
-                match subscriber.receive() {
-                    Ok(Some(cmd)) => {
-                        let now = monotonic_ns();
-                        if cmd.holding {
-                            drive.on_hold(now);
-                        } else {
-                            drive.on_command(Twist::new(cmd.v_m_s, cmd.omega_rad_s), now);
-                        }
-                        header.stamps = cmd.header.stamps;
-                        header.stamps.drive_applied_ns = now;
-                    }
+                let cmd = match subscriber.receive() {
+                    Ok(Some(cmd)) => cmd,
                     Ok(None) => break,
                     Err(e) => {
                         failure = Some(anyhow!("receive command: {e:?}"));
                         return CallbackProgression::Stop;
                     }
+                };
+                let from = cmd.header().publisher_id();
+                if publisher_id != Some(from) {
+                    if publisher_id.is_some() {
+                        tracing::warn!(publisher = ?from, "a different process now publishes velocity commands");
+                    } else {
+                        tracing::info!(publisher = ?from, "velocity commands from a publisher");
+                    }
+                    publisher_id = Some(from);
                 }
+                let now = monotonic_ns();
+                if session_token != 0 && cmd.session_token != session_token {
+                    refused.foreign += 1;
+                    if log_every(refused.foreign) {
+                        tracing::error!(refused = refused.foreign, publisher = ?from, "REFUSED: a velocity command without this run's session token; another vs-control holds the command service");
+                    }
+                    continue;
+                }
+                let issued = cmd.header.stamps.control_out_ns;
+                let verdict = match cmd.holding.get() {
+                    Some(true) => drive.on_hold(issued, now),
+                    Some(false) => {
+                        drive.on_command(Twist::new(cmd.v_m_s, cmd.omega_rad_s), issued, now)
+                    }
+                    None => {
+                        refused.malformed += 1;
+                        if log_every(refused.malformed) {
+                            tracing::error!(
+                                refused = refused.malformed,
+                                holding = cmd.holding.raw(),
+                                "refused a velocity command whose `holding` is not a bool"
+                            );
+                        }
+                        continue;
+                    }
+                };
+                if verdict == Verdict::Stale {
+                    refused.stale += 1;
+                    if log_every(refused.stale) {
+                        tracing::warn!(
+                            refused = refused.stale,
+                            age_ms = now.saturating_sub(issued) as f64 * 1e-6,
+                            deadline_ms = cfg.deadline_ms,
+                            "refused a velocity command issued longer ago than the deadline"
+                        );
+                    }
+                    continue;
+                }
+                header.stamps = cmd.header.stamps;
+                header.stamps.drive_applied_ns = now;
             }
         } else if id.has_missed_deadline(&command_guard) {
             deadline_misses += 1;
@@ -158,6 +236,33 @@ fn main() -> Result<()> {
         }
         if id.has_event_from(&tick_guard) {
             let now = monotonic_ns();
+            loop {
+                match rearm_requests.receive() {
+                    Ok(Some(r)) => {
+                        let age_ns = now.saturating_sub(r.header.stamps.control_out_ns);
+                        if r.header.stamps.control_out_ns > now
+                            || age_ns > deadline_ns.max(1_000_000_000)
+                        {
+                            tracing::warn!(
+                                age_ms = age_ns as f64 * 1e-6,
+                                "ignored a re-arm request that is not from now"
+                            );
+                            continue;
+                        }
+                        match drive.rearm() {
+                            Ok(()) => {
+                                tracing::warn!("re-armed by request: commands move the robot again")
+                            }
+                            Err(why) => tracing::warn!(?why, "re-arm refused"),
+                        }
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        failure = Some(anyhow!("receive re-arm request: {e:?}"));
+                        return CallbackProgression::Stop;
+                    }
+                }
+            }
             // The elapsed time, not the nominal period: a late wake-up must not slow the
             // simulated base. Bounded, so a stalled process does not teleport it.
             let dt_s = ((now - last_step_ns) as f64 * 1e-9).min(5.0 * period.as_secs_f64());
@@ -165,9 +270,22 @@ fn main() -> Result<()> {
             let fault_before = drive.fault();
             drive.step(dt_s, now);
             steps += 1;
+            let fault = drive.fault();
+            if fault != fault_before {
+                if fault.blocks_commands() {
+                    tracing::error!(?fault, "motor board fault: stopped");
+                } else if fault_before == DriveFault::AwaitingRearm
+                    || fault == DriveFault::AwaitingRearm
+                {
+                    tracing::warn!(?fault, was = ?fault_before, "drive fault changed");
+                }
+                if fault == DriveFault::AwaitingRearm {
+                    tracing::error!("the board fault cleared; the drive stays stopped until re-armed (`vservo rearm`)");
+                }
+            }
             // A change of fault (a stop) is published at once, not at the next period.
-            if steps.is_multiple_of(cfg.publish_every) || drive.fault() != fault_before {
-                if let Err(e) = publisher.send_copy(state(&drive, header)) {
+            if steps.is_multiple_of(cfg.publish_every) || fault != fault_before {
+                if let Err(e) = publisher.send_copy(state(&drive, header, refused)) {
                     failure = Some(anyhow!("send drive state: {e:?}"));
                     return CallbackProgression::Stop;
                 }
@@ -176,13 +294,22 @@ fn main() -> Result<()> {
         }
         CallbackProgression::Continue
     };
-    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))?
-        == LoopEnd::Signal
-    {
-        tracing::info!("signal received, drive stopping");
+    let end = run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"));
+    // Whatever ended the loop: zero to the motors first, then say so.
+    drive.stop_now();
+    let _ = publisher.send_copy(state(&drive, header, refused));
+    if matches!(end, Ok(LoopEnd::Signal)) {
+        tracing::info!(signal = ?vs_ipc_types::shutdown::signal(), "signal received, drive stopped");
     }
     if let Backend::Serial(base) = &drive {
         tracing::info!(counters = ?base.counters(), "serial link");
     }
+    tracing::info!(
+        refused_stale = refused.stale,
+        refused_foreign = refused.foreign,
+        refused_malformed = refused.malformed,
+        "commands refused"
+    );
+    end?;
     failure.map_or(Ok(()), Err)
 }

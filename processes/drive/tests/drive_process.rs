@@ -7,7 +7,7 @@ use iceoryx2::prelude::*;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 use vs_ipc_types::services::{open_command_events, open_drive_state, open_velocity_commands};
-use vs_ipc_types::{DriveFault, DriveState, MessageHeader, VelocityCommand};
+use vs_ipc_types::{monotonic_ns, DriveFault, DriveState, MessageHeader, VelocityCommand};
 
 struct Killed(Child);
 
@@ -76,13 +76,16 @@ fn the_drive_process_moves_stops_and_shuts_down() {
         .unwrap();
     let mut seq = 0;
     let mut send = |v: f64| {
-        let cmd = VelocityCommand {
+        let mut cmd = VelocityCommand {
             header: MessageHeader::new(seq),
             v_m_s: v,
             omega_rad_s: 0.0,
             step: 3,
-            holding: false,
+            holding: false.into(),
+            session_token: 0,
         };
+        // The drive judges a command by its issue stamp.
+        cmd.header.stamps.control_out_ns = monotonic_ns();
         seq += 1;
         publisher
             .loan_uninit()

@@ -94,9 +94,13 @@ impl FrameMeasurer {
             );
             return EpipoleMeasurement::invalid(header, MeasurementStatus::BadFrame);
         }
-        let channels = match frame.format {
-            PixelFormat::Rgb8 => 3,
-            PixelFormat::Gray8 => 1,
+        let channels = match frame.format.get() {
+            Some(PixelFormat::Rgb8) => 3,
+            Some(PixelFormat::Gray8) => 1,
+            None => {
+                tracing::warn!(format = frame.format.raw(), "frame with no pixel format");
+                return EpipoleMeasurement::invalid(header, MeasurementStatus::BadFrame);
+            }
         };
         let used = frame.used_bytes();
         match self.processor.process_buffer(

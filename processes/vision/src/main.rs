@@ -55,6 +55,8 @@ impl FrameCounts {
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
+    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
+    vs_ipc_types::shutdown::install()?;
     let file: VisionFile = vs_deployment::load_or_default(args.config.as_deref())?;
     let scene = file.scene;
     let cfg = file.vision.clone();

@@ -33,7 +33,7 @@ pub fn to_wire(
     let features = FeatureError::from_points(&metric(&m.corners_px), &metric(desired_px), norm);
     let mut out = EpipoleMeasurement {
         header,
-        status: MeasurementStatus::Valid,
+        status: MeasurementStatus::Valid.into(),
         ..EpipoleMeasurement::default()
     };
     if let (Some(e_au), Some(e_du)) = (m.e_au_m, m.e_du_m) {
@@ -42,13 +42,13 @@ pub fn to_wire(
             out.e_au_m,
             out.e_du_m,
             out.desired_centre_behind,
-        ) = (true, e_au, e_du, m.desired_centre_behind);
+        ) = (true.into(), e_au, e_du, m.desired_centre_behind.into());
     }
     (out.rotation_defined, out.rotation, out.heading_error_rad) =
-        (true, m.rotation, m.heading_error_rad);
+        (true.into(), m.rotation, m.heading_error_rad);
     if let Some(f) = features {
         (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
-            (true, f.d_m2, f.desired_norm_sq_m2);
+            (true.into(), f.d_m2, f.desired_norm_sq_m2);
     }
     out.feature_count = m.corners_px.len().min(MAX_FEATURES) as u32;
     for (slot, p) in out.features_px.iter_mut().zip(&m.corners_px) {
@@ -102,8 +102,8 @@ mod tests {
             &cam,
             FeatureNorm::Centred,
         );
-        assert!(!w.epipoles_defined, "e_du is undefined");
-        assert!(w.feature_error_defined && w.rotation_defined);
+        assert!(w.epipoles_defined == false, "e_du is undefined");
+        assert!(w.feature_error_defined.is_true() && w.rotation_defined.is_true());
         assert!((w.d_m2 - 3.0 * w.desired_norm_sq_m2).abs() < 1e-12 * w.desired_norm_sq_m2);
         assert_eq!(
             (w.feature_count, w.features_px[1], w.header.sequence),

@@ -43,9 +43,28 @@ pub struct LinkCounters {
     pub timeouts: u64,
     /// Successful reopenings of the port.
     pub reconnects: u64,
-    /// Read or write errors.
+    /// Read or write errors (a write that could not finish within the status
+    /// timeout counts here).
     pub io_errors: u64,
+    /// Times the board's status sequence was taken up afresh without reopening the
+    /// port (the board restarted).
+    pub resyncs: u64,
 }
+
+/// What one [`SerialLink::poll`] brought.
+#[derive(Debug, Default)]
+pub struct Polled {
+    /// The statuses that passed every check, in order.
+    pub statuses: Vec<Status>,
+    /// The board's sequence restarted before them (its encoder counts too).
+    pub resynchronised: bool,
+}
+
+/// Consecutive status frames, each well formed and acknowledging a command sent, that
+/// are out of sequence before the link takes their sequence as the board's new one: a
+/// board that restarted without the port being reopened. A single repeated or
+/// reordered frame stays rejected.
+pub const RESYNC_AFTER: u32 = 3;
 
 /// A status that passed every check.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +93,7 @@ pub struct SerialLink {
     last_status_at: Option<Instant>,
     next_reconnect: Instant,
     down: bool,
+    out_of_sequence_run: u32,
     /// What has been seen.
     pub counters: LinkCounters,
 }
@@ -92,6 +112,7 @@ impl SerialLink {
             last_status_at: None,
             next_reconnect: Instant::now(),
             down: false,
+            out_of_sequence_run: 0,
             counters: LinkCounters::default(),
         }
     }
@@ -115,7 +136,8 @@ impl SerialLink {
             right_mrad_s,
         }
         .encode();
-        if port.write_all(&frame).is_err() {
+        let timeout = Duration::from_millis(self.cfg.status_timeout_ms);
+        if port.write_all(&frame, timeout).is_err() {
             self.counters.io_errors += 1;
             self.port = None;
             return None;
@@ -131,9 +153,9 @@ impl SerialLink {
 
     /// Reads what has arrived (waiting at most `wait` for it) and returns the statuses
     /// that pass the checks; keeps the link's health and reconnects when due.
-    pub fn poll(&mut self, wait: Duration) -> Vec<Status> {
+    pub fn poll(&mut self, wait: Duration) -> Polled {
         self.maintain();
-        let mut out = Vec::new();
+        let mut out = Polled::default();
         let Some(port) = self.port.as_mut() else {
             return out;
         };
@@ -155,23 +177,32 @@ impl SerialLink {
                     right_ticks,
                     flags,
                 }) => {
-                    if let Some(last) = self.last_status_sequence {
-                        let step = sequence.wrapping_sub(last);
-                        if step == 0 || step > 128 {
-                            self.counters.out_of_sequence += 1;
-                            continue;
-                        }
-                        self.counters.lost += u64::from(step - 1);
-                    }
                     if !self.sent.contains(&ack_sequence) {
                         self.counters.out_of_sequence += 1;
                         continue;
                     }
+                    if let Some(last) = self.last_status_sequence {
+                        let step = sequence.wrapping_sub(last);
+                        if step == 0 || step > 128 {
+                            self.counters.out_of_sequence += 1;
+                            self.out_of_sequence_run += 1;
+                            if self.out_of_sequence_run < RESYNC_AFTER {
+                                continue;
+                            }
+                            // The board restarted: take up its new sequence.
+                            self.counters.resyncs += 1;
+                            out.resynchronised = true;
+                            out.statuses.clear();
+                        } else {
+                            self.counters.lost += u64::from(step - 1);
+                        }
+                    }
+                    self.out_of_sequence_run = 0;
                     self.last_status_sequence = Some(sequence);
                     self.last_status_at = Some(Instant::now());
                     self.down = false;
                     self.counters.statuses_accepted += 1;
-                    out.push(Status {
+                    out.statuses.push(Status {
                         ack_sequence,
                         left_ticks,
                         right_ticks,
@@ -208,6 +239,7 @@ impl SerialLink {
                 self.parser = Parser::new();
                 // The board may have restarted: its sequence starts afresh.
                 self.last_status_sequence = None;
+                self.out_of_sequence_run = 0;
                 self.counters.reconnects += 1;
             }
         }

@@ -70,20 +70,42 @@ impl SerialPort {
         &self.path
     }
 
-    /// Writes all of `bytes`.
-    pub fn write_all(&mut self, bytes: &[u8]) -> io::Result<()> {
+    /// Writes all of `bytes`, or fails with [`io::ErrorKind::TimedOut`] when the port
+    /// has not taken them within `timeout` (a port that never drains, for example
+    /// with hardware flow control on and no peer). What is still queued is then
+    /// discarded, so that closing the port does not wait for it to drain and no stale
+    /// setpoint goes out later.
+    pub fn write_all(&mut self, bytes: &[u8], timeout: Duration) -> io::Result<()> {
+        let until = std::time::Instant::now() + timeout;
         let mut rest = bytes;
         while !rest.is_empty() {
             match self.file.write(rest) {
                 Ok(0) => return Err(io::Error::new(io::ErrorKind::WriteZero, "port closed")),
                 Ok(n) => rest = &rest[n..],
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
-                    self.wait(libc::POLLOUT, Duration::from_millis(10))?
+                    let now = std::time::Instant::now();
+                    if now >= until {
+                        self.discard_output();
+                        return Err(io::Error::new(
+                            io::ErrorKind::TimedOut,
+                            format!("{} did not drain within {timeout:?}", self.path.display()),
+                        ));
+                    }
+                    self.wait(libc::POLLOUT, (until - now).min(Duration::from_millis(10)))?
                 }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(e),
             }
         }
         Ok(())
+    }
+
+    /// Discards what is queued for output and not yet sent.
+    fn discard_output(&self) {
+        // SAFETY: an open descriptor owned by `self.file`.
+        unsafe {
+            libc::tcflush(self.file.as_raw_fd(), libc::TCOFLUSH);
+        }
     }
 
     /// Reads what is available, waiting at most `timeout` for the first byte; an

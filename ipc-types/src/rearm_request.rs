@@ -1,0 +1,19 @@
+//! Operator -> drive: re-arm after a motor-board fault.
+
+use crate::header::MessageHeader;
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Asks the drive to execute commands again after a latched motor-board fault
+/// (emergency stop, motor fault, over-current) has cleared. Sent by `vservo rearm`,
+/// that is by a person who has checked the robot: a board fault never re-arms by
+/// itself. A request while the fault is still active is refused (and logged).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("vs::RearmRequest")]
+#[repr(C)]
+pub struct RearmRequest {
+    /// Sequence and the request's time in `stamps.control_out_ns` (a request older
+    /// than the drive's deadline is ignored: it is not the operator's answer to this
+    /// fault).
+    pub header: MessageHeader,
+}

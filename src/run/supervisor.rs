@@ -1,0 +1,394 @@
+//! The supervisor's phases, one method each:
+//!
+//! 1. [`Plan::prepare`]: check everything and decide what to start; nothing runs yet.
+//! 2. [`Supervisor::start`]: the processes in order (drive, camera, vision, control),
+//!    each awaited until it prints `READY`.
+//! 3. [`Supervisor::supervise`]: watch the run, restart crashed processes under their
+//!    [`RestartPolicy`], show progress, until convergence, the time limit, a signal,
+//!    or an error.
+//! 4. [`Supervisor::stop`]: stop the robot first (control sends its last held
+//!    command and exits; the drive reports zero velocity after that), then the rest.
+//!    It runs whatever ended phase 2 or 3, errors included, and from `Drop` if the
+//!    supervisor is left any other way.
+
+use super::children::{ChildSpec, ReadyReport, RestartPolicy, Supervised};
+use super::deployment_file::DeploymentFile;
+use super::monitor::Monitor;
+use super::{recorder, Outcome, RunOptions};
+use anyhow::{anyhow, bail, Context, Result};
+use iceoryx2::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::time::{Duration, Instant};
+use vs_geometry::Pose2;
+use vs_ipc_types::monotonic_ns;
+use vs_ipc_types::services::{config_with_prefix, remove_dead_nodes};
+
+/// The order the processes start in; they stop control first.
+pub const START_ORDER: [&str; 4] = ["drive", "camera", "vision", "control"];
+
+/// Phase 1: what the run will start, checked before anything starts.
+pub struct Plan {
+    /// The whole deployment file.
+    pub file: DeploymentFile,
+    /// The iceoryx2 prefix.
+    pub prefix: String,
+    /// Its iceoryx2 configuration.
+    pub ipc_config: Config,
+    /// Where the robot starts.
+    pub initial: Pose2,
+    /// The processes, in [`START_ORDER`].
+    pub specs: Vec<ChildSpec>,
+    /// The process logs.
+    pub log_dir: PathBuf,
+}
+
+fn bin_dir(opts: &RunOptions) -> Result<PathBuf> {
+    if let Some(d) = opts
+        .bin_dir
+        .clone()
+        .or_else(|| std::env::var_os("VSERVO_BIN_DIR").map(PathBuf::from))
+    {
+        return Ok(d);
+    }
+    let exe = std::env::current_exe().context("locate vservo")?;
+    exe.parent()
+        .map(Path::to_path_buf)
+        .ok_or_else(|| anyhow!("vservo has no parent directory"))
+}
+
+impl Plan {
+    /// Reads and checks the deployment file, finds the binaries, renders the desired
+    /// view of a simulated scene, and draws the run's session token.
+    pub fn prepare(opts: &RunOptions) -> Result<Self> {
+        let file: DeploymentFile = vs_deployment::load(&opts.config)?;
+        let prefix = opts
+            .prefix
+            .clone()
+            .unwrap_or_else(|| file.iceoryx.prefix.clone());
+        let ipc_config = config_with_prefix(&prefix).context("prefix")?;
+        let initial = opts.initial.unwrap_or(file.scene.initial_pose.pose());
+        let bins = bin_dir(opts)?;
+        for name in START_ORDER {
+            let program = bins.join(format!("vs-{name}"));
+            if !program.is_file() {
+                bail!("{} not found in {}: build the processes with `cargo build --release --workspace --bins`", program.display(), bins.display());
+            }
+        }
+        let log_dir = opts.out.join("logs");
+        std::fs::create_dir_all(&log_dir)
+            .with_context(|| format!("create {}", log_dir.display()))?;
+        let desired = match &file.vision.desired_image {
+            Some(p) => p.clone(),
+            None => {
+                let p = opts.out.join("desired.png");
+                super::render_desired(&file, &p)?;
+                p
+            }
+        };
+        let token = vs_ipc_types::session::new_token().context("draw the session token")?;
+        let session = vec![(
+            vs_ipc_types::session::SESSION_TOKEN_ENV.to_string(),
+            vs_ipc_types::session::format_token(token),
+        )];
+        let mut common = vec![
+            "--config".to_string(),
+            opts.config.to_string_lossy().to_string(),
+            "--prefix".to_string(),
+            prefix.clone(),
+        ];
+        if opts.log_json {
+            common.push("--log-json".into());
+        }
+        let spec = |name: &'static str, extra: &[String], initial, env: &[(String, String)]| {
+            let mut args = common.clone();
+            args.extend_from_slice(extra);
+            ChildSpec {
+                name,
+                program: bins.join(format!("vs-{name}")),
+                args,
+                initial,
+                env: env.to_vec(),
+            }
+        };
+        let specs = vec![
+            spec("drive", &[], Some(initial), &session),
+            spec("camera", &[], None, &[]),
+            spec(
+                "vision",
+                &["--desired".into(), desired.to_string_lossy().to_string()],
+                None,
+                &[],
+            ),
+            spec("control", &[], None, &session),
+        ];
+        Ok(Self {
+            file,
+            prefix,
+            ipc_config,
+            initial,
+            specs,
+            log_dir,
+        })
+    }
+}
+
+/// Phases 2-4: the running pipeline.
+pub struct Supervisor {
+    /// The plan it runs.
+    pub plan: Plan,
+    /// Its node (dropped last).
+    pub node: Node<ipc::Service>,
+    /// What it has seen of the pipeline.
+    pub monitor: Monitor,
+    /// The processes started so far, in [`START_ORDER`].
+    pub children: Vec<Supervised>,
+    ready_tx: Sender<ReadyReport>,
+    ready_rx: Receiver<ReadyReport>,
+    policy: RestartPolicy,
+    stopped: bool,
+    /// When supervision began (all processes ready).
+    pub started: Option<Instant>,
+}
+
+impl Supervisor {
+    /// Joins the deployment's shared memory (after removing what dead nodes of an
+    /// earlier run left) and subscribes to what it watches and records.
+    pub fn new(plan: Plan, opts: &RunOptions) -> Result<Self> {
+        let cleaned = remove_dead_nodes(&plan.ipc_config);
+        if cleaned > 0 {
+            tracing::warn!(cleaned, prefix = %plan.prefix, "removed resources of dead nodes from an earlier run");
+        }
+        let node = NodeBuilder::new()
+            .config(&plan.ipc_config)
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow!("create supervisor node: {e:?}"))?;
+        let mut monitor = Monitor::new(&node)?;
+        if let Some(path) = &opts.record {
+            monitor.record(&node, recorder::Recorder::create(path, opts.record_images)?)?;
+        }
+        let sup = plan.file.supervisor;
+        let policy = RestartPolicy {
+            initial: Duration::from_millis(sup.restart_backoff_initial_ms),
+            max: Duration::from_millis(sup.restart_backoff_max_ms),
+            reset_after: Duration::from_secs_f64(sup.restart_backoff_reset_s),
+            max_restarts: sup.max_restarts,
+        };
+        let (ready_tx, ready_rx) = channel();
+        Ok(Self {
+            plan,
+            node,
+            monitor,
+            children: Vec::new(),
+            ready_tx,
+            ready_rx,
+            policy,
+            stopped: false,
+            started: None,
+        })
+    }
+
+    /// Phase 2: starts the processes in order, each awaited until ready.
+    pub fn start(&mut self) -> Result<()> {
+        let timeout = Duration::from_secs_f64(self.plan.file.supervisor.ready_timeout_s);
+        for spec in self.plan.specs.clone() {
+            let child = Supervised::start(spec, self.policy, &self.plan.log_dir, &self.ready_tx)?;
+            self.children.push(child);
+            let child = self.children.last_mut().context("just started")?;
+            await_ready(&self.ready_rx, child, timeout)?;
+            tracing::info!(name = child.spec.name, pid = child.pid(), "ready");
+        }
+        self.started = Some(Instant::now());
+        Ok(())
+    }
+
+    /// Phase 3: supervises until the run ends; an error ends it too (the caller then
+    /// stops everything, robot first).
+    pub fn supervise(&mut self, until_converged: bool) -> Result<Outcome> {
+        let sup = self.plan.file.supervisor;
+        let start = self.started.unwrap_or_else(Instant::now);
+        let mut next_progress = Instant::now();
+        loop {
+            self.monitor.poll()?;
+            if until_converged && self.monitor.converged() {
+                return Ok(Outcome::Converged);
+            }
+            if start.elapsed().as_secs_f64() >= sup.max_run_s {
+                return Ok(if self.monitor.converged() {
+                    Outcome::Converged
+                } else {
+                    Outcome::TimeLimit
+                });
+            }
+            if let Some(name) = self.restart_crashed()? {
+                tracing::error!(name, restarts = sup.max_restarts, "too many restarts");
+                return Ok(Outcome::TooManyRestarts);
+            }
+            while let Ok((name, generation)) = self.ready_rx.try_recv() {
+                tracing::info!(name, generation, "ready again");
+            }
+            if Instant::now() >= next_progress {
+                let restarts = self.children.iter().map(|c| c.restarts).sum();
+                eprintln!(
+                    "{}",
+                    self.monitor
+                        .progress_line(start.elapsed().as_secs_f64(), restarts)
+                );
+                next_progress += Duration::from_secs_f64(sup.progress_interval_s);
+            }
+            if !vs_ipc_types::shutdown::sleep(&self.node, Duration::from_millis(10)) {
+                return Ok(Outcome::Interrupted);
+            }
+        }
+    }
+
+    /// Reaps crashed processes and restarts those that are due; returns the name of
+    /// one whose restarts are used up.
+    fn restart_crashed(&mut self) -> Result<Option<&'static str>> {
+        let pose = self.monitor.pose();
+        for c in self.children.iter_mut() {
+            if let Some(status) = c.reap() {
+                let cleaned = remove_dead_nodes(&self.plan.ipc_config);
+                if c.spec.name == "drive" {
+                    // Carry on from where the robot is, not from the run's start.
+                    if let Some(p) = pose {
+                        c.spec.initial = Some(p);
+                    }
+                }
+                match c.schedule_restart() {
+                    Some(delay) => {
+                        tracing::warn!(name = c.spec.name, %status, cleaned, ?delay, restarts = c.restarts, "process exited; restarting")
+                    }
+                    None => {
+                        tracing::error!(name = c.spec.name, %status, "process exited");
+                        return Ok(Some(c.spec.name));
+                    }
+                }
+            }
+            if c.restart_if_due(&self.ready_tx)? {
+                tracing::info!(
+                    name = c.spec.name,
+                    pid = c.pid(),
+                    restarts = c.restarts,
+                    initial = ?c.spec.initial,
+                    "restarted"
+                );
+            }
+        }
+        Ok(None)
+    }
+
+    fn child(&mut self, name: &str) -> Option<&mut Supervised> {
+        self.children.iter_mut().find(|c| c.spec.name == name)
+    }
+
+    /// Phase 4: stops the robot first, then every process. Control gets SIGTERM and
+    /// sends its last, held zero command; the supervisor then waits (up to
+    /// `stop_timeout_ms`) for a drive state *published after control exited* that
+    /// shows zero velocity, so a state from before the hold cannot pass for it; then
+    /// camera, vision and drive get SIGTERM (the drive commands its motors to zero on
+    /// the way out). Idempotent.
+    pub fn stop(&mut self) {
+        if self.stopped {
+            return;
+        }
+        self.stopped = true;
+        let stop_timeout = Duration::from_millis(self.plan.file.supervisor.stop_timeout_ms);
+        for c in self.children.iter_mut() {
+            // No restart from here on.
+            c.cancel_restart();
+        }
+        if let Some(control) = self.child("control") {
+            control.terminate();
+            control.wait_or_kill(stop_timeout);
+        }
+        let control_gone_ns = monotonic_ns();
+        let drive_running = self.child("drive").is_some_and(|d| d.is_running());
+        if drive_running {
+            let until = Instant::now() + stop_timeout;
+            let mut stopped = false;
+            while Instant::now() < until {
+                let _ = self.monitor.poll();
+                if self.monitor.state.is_some_and(|s| {
+                    s.published_ns >= control_gone_ns
+                        && s.applied_v_m_s == 0.0
+                        && s.applied_omega_rad_s == 0.0
+                }) {
+                    stopped = true;
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            if !stopped {
+                tracing::warn!(
+                    ?stop_timeout,
+                    "the drive did not report zero velocity after control stopped"
+                );
+            }
+        }
+        for name in ["camera", "vision", "drive"] {
+            if let Some(c) = self.child(name) {
+                c.terminate();
+            }
+        }
+        for c in self.children.iter_mut() {
+            if !c.wait_or_kill(Duration::from_secs(3)) {
+                tracing::warn!(name = c.spec.name, "did not exit on SIGTERM; killed");
+            }
+        }
+        // Drain what the processes said last (the drive's final state).
+        let _ = self.monitor.poll();
+    }
+}
+
+impl Drop for Supervisor {
+    /// Whatever way the supervisor is left, the robot is stopped first.
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// After the supervisor (the last node of the prefix) is dropped: removes every
+/// resource of the prefix, the per-prefix management segment included.
+pub fn remove_prefix_resources(config: &Config) {
+    remove_dead_nodes(config);
+    // SAFETY: the children have exited and the supervisor's node is dropped; a
+    // concurrent user of the same prefix would be a second deployment with the same
+    // name, which the prefix exists to prevent.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(config) };
+}
+
+/// Waits for `child`'s READY (of its current generation) or fails after `timeout`.
+fn await_ready(
+    ready: &Receiver<ReadyReport>,
+    child: &mut Supervised,
+    timeout: Duration,
+) -> Result<()> {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(status) = child.reap() {
+            bail!(
+                "{} exited during start-up ({status}); see {}",
+                child.spec.name,
+                child.log_path.display()
+            );
+        }
+        match ready.recv_timeout(Duration::from_millis(20)) {
+            Ok((name, generation)) if name == child.spec.name && generation == child.restarts => {
+                return Ok(())
+            }
+            Ok(_) | Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(e) => bail!("readiness channel: {e}"),
+        }
+        if vs_ipc_types::shutdown::requested() {
+            bail!("interrupted while {} was starting", child.spec.name);
+        }
+        if Instant::now() >= until {
+            bail!(
+                "{} not ready within {timeout:?}; see {}",
+                child.spec.name,
+                child.log_path.display()
+            );
+        }
+    }
+}
