@@ -418,3 +418,240 @@ fn after_an_emergency_stop_is_released_the_drive_waits_for_vservo_rearm() {
         "SIGTERM: zero on the way out"
     );
 }
+
+/// Defect 3, the drive's side: frozen for a second while commands queued up, then
+/// released with control silent, the drive used to stamp each queued command on
+/// arrival and drive the board for another 100 ms on a command a second old. It now
+/// refuses every command issued longer ago than its deadline.
+#[test]
+fn a_drive_frozen_for_a_second_does_not_replay_the_commands_queued_meanwhile() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let pty = Pty::open().unwrap();
+    let board = SimBoard::start(pty.master, BASE);
+    let prefix = format!("vs_frozen_drive_{}_", std::process::id());
+    let config = hil_config(dir.path(), &pty.slave_path, |t| t);
+    let mut drive = LoneDrive::start(&config, &prefix);
+    let until = Instant::now() + Duration::from_secs(20);
+    while board
+        .received()
+        .iter()
+        .filter(|r| r.left_mrad_s != 0)
+        .count()
+        < 100
+    {
+        assert!(
+            Instant::now() < until,
+            "watchdog: the drive never moved the board"
+        );
+        drive.command_for(0.3, Duration::from_millis(100));
+    }
+    let pid = drive.child.id();
+    kill(pid, "-STOP");
+    // Commands queue up while it is frozen; then control falls silent for a second.
+    drive.command_for(0.3, Duration::from_millis(200));
+    std::thread::sleep(Duration::from_secs(1));
+    let resumed_at = board.received().len();
+    kill(pid, "-CONT");
+    std::thread::sleep(Duration::from_millis(500));
+    let after: Vec<_> = board.received()[resumed_at..].to_vec();
+    let moving = after
+        .iter()
+        .filter(|r| (r.left_mrad_s, r.right_mrad_s) != (0, 0))
+        .count();
+    let s = drive.command_for(0.0, Duration::from_millis(50)).unwrap();
+    eprintln!(
+        "after the resume: {} wheel commands, {moving} non-zero; refused as stale: {}",
+        after.len(),
+        s.stale_commands_refused
+    );
+    assert!(after.len() > 100, "the drive runs again");
+    assert_eq!(
+        moving, 0,
+        "a command queued during the freeze reached the board"
+    );
+    assert!(s.stale_commands_refused >= 30, "{s:?}");
+}
+
+/// Receives for `duration`, checking every command and drive state on the way: a
+/// command that moves the robot acts on a measurement at most 0.2 s old (plus one
+/// 5 ms control period), and the drive applies no command issued longer ago than its
+/// 100 ms deadline (plus 5 ms for its state to be published). Returns the count of
+/// moving commands seen.
+fn watch_freshness(probe: &Probe, duration: Duration) -> usize {
+    let until = Instant::now() + duration;
+    let mut moving = 0;
+    while Instant::now() < until {
+        while let Some(c) = probe.commands.receive().unwrap() {
+            if c.holding == false {
+                let age = c.header.stamps.control_out_ns - c.header.stamps.capture_ns;
+                assert!(
+                    age <= 205_000_000,
+                    "a moving command on a measurement {age} ns old: {c:?}"
+                );
+                moving += 1;
+            }
+        }
+        while let Some(s) = probe.states.receive().unwrap() {
+            if !stopped(&s) {
+                let age = s.published_ns - s.header.stamps.control_out_ns;
+                assert!(
+                    age <= 105_000_000,
+                    "the drive applied a command {age} ns old: {s:?}"
+                );
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    moving
+}
+
+/// Defect 3 in the running pipeline: control, then the drive, frozen (SIGSTOP) for
+/// 0.4 s and for 2 s in step 2. No command that moves the robot acts on a measurement
+/// older than 0.2 s, the drive applies none older than its deadline, and the run
+/// still converges with no restart (a SIGSTOP/SIGCONT is not a crash).
+#[test]
+fn freezing_control_or_the_drive_moves_nothing_on_old_input_and_the_run_converges() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut run = Run::start("freeze", true, |t| t);
+    let probe = Probe::new(&run.prefix);
+    probe.until_state("step 2 under way", Duration::from_secs(60), |s| {
+        moving(s) && s.true_pose.y_m > 1.5
+    });
+    for name in ["vs-control", "vs-drive"] {
+        for freeze in [Duration::from_millis(400), Duration::from_secs(2)] {
+            let pids = pids_of(name, &run.prefix);
+            assert_eq!(pids.len(), 1, "{name}: {pids:?}");
+            watch_freshness(&probe, Duration::from_millis(200));
+            kill(pids[0], "-STOP");
+            watch_freshness(&probe, freeze);
+            kill(pids[0], "-CONT");
+            let moving = watch_freshness(&probe, Duration::from_millis(600));
+            eprintln!("{name} frozen for {freeze:?}: {moving} moving commands in the 0.6 s after");
+            assert_eq!(pids_of(name, &run.prefix), pids, "{name} was not replaced");
+        }
+    }
+    let code = run.wait(Duration::from_secs(180));
+    let s = run.summary();
+    eprintln!("summary: {s:#}");
+    assert_eq!(code, 0, "{s}");
+    assert_eq!(s["outcome"], "converged");
+    assert!(
+        s["restarts"].as_object().unwrap().values().all(|v| v == 0),
+        "{s}"
+    );
+    assert!(s["position_error_m"].as_f64().unwrap() <= 0.04, "{s}");
+    assert!(s["heading_error_deg"].as_f64().unwrap() <= 1.0, "{s}");
+    probe.finish(&run.prefix);
+}
+
+/// Defect 4: iceoryx2 handles many harmless signals, and every interrupted wait used
+/// to be taken for a stop: SIGCONT alone made `vs-control` exit with status 0, which
+/// systemd's `Restart=on-failure` does not restart; SIGURG, SIGWINCH and SIGCONT made
+/// all four processes exit. Each of SIGCONT, SIGURG, SIGWINCH and SIGHUP, sent to the
+/// supervisor and to each process, now stops nothing, and the run converges with no
+/// restart.
+#[test]
+fn sigcont_sigurg_sigwinch_and_sighup_stop_no_process() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut run = Run::start("signals", true, |t| t);
+    let probe = Probe::new(&run.prefix);
+    probe.until_state("the robot moving", Duration::from_secs(60), moving);
+    let names = ["vs-camera", "vs-vision", "vs-control", "vs-drive"];
+    let before: Vec<Vec<u32>> = names.iter().map(|n| pids_of(n, &run.prefix)).collect();
+    for signal in ["-CONT", "-URG", "-WINCH", "-HUP"] {
+        kill(run.child.id(), signal);
+        for pids in &before {
+            assert_eq!(pids.len(), 1, "{before:?}");
+            kill(pids[0], signal);
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        let now: Vec<Vec<u32>> = names.iter().map(|n| pids_of(n, &run.prefix)).collect();
+        assert_eq!(now, before, "after SIG{}: a process stopped", &signal[1..]);
+        assert!(
+            run.child.try_wait().unwrap().is_none(),
+            "the supervisor stopped on SIG{}",
+            &signal[1..]
+        );
+    }
+    let code = run.wait(Duration::from_secs(180));
+    let s = run.summary();
+    eprintln!("summary: {s:#}");
+    assert_eq!(code, 0, "{s}");
+    assert_eq!(s["outcome"], "converged");
+    assert!(
+        s["restarts"].as_object().unwrap().values().all(|v| v == 0),
+        "{s}"
+    );
+    probe.finish(&run.prefix);
+}
+
+/// A `vs-control` started by hand on the deployment's prefix holds the single command
+/// publisher slot, and the supervised one cannot start. The drive used to obey
+/// whoever held the slot. Now the drive, started by the supervisor with the run's
+/// session token, refuses every command without it: the robot never moves, the
+/// refusals are counted in the summary, and the run fails, naming control.
+#[test]
+fn a_command_publisher_the_supervisor_did_not_start_moves_nothing() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let prefix = format!("vs_pipe_foreign_{}_", std::process::id());
+    let dir = tempfile::tempdir().unwrap();
+    let config = config(dir.path(), |t| t);
+    let mut intruder = Command::new(bin("vs-control"))
+        .arg("--config")
+        .arg(&config)
+        .args(["--prefix", &prefix])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let json = dir.path().join("summary.json");
+    let mut sup = Command::new(env!("CARGO_BIN_EXE_vservo"))
+        .arg("run")
+        .arg("--config")
+        .arg(&config)
+        .args(["--prefix", &prefix, "--json"])
+        .arg(&json)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let probe = Probe::new(&prefix);
+    let until = Instant::now() + Duration::from_secs(90);
+    let mut states = 0;
+    let status = loop {
+        while let Some(s) = probe.states.receive().unwrap() {
+            states += 1;
+            assert!(stopped(&s), "the robot moved on a foreign command: {s:?}");
+        }
+        if let Some(status) = sup.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < until, "watchdog: the run did not end");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    kill(intruder.id(), "-TERM");
+    let _ = intruder.wait();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    eprintln!("{states} drive states, all stopped; summary: {s:#}");
+    assert!(!status.success());
+    assert!(
+        s["outcome"] == "failed" || s["outcome"] == "too-many-restarts",
+        "{s}"
+    );
+    assert!(
+        s["error"].as_str().unwrap_or("").contains("control")
+            || s["restarts"]["control"].as_u64().unwrap() > 0,
+        "{s}"
+    );
+    assert!(
+        s["drive"]["foreign_commands_refused"].as_u64().unwrap() > 20,
+        "{s}"
+    );
+    assert!(states > 20);
+    probe.finish(&prefix);
+}

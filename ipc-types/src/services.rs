@@ -90,10 +90,13 @@ fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .map_err(|source| OpenServiceError::Open { name, source })
 }
 
-/// Camera frames: vision only ever wants the newest, so each subscriber queues 2, holds
-/// 1 and a late subscriber gets none. With two subscribers and a publisher that loans
-/// one frame at a time, the pool is `2 * (2 + 1) + 1 = 7` samples of 2.8 MB (19 MB:
-/// frames of up to 1280x720 RGB), instead of iceoryx2's default of about 34 (94 MB).
+/// Camera frames: vision only ever wants the newest, so each subscriber queues 2 and a
+/// late subscriber gets none. A subscriber may hold 2: the newest it has, while it
+/// receives the next to see whether that is newer still. With 1, the second receive
+/// of a drain failed (`ExceedsMaxBorrows`) exactly when vision fell behind, and vision
+/// exited. With two subscribers and a publisher that loans one frame at a time, the
+/// pool is `2 * (2 + 2) + 1 = 9` samples of 2.8 MB (25 MB: frames of up to 1280x720
+/// RGB), instead of iceoryx2's default of about 34 (94 MB).
 pub fn open_image_frames(
     node: &Node<ipc::Service>,
 ) -> Result<PortFactory<ipc::Service, ImageFrame, ()>, OpenServiceError> {
@@ -104,7 +107,7 @@ pub fn open_image_frames(
             buffer: 2,
             history: 0,
             subscribers: 2,
-            borrowed: 1,
+            borrowed: 2,
         },
     )
 }
