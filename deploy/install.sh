@@ -10,6 +10,9 @@
 #   given: right for the simulated camera; a real robot takes a photo at the goal),
 #   a real camera's OpenCV calibration to /etc/vservo/camera.yml (what
 #   configs/robot.toml names in [scene] calibration_file);
+# - /etc/vservo/session.env: a random session token that the control and drive units
+#   read, so the drive obeys only the vs-control that systemd starts (an existing one
+#   is kept; docs/SAFETY.md);
 # - a system user `vservo` that runs the services;
 # - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it).
 # --root DIR installs under DIR (and skips the user and systemctl): a dry run to inspect.
@@ -57,11 +60,17 @@ else
   "$release/vservo" render-desired --config "$root/etc/vservo/robot.toml" --out "$root/etc/vservo/desired.png"
 fi
 [ -z "$calibration" ] || install -m 0644 "$calibration" "$root/etc/vservo/camera.yml"
+if [ ! -e "$root/etc/vservo/session.env" ]; then
+  token=$(od -An -N8 -tx8 /dev/urandom | tr -d ' \n')
+  (umask 077; printf 'VSERVO_SESSION_TOKEN=%s\n' "$token" > "$root/etc/vservo/session.env")
+fi
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
 install -m 0644 ARCHITECTURE.md README.md "$root/usr/local/share/doc/vservo/"
 if [ -z "$root" ] && ! id vservo >/dev/null 2>&1; then
   useradd --system --no-create-home --shell /usr/sbin/nologin vservo
 fi
+# systemd reads the environment file as root; only root and the service user read it.
+[ -n "$root" ] || { chown root:vservo /etc/vservo/session.env; chmod 0640 /etc/vservo/session.env; }
 if ((systemctl)); then
   systemctl daemon-reload
   systemctl enable vservo.target vservo-drive.service vservo-camera.service vservo-vision.service vservo-control.service

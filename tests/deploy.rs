@@ -30,6 +30,28 @@ fn install_into_a_root_puts_every_piece_in_place() {
         );
     }
     assert!(root.path().join("etc/vservo/robot.toml").is_file());
+    // The session token the control and drive units share, readable by owner only.
+    let session = root.path().join("etc/vservo/session.env");
+    let text = std::fs::read_to_string(&session).unwrap();
+    let token = text.trim().strip_prefix("VSERVO_SESSION_TOKEN=").unwrap();
+    assert!(
+        token.len() == 16 && u64::from_str_radix(token, 16).is_ok_and(|t| t != 0),
+        "{text:?}"
+    );
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(&session).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o600, "session.env mode {mode:o}");
+    for p in ["drive", "control"] {
+        let unit = std::fs::read_to_string(
+            root.path()
+                .join(format!("etc/systemd/system/vservo-{p}.service")),
+        )
+        .unwrap();
+        assert!(
+            unit.contains("EnvironmentFile=/etc/vservo/session.env"),
+            "vservo-{p}"
+        );
+    }
     let png = std::fs::read(root.path().join("etc/vservo/desired.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     for p in ["drive", "camera", "vision", "control"] {

@@ -351,7 +351,11 @@ impl LoneDrive {
 
 impl Drop for LoneDrive {
     fn drop(&mut self) {
-        kill(self.child.id(), "-TERM");
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = Command::new("kill")
+                .args(["-TERM", &self.child.id().to_string()])
+                .status();
+        }
         let _ = self.child.wait();
     }
 }
@@ -654,4 +658,78 @@ fn a_command_publisher_the_supervisor_did_not_start_moves_nothing() {
     );
     assert!(states > 20);
     probe.finish(&prefix);
+}
+
+/// Defect 1 for SIGINT (SIGTERM is checked at the end of the e-stop test): the drive
+/// writes a zero wheel command on its way out.
+#[test]
+fn sigint_to_the_drive_leaves_the_board_commanded_to_zero() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let pty = Pty::open().unwrap();
+    let board = SimBoard::start(pty.master, BASE);
+    let prefix = format!("vs_sigint_{}_", std::process::id());
+    let config = hil_config(dir.path(), &pty.slave_path, |t| t);
+    let mut drive = LoneDrive::start(&config, &prefix);
+    let until = Instant::now() + Duration::from_secs(20);
+    while board.last_setpoint().is_none_or(|(l, _)| l.abs() < 1000) {
+        assert!(
+            Instant::now() < until,
+            "watchdog: the drive never moved the board"
+        );
+        drive.command_for(0.3, Duration::from_millis(50));
+    }
+    // Commands keep coming while the signal arrives.
+    let pid = drive.child.id();
+    kill(pid, "-INT");
+    drive.command_for(0.3, Duration::from_millis(100));
+    let status = wait_exit(&mut drive.child, Duration::from_secs(5));
+    assert!(status.success(), "{status}");
+    std::thread::sleep(Duration::from_millis(20));
+    assert_eq!(board.last_setpoint(), Some((0, 0)));
+}
+
+/// Regression: a restarted drive started again from the run's `--initial` pose, so
+/// the simulated robot (or the odometry, on hardware) jumped back to the start mid-run.
+/// The supervisor now restarts it from the last pose it reported.
+#[test]
+fn a_restarted_drive_carries_on_from_the_last_reported_pose() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut run = Run::start("drive_restart", false, |t| t);
+    let probe = Probe::new(&run.prefix);
+    probe.until_state("well away from the start", Duration::from_secs(60), |s| {
+        s.true_pose.y_m > 2.0
+    });
+    let old = pids_of("vs-drive", &run.prefix);
+    assert_eq!(old.len(), 1);
+    kill(old[0], "-KILL");
+    // The last state of the killed drive, then the first of the new one (its sequence
+    // starts again at 0).
+    let (mut last_old, mut first_new) = (None, None);
+    let until = Instant::now() + Duration::from_secs(20);
+    while first_new.is_none() {
+        assert!(
+            Instant::now() < until,
+            "watchdog: no state from a restarted drive"
+        );
+        while let Some(s) = probe.states.receive().unwrap() {
+            if s.header.sequence < 3 && last_old.is_some() {
+                first_new.get_or_insert(*s);
+            } else if first_new.is_none() {
+                last_old = Some(*s);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let (a, b) = (last_old.unwrap().true_pose, first_new.unwrap().true_pose);
+    let jump_m = (a.x_m - b.x_m).hypot(a.y_m - b.y_m);
+    eprintln!("last pose before the kill {a:?}, first after the restart {b:?}: {jump_m:.4} m");
+    assert!(
+        jump_m < 0.05 && (a.theta_rad - b.theta_rad).abs() < 0.05,
+        "{a:?} -> {b:?}"
+    );
+    assert!(b.y_m > 2.0, "not the initial pose: {b:?}");
+    assert_eq!(run.terminate(), 0);
+    assert_eq!(run.summary()["restarts"]["drive"], 1);
+    probe.finish(&run.prefix);
 }

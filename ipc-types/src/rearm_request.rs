@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 #[repr(C)]
 pub struct RearmRequest {
     /// Sequence and the request's time in `stamps.control_out_ns` (a request older
-    /// than the drive's deadline is ignored: it is not the operator's answer to this
-    /// fault).
+    /// than a second, or than the drive's deadline if that is longer, is ignored: it
+    /// is not the operator's answer to this fault).
     pub header: MessageHeader,
 }

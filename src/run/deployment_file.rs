@@ -140,6 +140,17 @@ impl Validate for DeploymentFile {
         self.vision.validate()?;
         self.control.validate(&self.scene)?;
         self.drive.validate()?;
+        // Control holds when the drive's states stop: they must come well within that.
+        let state_period_ms = self.drive.publish_every as f64 * 1000.0 / self.drive.rate_hz;
+        if 2.0 * state_period_ms > self.control.drive_state_timeout_ms as f64 {
+            return Err(InvalidKey::new(
+                "control.drive_state_timeout_ms",
+                format!(
+                    "{} ms is less than twice the drive's state period ({state_period_ms} ms: drive.publish_every / drive.rate_hz)",
+                    self.control.drive_state_timeout_ms
+                ),
+            ));
+        }
         self.supervisor.validate()
     }
 }

@@ -8,7 +8,9 @@
 //! `measurement_timeout_s` however few ticks have run (a frozen process wakes up to a
 //! measurement as old as it is). The tick's clock reading is the command's
 //! `control_out_ns`, so `vservo replay` recomputes the same age from the recording.
-//! While the drive reports a motor-board fault or a pending re-arm, control holds.
+//! While the drive reports any fault (a command timeout, a motor-board fault, a pending
+//! re-arm), or publishes no state for `drive_state_timeout_ms` (frozen or gone),
+//! control holds: the laws' states must not integrate commands that move nothing.
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
@@ -103,6 +105,9 @@ fn main() -> Result<()> {
     let period = cfg.tick_period();
     let mut header = MessageHeader::new(0);
     let mut drive_fault = DriveFault::None;
+    // When the newest drive state was published (0: none yet).
+    let mut drive_state_ns = 0u64;
+    let drive_state_timeout_ns = cfg.drive_state_timeout_ms * 1_000_000;
     let mut next = Instant::now();
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, session = session_token != 0, "control ready");
@@ -128,10 +133,20 @@ fn main() -> Result<()> {
                 tracing::warn!(?fault, "drive fault changed");
             }
             drive_fault = fault;
+            drive_state_ns = state.published_ns;
         }
         let now = monotonic_ns();
-        let out = if drive_fault.blocks_commands() {
+        let drive_silent =
+            drive_state_ns == 0 || now.saturating_sub(drive_state_ns) > drive_state_timeout_ns;
+        // Any fault means the drive is not executing: it stopped, and its actuator will
+        // ramp up from rest. Hold until it reports executing again (a hold is a fresh
+        // command, which clears a command timeout at once), so that the laws' states
+        // (the limiter, `d_hat`) restart from rest with it instead of integrating
+        // velocities the robot never had.
+        let out = if drive_fault != DriveFault::None {
             controller.hold_for(HoldReason::DriveFault)
+        } else if drive_silent {
+            controller.hold_for(HoldReason::DriveSilent)
         } else {
             controller.tick_with_measurement_age(
                 period.as_secs_f64(),

@@ -56,9 +56,12 @@ pub enum HoldReason {
     MissingFeatures,
     /// A law produced a non-finite value, or `dt` was not a positive number.
     NonFinite,
-    /// The drive is not executing commands: a motor-board fault (emergency stop,
-    /// motor fault, over-current) or one that has cleared and awaits a re-arm.
+    /// The drive reports that it is not executing commands: a command timeout, a
+    /// rejected command, a motor-board fault (emergency stop, motor fault,
+    /// over-current), or one that has cleared and awaits a re-arm.
     DriveFault,
+    /// No drive state within `drive_state_timeout_ms`: the drive is frozen or gone.
+    DriveSilent,
     /// The phase logic did not settle within one tick. Cannot happen with the
     /// handovers as written; the robot is held rather than left to a runaway loop.
     PhaseLoop,

@@ -11,6 +11,12 @@ use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validat
 pub struct ControlProcessConfig {
     /// Loop rate, Hz. Default 200; at most 1000.
     pub rate_hz: f64,
+    /// No drive state for this long: hold, ms. Default 50 (five of the drive's 10 ms
+    /// state periods: short, since the laws integrate the commanded velocity until
+    /// then, and long enough for a busy machine's scheduling). A drive that is frozen or gone executes nothing, and the laws'
+    /// internal states (the adaptive distance estimate `d_hat`, eq. 27; step 3's
+    /// integral) would otherwise integrate commands that never move the robot.
+    pub drive_state_timeout_ms: u64,
     /// The controller. For the ref. [6] baseline set `strategy = "baseline"` and
     /// `step3.g_i = 0` (its step 3 is proportional only).
     pub law: ControlConfig,
@@ -20,6 +26,7 @@ impl Default for ControlProcessConfig {
     fn default() -> Self {
         Self {
             rate_hz: 200.0,
+            drive_state_timeout_ms: 50,
             law: ControlConfig::default(),
         }
     }
@@ -36,6 +43,12 @@ impl ControlProcessConfig {
     /// Checks the rate, the laws, and that the laws measure in the camera's units.
     pub fn validate(&self, scene: &SceneConfig) -> Result<(), InvalidKey> {
         check_range("control.rate_hz", self.rate_hz, 1.0, 1000.0)?;
+        check_range(
+            "control.drive_state_timeout_ms",
+            self.drive_state_timeout_ms as f64,
+            1.0,
+            10_000.0,
+        )?;
         self.law
             .validate()
             .map_err(|e| InvalidKey::new(format!("control.law.{}", e.key), e.reason))?;

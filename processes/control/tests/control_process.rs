@@ -1,14 +1,15 @@
 //! The real `vs-control` binary over real iceoryx2 shared memory, under its own
-//! prefix. The test plays camera, vision and a simple plant: it publishes measurements
-//! computed from the pose it integrates, and applies the commands it receives.
+//! prefix. The test plays camera, vision and a simple plant with its drive: it
+//! publishes measurements computed from the pose it integrates and drive states, and
+//! applies the commands it receives.
 
 use iceoryx2::prelude::*;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 use vs_geometry::{epipoles, Pose2};
-use vs_ipc_types::services::{open_epipole_measurements, open_velocity_commands};
+use vs_ipc_types::services::{open_drive_state, open_epipole_measurements, open_velocity_commands};
 use vs_ipc_types::{
-    monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand,
+    monotonic_ns, DriveState, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand,
 };
 
 struct Killed(Child);
@@ -56,6 +57,20 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         .subscriber_builder()
         .create()
         .unwrap();
+    // The drive's heartbeat, as far as control is concerned: its state.
+    let state_tx = open_drive_state(&node)
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let drive_alive = || {
+        state_tx
+            .send_copy(DriveState {
+                published_ns: monotonic_ns(),
+                ..Default::default()
+            })
+            .unwrap();
+    };
     let mut child = Killed(
         Command::new(env!("CARGO_BIN_EXE_vs-control"))
             .args(["--prefix", &prefix])
@@ -83,7 +98,10 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
             .send()
             .unwrap();
         seq += 1;
-        std::thread::sleep(Duration::from_millis(33));
+        for _ in 0..3 {
+            drive_alive();
+            std::thread::sleep(Duration::from_millis(11));
+        }
         while let Some(c) = cmd_rx.receive().unwrap() {
             last = *c;
             saw_step_one_turning_left |= c.step == 1 && c.omega_rad_s > 0.0 && c.holding == false;
@@ -102,10 +120,33 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         "step 1 ended with heading error {}",
         pose.heading_error_rad()
     );
+    // The drive falls silent (frozen, gone) while measurements keep coming: hold, so
+    // the laws do not integrate commands that move nothing.
+    let watchdog = Instant::now() + Duration::from_secs(5);
+    loop {
+        assert!(
+            Instant::now() < watchdog,
+            "watchdog: no hold on a silent drive"
+        );
+        meas_tx
+            .loan_uninit()
+            .unwrap()
+            .write_payload(measurement(&pose, seq))
+            .send()
+            .unwrap();
+        seq += 1;
+        std::thread::sleep(Duration::from_millis(33));
+        if let Some(c) = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s)).last() {
+            if c.holding.is_true() && c.v_m_s == 0.0 && c.omega_rad_s == 0.0 {
+                break;
+            }
+        }
+    }
     // Silence: after the 0.2 s timeout the controller holds.
     let watchdog = Instant::now() + Duration::from_secs(5);
     loop {
         assert!(Instant::now() < watchdog, "watchdog: no hold after silence");
+        drive_alive();
         std::thread::sleep(Duration::from_millis(20));
         if let Some(c) = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s)).last() {
             if c.holding.is_true() && c.v_m_s == 0.0 && c.omega_rad_s == 0.0 {
@@ -121,6 +162,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         .write_payload(invalid)
         .send()
         .unwrap();
+    drive_alive();
     std::thread::sleep(Duration::from_millis(50));
     let c = std::iter::from_fn(|| cmd_rx.receive().unwrap().map(|s| *s))
         .last()
@@ -151,7 +193,7 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         final_cmd.holding.is_true() && final_cmd.v_m_s == 0.0 && final_cmd.omega_rad_s == 0.0,
         "{final_cmd:?}"
     );
-    drop((meas_tx, cmd_rx, node));
+    drop((meas_tx, cmd_rx, state_tx, node));
     // SAFETY: this prefix is the test's own and all its nodes are gone.
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&cfg) }.unwrap();
     let left = vs_ipc_types::event_loop::resources_with_prefix(&prefix);

@@ -42,6 +42,82 @@ fn a_measurement_older_than_the_timeout_stops_the_robot() {
     assert_eq!(out.hold, Some(HoldReason::StaleMeasurement));
 }
 
+/// Regression (issue 16, defect 3): the process passed the nominal period to `tick`,
+/// so after a freeze of a second the measurement it held counted as one tick old and
+/// drove the robot for 140 ms. The age measured by the clock holds it at once,
+/// however few ticks have run, and a fresh measurement moves it again.
+#[test]
+fn a_measurement_aged_by_the_clock_past_the_timeout_holds_on_the_first_tick() {
+    let mut c = controller();
+    let pose = Pose2::new(2.0, 1.0, 0.3 * PI);
+    c.on_measurement(measurement(&pose));
+    assert_ne!(c.tick_with_measurement_age(DT, 0.03).command, Twist::ZERO);
+    let out = c.tick_with_measurement_age(DT, 1.049);
+    assert_eq!(out.command, Twist::ZERO);
+    assert_eq!(out.hold, Some(HoldReason::StaleMeasurement));
+    // No stamp, or one from another clock: never fresh.
+    for age in [f64::INFINITY, f64::NAN, -0.01] {
+        assert_eq!(
+            c.tick_with_measurement_age(DT, age).hold,
+            Some(HoldReason::StaleMeasurement)
+        );
+    }
+    c.on_measurement(measurement(&pose));
+    assert_ne!(c.tick_with_measurement_age(DT, 0.02).command, Twist::ZERO);
+    assert_eq!(vs_control::measurement_age_s(0, 5), f64::INFINITY);
+    assert_eq!(vs_control::measurement_age_s(6, 5), f64::INFINITY);
+    assert_eq!(
+        vs_control::measurement_age_s(1_000_000_000, 1_250_000_000),
+        0.25
+    );
+}
+
+/// A drive that reports a board fault: control holds, whatever the measurements say.
+#[test]
+fn a_hold_for_a_drive_fault_is_a_zero_command_with_its_reason() {
+    let mut c = controller();
+    c.on_measurement(measurement(&Pose2::new(2.0, 1.0, 0.3 * PI)));
+    assert_ne!(c.tick_with_measurement_age(DT, 0.01).command, Twist::ZERO);
+    let out = c.hold_for(HoldReason::DriveFault);
+    assert_eq!(
+        (out.command, out.hold),
+        (Twist::ZERO, Some(HoldReason::DriveFault))
+    );
+}
+
+/// Garbage in shared memory (a `bool` byte that is neither 0 nor 1, a status code that
+/// names no status) makes the measurement invalid, never undefined behaviour.
+#[test]
+fn a_measurement_with_an_invalid_flag_or_status_is_not_a_measurement() {
+    use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, WireBool, WireEnum};
+    let good = EpipoleMeasurement {
+        epipoles_defined: true.into(),
+        rotation_defined: true.into(),
+        ..Default::default()
+    };
+    assert!(Measurement::from_wire(&good).is_some());
+    for bad in [
+        EpipoleMeasurement {
+            epipoles_defined: WireBool::from_raw(2),
+            ..good
+        },
+        EpipoleMeasurement {
+            desired_centre_behind: WireBool::from_raw(255),
+            ..good
+        },
+        EpipoleMeasurement {
+            feature_error_defined: WireBool::from_raw(7),
+            ..good
+        },
+        EpipoleMeasurement {
+            status: WireEnum::<MeasurementStatus>::from_raw(99),
+            ..good
+        },
+    ] {
+        assert!(Measurement::from_wire(&bad).is_none(), "{bad:?}");
+    }
+}
+
 #[test]
 fn an_invalid_frame_stops_the_robot_until_a_valid_one_arrives() {
     let mut c = controller();

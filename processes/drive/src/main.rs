@@ -272,15 +272,18 @@ fn main() -> Result<()> {
             steps += 1;
             let fault = drive.fault();
             if fault != fault_before {
-                if fault.blocks_commands() {
-                    tracing::error!(?fault, "motor board fault: stopped");
-                } else if fault_before == DriveFault::AwaitingRearm
-                    || fault == DriveFault::AwaitingRearm
-                {
-                    tracing::warn!(?fault, was = ?fault_before, "drive fault changed");
-                }
-                if fault == DriveFault::AwaitingRearm {
-                    tracing::error!("the board fault cleared; the drive stays stopped until re-armed (`vservo rearm`)");
+                match fault {
+                    f if f.latches() => tracing::error!(fault = ?f, "motor board fault: stopped"),
+                    DriveFault::AwaitingRearm => {
+                        tracing::error!(was = ?fault_before, "the board fault cleared; the drive stays stopped until re-armed (`vservo rearm`)")
+                    }
+                    DriveFault::LinkDown => {
+                        tracing::warn!("no valid status from the motor board: stopped")
+                    }
+                    _ if fault_before.blocks_commands() => {
+                        tracing::warn!(?fault, was = ?fault_before, "the motor board is ready again")
+                    }
+                    _ => {}
                 }
             }
             // A change of fault (a stop) is published at once, not at the next period.
