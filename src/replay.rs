@@ -30,8 +30,10 @@ use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use vs_control::{Controller, Measurement};
-use vs_ipc_types::{EpipoleMeasurement, ImageFrame, MeasurementStatus, VelocityCommand};
+use vs_control::{Controller, HoldReason, Measurement};
+use vs_ipc_types::{
+    EpipoleMeasurement, HoldSource, ImageFrame, MeasurementStatus, VelocityCommand,
+};
 use vs_vision::calibration::CameraCalibration;
 use vs_vision::frame_message::FrameMeasurer;
 
@@ -252,7 +254,13 @@ fn replay_control(
             cmd.header.stamps.capture_ns,
             cmd.header.stamps.control_out_ns,
         );
-        let out = controller.tick_with_measurement_age(dt, age_s);
+        // A hold that the drive's state decided is not in the measurements: do what
+        // the live control did.
+        let out = match cmd.hold_source.get() {
+            Some(HoldSource::DriveFault) => controller.hold_for(HoldReason::DriveFault),
+            Some(HoldSource::DriveSilent) => controller.hold_for(HoldReason::DriveSilent),
+            _ => controller.tick_with_measurement_age(dt, age_s),
+        };
         let (v, w, step, hold) = (
             out.command.v_m_s,
             out.command.omega_rad_s,

@@ -334,6 +334,7 @@ impl LoneDrive {
                 omega_rad_s: 0.0,
                 step: 3,
                 holding: false.into(),
+                hold_source: Default::default(),
                 session_token: 0,
             };
             c.header.stamps.control_out_ns = monotonic_ns();

@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use vs_ipc_types::{VelocityCommand, MessageHeader};
-//! let cmd = VelocityCommand { header: MessageHeader::new(7), v_m_s: 0.2, omega_rad_s: -0.1, step: 2, holding: false.into(), session_token: 0 };
+//! let cmd = VelocityCommand { header: MessageHeader::new(7), v_m_s: 0.2, omega_rad_s: -0.1, step: 2, holding: false.into(), hold_source: Default::default(), session_token: 0 };
 //! let json = serde_json::to_string(&cmd).unwrap();
 //! assert_eq!(serde_json::from_str::<VelocityCommand>(&json).unwrap(), cmd);
 //! ```
@@ -39,5 +39,5 @@ pub use image_frame::{
 };
 pub use pose::PoseMsg;
 pub use rearm_request::RearmRequest;
-pub use velocity_command::VelocityCommand;
+pub use velocity_command::{HoldSource, VelocityCommand};
 pub use wire::{WireBool, WireEnum};

@@ -1,7 +1,30 @@
 //! Control -> drive.
 
 use crate::header::MessageHeader;
-use crate::wire::WireBool;
+use crate::wire::{WireBool, WireEnum};
+
+/// Why a command holds the robot, as far as a replay needs to know: the controller's
+/// own decision (which replaying its inputs reproduces), or the drive's state (which
+/// a replay of measurements cannot see).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u32)]
+pub enum HoldSource {
+    /// Not holding.
+    #[default]
+    None,
+    /// The controller holds (no, stale or invalid input; see its hold reason).
+    Controller,
+    /// The drive reports a fault: it is not executing commands.
+    DriveFault,
+    /// No drive state within control's `drive_state_timeout_ms`.
+    DriveSilent,
+}
+
+crate::wire_code!(
+    HoldSource,
+    "vs::HoldSource",
+    [None, Controller, DriveFault, DriveSilent]
+);
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +44,8 @@ pub struct VelocityCommand {
     /// The controller is holding the robot still (stale or invalid input): the drive
     /// brakes at once.
     pub holding: WireBool,
+    /// Why it holds ([`HoldSource::None`] when it does not).
+    pub hold_source: WireEnum<HoldSource>,
     /// The run's session token ([`crate::session`]): a drive started with a token acts
     /// only on commands that carry it; 0 when control was started without one.
     pub session_token: u64,

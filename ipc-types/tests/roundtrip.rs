@@ -51,6 +51,7 @@ fn small_messages_round_trip_through_serde() {
         omega_rad_s: 1.2,
         step: 3,
         holding: true.into(),
+        hold_source: Default::default(),
         session_token: 0x1234,
     };
     assert_eq!(
@@ -131,6 +132,7 @@ fn messages_cross_shared_memory_unchanged_and_frames_are_written_in_place() {
         omega_rad_s: -0.5,
         step: 2,
         holding: false.into(),
+        hold_source: Default::default(),
         session_token: 0,
     };
     cmd_tx

@@ -22,7 +22,7 @@ use vs_ipc_types::services::{
     open_command_events, open_drive_state, open_epipole_measurements, open_velocity_commands,
     process_node,
 };
-use vs_ipc_types::{monotonic_ns, DriveFault, MessageHeader, VelocityCommand};
+use vs_ipc_types::{monotonic_ns, DriveFault, HoldSource, MessageHeader, VelocityCommand};
 
 #[derive(Parser)]
 #[command(
@@ -143,15 +143,27 @@ fn main() -> Result<()> {
         // command, which clears a command timeout at once), so that the laws' states
         // (the limiter, `d_hat`) restart from rest with it instead of integrating
         // velocities the robot never had.
-        let out = if drive_fault != DriveFault::None {
-            controller.hold_for(HoldReason::DriveFault)
+        let (out, source) = if drive_fault != DriveFault::None {
+            (
+                controller.hold_for(HoldReason::DriveFault),
+                HoldSource::DriveFault,
+            )
         } else if drive_silent {
-            controller.hold_for(HoldReason::DriveSilent)
+            (
+                controller.hold_for(HoldReason::DriveSilent),
+                HoldSource::DriveSilent,
+            )
         } else {
-            controller.tick_with_measurement_age(
+            let out = controller.tick_with_measurement_age(
                 period.as_secs_f64(),
                 measurement_age_s(header.stamps.capture_ns, now),
-            )
+            );
+            let source = if out.hold.is_some() {
+                HoldSource::Controller
+            } else {
+                HoldSource::None
+            };
+            (out, source)
         };
         header.stamps.control_out_ns = now;
         send(VelocityCommand {
@@ -160,6 +172,7 @@ fn main() -> Result<()> {
             omega_rad_s: out.command.omega_rad_s,
             step: u32::from(out.phase.step()),
             holding: out.hold.is_some().into(),
+            hold_source: source.into(),
             session_token,
         })?;
         header.sequence += 1;
@@ -181,6 +194,7 @@ fn main() -> Result<()> {
         omega_rad_s: 0.0,
         step: u32::from(controller.phase().step()),
         holding: true.into(),
+        hold_source: HoldSource::Controller.into(),
         session_token,
     })
 }

@@ -82,6 +82,7 @@ fn the_drive_process_moves_stops_and_shuts_down() {
             omega_rad_s: 0.0,
             step: 3,
             holding: false.into(),
+            hold_source: Default::default(),
             session_token: 0,
         };
         // The drive judges a command by its issue stamp.
