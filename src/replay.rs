@@ -365,16 +365,19 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
             Some(f) => {
                 vision.replayed += 1;
                 decode_into(&mut wire_frame, &f.data, size, &cal)?;
-                measurer.measure(&wire_frame, m.header)
+                let again = measurer.measure(&wire_frame, m.header);
+                // Only what was measured again counts: a copied "no frame" measurement
+                // (the camera silent past vision's deadline) is equal by construction.
+                if serde_json::to_vec(&again)? == serde_json::to_vec(m)? {
+                    vision.exact += 1;
+                }
+                again
             }
             None => {
                 vision.frames_missing += usize::from(m.status != MeasurementStatus::NoFrame);
                 *m
             }
         };
-        if serde_json::to_vec(&again)? == serde_json::to_vec(m)? {
-            vision.exact += 1;
-        }
         if (again.status == MeasurementStatus::Valid) != (m.status == MeasurementStatus::Valid) {
             vision.status_mismatches += 1;
         }

@@ -283,9 +283,40 @@ struct LoneDrive {
     events: iceoryx2::port::notifier::Notifier<ipc::Service>,
     states: iceoryx2::port::subscriber::Subscriber<ipc::Service, DriveState, ()>,
     sequence: u64,
+    prefix: String,
+    _dir: Option<tempfile::TempDir>,
+}
+
+/// Wheel commands the board received from index `from` on that were not zero.
+fn nonzero_since(board: &SimBoard, from: usize) -> usize {
+    board.received()[from..]
+        .iter()
+        .filter(|r| (r.left_mrad_s, r.right_mrad_s) != (0, 0))
+        .count()
 }
 
 impl LoneDrive {
+    /// A simulated board on a fresh pty, and a lone drive on it (`hil-serial.toml`)
+    /// under a prefix named `name`, already moving the board.
+    fn on_moving_board(name: &str) -> (Self, SimBoard) {
+        let dir = tempfile::tempdir().unwrap();
+        let pty = Pty::open().unwrap();
+        let board = SimBoard::start(pty.master, BASE);
+        let prefix = format!("vs_{name}_{}_", std::process::id());
+        let config = hil_config(dir.path(), &pty.slave_path, |t| t);
+        let mut drive = Self::start(&config, &prefix);
+        drive._dir = Some(dir);
+        let until = Instant::now() + Duration::from_secs(20);
+        while nonzero_since(&board, 0) < 100 {
+            assert!(
+                Instant::now() < until,
+                "watchdog: the drive never moved the board"
+            );
+            drive.command_for(0.3, Duration::from_millis(50));
+        }
+        (drive, board)
+    }
+
     fn start(config: &Path, prefix: &str) -> Self {
         let child = Command::new(bin("vs-drive"))
             .arg("--config")
@@ -320,6 +351,8 @@ impl LoneDrive {
             events,
             states,
             sequence: 0,
+            prefix: prefix.to_string(),
+            _dir: None,
         }
     }
 
@@ -367,28 +400,9 @@ impl Drop for LoneDrive {
 #[test]
 fn after_an_emergency_stop_is_released_the_drive_waits_for_vservo_rearm() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let pty = Pty::open().unwrap();
-    let board = SimBoard::start(pty.master, BASE);
-    let prefix = format!("vs_estop_{}_", std::process::id());
-    let config = hil_config(dir.path(), &pty.slave_path, |t| t);
-    let mut drive = LoneDrive::start(&config, &prefix);
-    let nonzero_since = |from: usize| {
-        board.received()[from..]
-            .iter()
-            .filter(|r| (r.left_mrad_s, r.right_mrad_s) != (0, 0))
-            .count()
-    };
-    let mut moving = 0;
-    let until = Instant::now() + Duration::from_secs(20);
-    while moving < 100 {
-        assert!(
-            Instant::now() < until,
-            "watchdog: the drive never moved the board"
-        );
-        drive.command_for(0.3, Duration::from_millis(100));
-        moving = nonzero_since(0);
-    }
+    let (mut drive, board) = LoneDrive::on_moving_board("estop");
+    let prefix = drive.prefix.clone();
+    let nonzero_since = |from: usize| nonzero_since(&board, from);
     board.set_flags(StatusFlags::EMERGENCY_STOP);
     let s = drive.command_for(0.3, Duration::from_millis(300)).unwrap();
     assert_eq!(s.fault, DriveFault::EmergencyStop);
@@ -431,26 +445,7 @@ fn after_an_emergency_stop_is_released_the_drive_waits_for_vservo_rearm() {
 #[test]
 fn a_drive_frozen_for_a_second_does_not_replay_the_commands_queued_meanwhile() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let pty = Pty::open().unwrap();
-    let board = SimBoard::start(pty.master, BASE);
-    let prefix = format!("vs_frozen_drive_{}_", std::process::id());
-    let config = hil_config(dir.path(), &pty.slave_path, |t| t);
-    let mut drive = LoneDrive::start(&config, &prefix);
-    let until = Instant::now() + Duration::from_secs(20);
-    while board
-        .received()
-        .iter()
-        .filter(|r| r.left_mrad_s != 0)
-        .count()
-        < 100
-    {
-        assert!(
-            Instant::now() < until,
-            "watchdog: the drive never moved the board"
-        );
-        drive.command_for(0.3, Duration::from_millis(100));
-    }
+    let (mut drive, board) = LoneDrive::on_moving_board("frozen_drive");
     let pid = drive.child.id();
     kill(pid, "-STOP");
     // Commands queue up while it is frozen; then control falls silent for a second.
@@ -666,20 +661,7 @@ fn a_command_publisher_the_supervisor_did_not_start_moves_nothing() {
 #[test]
 fn sigint_to_the_drive_leaves_the_board_commanded_to_zero() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let pty = Pty::open().unwrap();
-    let board = SimBoard::start(pty.master, BASE);
-    let prefix = format!("vs_sigint_{}_", std::process::id());
-    let config = hil_config(dir.path(), &pty.slave_path, |t| t);
-    let mut drive = LoneDrive::start(&config, &prefix);
-    let until = Instant::now() + Duration::from_secs(20);
-    while board.last_setpoint().is_none_or(|(l, _)| l.abs() < 1000) {
-        assert!(
-            Instant::now() < until,
-            "watchdog: the drive never moved the board"
-        );
-        drive.command_for(0.3, Duration::from_millis(50));
-    }
+    let (mut drive, board) = LoneDrive::on_moving_board("sigint");
     // Commands keep coming while the signal arrives.
     let pid = drive.child.id();
     kill(pid, "-INT");

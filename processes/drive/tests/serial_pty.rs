@@ -27,6 +27,17 @@ fn board() -> (SimBoard, PathBuf, std::fs::File) {
 }
 
 fn serial_base(path: PathBuf) -> SerialBase {
+    serial_base_with(
+        path,
+        LimitsConfig {
+            dead_zone_v_m_s: 0.0,
+            dead_zone_omega_rad_s: 0.0,
+            ..LimitsConfig::default()
+        },
+    )
+}
+
+fn serial_base_with(path: PathBuf, limits: LimitsConfig) -> SerialBase {
     let cfg = SerialConfig {
         link: LinkConfig {
             path,
@@ -35,11 +46,6 @@ fn serial_base(path: PathBuf) -> SerialBase {
             reconnect_interval_ms: 100,
         },
         base: BASE,
-    };
-    let limits = LimitsConfig {
-        dead_zone_v_m_s: 0.0,
-        dead_zone_omega_rad_s: 0.0,
-        ..LimitsConfig::default()
     };
     SerialBase::new(cfg, limits, Pose2::new(0.0, 0.0, 0.0), 100_000_000)
 }
@@ -276,21 +282,12 @@ fn a_port_that_never_drains_stops_the_robot_instead_of_hanging_the_drive() {
 #[test]
 fn the_serial_drive_does_not_apply_the_simulated_dead_zone() {
     let (board, path, _slave) = board();
-    let cfg = SerialConfig {
-        link: LinkConfig {
-            path,
-            baud: 115_200,
-            status_timeout_ms: 50,
-            reconnect_interval_ms: 100,
-        },
-        base: BASE,
-    };
     let limits = LimitsConfig {
         dead_zone_v_m_s: 0.05,
         dead_zone_omega_rad_s: 0.05,
         ..LimitsConfig::default()
     };
-    let mut host = SerialBase::new(cfg, limits, Pose2::new(0.0, 0.0, 0.0), 100_000_000);
+    let mut host = serial_base_with(path, limits);
     // 4 cm/s: inside the dead zone, which control has already compensated for.
     drive(&mut host, 300, Twist::new(0.04, 0.0));
     assert!(
