@@ -82,7 +82,7 @@ pub enum Outcome {
 pub struct RunSummary {
     /// How the run ended.
     pub outcome: Outcome,
-    /// What failed, when the outcome is [`Outcome::Failed`].
+    /// What failed: the supervisor (outcome [`Outcome::Failed`]), or the recording.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
     /// Whether the controller reported convergence.
@@ -180,9 +180,11 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         (Err(e), Err(cause)) => Err(e.context(format!("{cause:#}"))),
         (r, _) => r,
     };
-    let (outcome, error) = match &result {
-        Ok(o) => (*o, None),
-        Err(e) => (Outcome::Failed, Some(format!("{e:#}"))),
+    let (outcome, error) = match (&result, &recording) {
+        (Err(e), _) => (Outcome::Failed, Some(format!("{e:#}"))),
+        // The run ended as it did; the recording of it failed.
+        (Ok(o), Err(cause)) => (*o, Some(format!("the recording: {cause:#}"))),
+        (Ok(o), Ok(_)) => (*o, None),
     };
     let dropped_frames = *recording.as_ref().unwrap_or(&0);
     if dropped_frames > 0 {

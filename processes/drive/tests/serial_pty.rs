@@ -4,6 +4,7 @@
 //! never drains, and the zero command on the way out.
 
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use vs_control::{LimitsConfig, Twist};
 use vs_drive::serial::board_sim::{BoardMode, Pty, SimBoard};
@@ -19,6 +20,11 @@ const BASE: DiffDrive = DiffDrive {
     track_width_m: 0.3,
     ticks_per_revolution: 4096.0,
 };
+
+/// One test at a time: each runs a 1 kHz host loop against a board thread, and nine
+/// of them side by side on a two-core machine starve each other past the link's
+/// 50 ms status timeout.
+static SERIAL: Mutex<()> = Mutex::new(());
 
 /// A pty with the simulated board on its master end.
 fn board() -> (SimBoard, PathBuf, std::fs::File) {
@@ -65,6 +71,7 @@ fn drive(host: &mut SerialBase, steps: u32, cmd: Twist) {
 
 #[test]
 fn commands_round_trip_at_1_khz_and_odometry_follows_the_board() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let mut host = serial_base(path);
     drive(&mut host, 2000, Twist::new(0.3, 0.5));
@@ -95,6 +102,7 @@ fn commands_round_trip_at_1_khz_and_odometry_follows_the_board() {
 
 #[test]
 fn corrupted_and_out_of_sequence_frames_are_rejected_counted_and_never_acted_on() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     board.set_mode(BoardMode::CorruptSome);
     let mut host = serial_base(path);
@@ -113,6 +121,7 @@ fn corrupted_and_out_of_sequence_frames_are_rejected_counted_and_never_acted_on(
 
 #[test]
 fn a_silent_board_stops_the_robot_and_the_link_reconnects() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let mut host = serial_base(path);
     drive(&mut host, 300, Twist::new(0.3, 0.0));
@@ -156,6 +165,7 @@ fn nonzero_setpoints_during(
 #[test]
 fn after_an_emergency_stop_or_motor_fault_clears_no_wheel_command_reaches_the_board_until_rearmed()
 {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (flag, fault) in [
         (StatusFlags::EMERGENCY_STOP, DriveFault::EmergencyStop),
         (StatusFlags::MOTOR_FAULT, DriveFault::MotorFault),
@@ -193,6 +203,7 @@ fn after_an_emergency_stop_or_motor_fault_clears_no_wheel_command_reaches_the_bo
 /// A fault flag that sets and clears between two polls of the host still latches.
 #[test]
 fn a_fault_flag_that_blinks_still_latches() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let mut host = serial_base(path);
     let cmd = Twist::new(0.3, 0.0);
@@ -211,6 +222,7 @@ fn a_fault_flag_that_blinks_still_latches() {
 /// sequence past 128 (0 then looks like 56 frames lost) and before (0 looks backwards).
 #[test]
 fn a_board_that_restarts_is_taken_up_again_without_a_stop_or_a_jump_of_odometry() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for commands_before in [200, 60] {
         let (board, path, _slave) = board();
         let mut host = serial_base(path);
@@ -245,6 +257,7 @@ fn a_board_that_restarts_is_taken_up_again_without_a_stop_or_a_jump_of_odometry(
 /// left on), so the drive hung and ignored SIGTERM.
 #[test]
 fn a_port_that_never_drains_stops_the_robot_instead_of_hanging_the_drive() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let mut host = serial_base(path);
     drive(&mut host, 100, Twist::new(0.3, 0.0));
@@ -281,6 +294,7 @@ fn a_port_that_never_drains_stops_the_robot_instead_of_hanging_the_drive() {
 /// cancelling control's dead-zone compensation on real hardware.
 #[test]
 fn the_serial_drive_does_not_apply_the_simulated_dead_zone() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let limits = LimitsConfig {
         dead_zone_v_m_s: 0.05,
@@ -304,6 +318,7 @@ fn the_serial_drive_does_not_apply_the_simulated_dead_zone() {
 /// unwinding) commands it to zero.
 #[test]
 fn dropping_the_serial_drive_even_in_a_panic_commands_the_board_to_zero() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (board, path, _slave) = board();
     let mut host = serial_base(path.clone());
     drive(&mut host, 200, Twist::new(0.3, 0.1));
