@@ -285,6 +285,26 @@ struct LoneDrive {
     sequence: u64,
     prefix: String,
     _dir: Option<tempfile::TempDir>,
+    /// Last: dropped after the node and its ports.
+    _cleanup: PrefixCleanup,
+}
+
+/// Removes a prefix's resources once everything before it in its struct is dropped.
+struct PrefixCleanup(String);
+
+impl Drop for PrefixCleanup {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            // The test failed already: clean up without a second panic.
+            let config = config_with_prefix(&self.0).unwrap();
+            remove_dead_nodes(&config);
+            // SAFETY: every process of this test's prefix has exited.
+            let _ =
+                unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+        } else {
+            clean_prefix(&self.0);
+        }
+    }
 }
 
 /// Wheel commands the board received from index `from` on that were not zero.
@@ -353,6 +373,7 @@ impl LoneDrive {
             sequence: 0,
             prefix: prefix.to_string(),
             _dir: None,
+            _cleanup: PrefixCleanup(prefix.to_string()),
         }
     }
 
