@@ -118,14 +118,19 @@ pub trait WireCode: Copy + Sized + 'static {
 }
 
 /// Implements [`WireCode`] for a fieldless enum with the listed variants, coded by
-/// their position.
+/// their discriminants. The list must name every variant: an exhaustive `match` over
+/// it makes a variant added to the enum and not to the list a compile error, not a
+/// value that silently reads as invalid.
 #[macro_export]
 macro_rules! wire_code {
     ($ty:ty, $name:literal, [$($variant:ident),+ $(,)?]) => {
         impl $crate::wire::WireCode for $ty {
             const WIRE_TYPE_NAME: &'static str = $name;
             fn code(self) -> u32 {
-                self as u32
+                // Exhaustive: the list below is the whole enum.
+                match self {
+                    $(<$ty>::$variant => <$ty>::$variant as u32,)+
+                }
             }
             fn from_code(code: u32) -> Option<Self> {
                 const VARIANTS: &[$ty] = &[$(<$ty>::$variant),+];
