@@ -3,7 +3,7 @@
 //! - a simulated run records its frames as PNG and as a Motion-JPEG video; the
 //!   recording replays bit for bit, and the video, played back by the `file` backend,
 //!   takes the controller through its three steps to convergence again;
-//! - the real images of `../shared/data/stereo-chessboard` go through the `file`
+//! - the real images of `data/stereo-chessboard` go through the `file`
 //!   backend into vision, which measures every one;
 //! - a camera device that is not there is a clear error.
 
@@ -168,12 +168,8 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
 #[test]
 fn the_real_images_go_through_the_file_backend_and_vision_measures_every_one() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/stereo-chessboard");
-    assert!(
-        data.join("left01.jpg").is_file(),
-        "the real data set is missing: {}",
-        data.display()
-    );
+    let data = vs_vision::repo_data::stereo_chessboard_dir();
+    vs_vision::repo_data::stereo_chessboard_file("left01.jpg").unwrap_or_else(|e| panic!("{e}"));
     let cal = vs_vision::calibration::read_camera(&data.join("intrinsics.yml")).unwrap();
     let work = tempfile::tempdir().unwrap();
     let prefix = format!("vs_file_real_{}_", std::process::id());

@@ -1,5 +1,7 @@
-//! Three-step epipolar visual servoing for a nonholonomic robot (the paper in
-//! `shared/paper/`), and the scheme of its ref. [6] as a baseline.
+//! Three-step epipolar visual servoing for a nonholonomic robot (Y. Xu, J. Peng, W. Yu,
+//! Y. Fang, W. Liu, "Three-Step Epipolar-Based Visual Servoing for Nonholonomic Robot
+//! with FOV Constraint", J. Applied Mathematics 2014, article 638539,
+//! doi:10.1155/2014/638539), and the scheme of its ref. [6] as a baseline.
 //!
 //! A pure library: no IPC, no clock. The control process feeds it measurements and
 //! calls [`Controller::tick`] with the elapsed time.

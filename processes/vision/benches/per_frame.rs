@@ -43,19 +43,15 @@ fn opencv_default(img: &Mat) -> bool {
 
 fn main() {
     let _ = opencv::core::set_num_threads(1);
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/stereo-chessboard");
-    let cal = read_intrinsics(&dir.join("intrinsics.yml"), 1).expect("calibration");
+    let dir = vs_vision::repo_data::stereo_chessboard_dir();
+    let cal = read_intrinsics(&dir.join("intrinsics.yml"), 1).unwrap_or_else(|e| panic!("{e}"));
     let frames: Vec<Mat> = (1..=25)
         .map(|i| {
-            imgcodecs::imread(
-                dir.join(format!("left{i:02}.jpg"))
-                    .display()
-                    .to_string()
-                    .as_str(),
+            vs_vision::repo_data::read_image(
+                &dir.join(format!("left{i:02}.jpg")),
                 imgcodecs::IMREAD_COLOR,
             )
-            .expect("image")
+            .unwrap_or_else(|e| panic!("{e}"))
         })
         .collect();
     let black =

@@ -1,7 +1,9 @@
 //! Scores the chessboard two-view pipeline on the real stereo pairs against the rig's
 //! calibration: rotation and translation-direction error per pair, then median and max.
 //!
-//! `cargo run --release -p vs-vision --example score_stereo -- ../shared/data/stereo-chessboard`
+//! `cargo run --release -p vs-vision --example score_stereo [-- DIR]`: `DIR` defaults to
+//! the repository's `data/stereo-chessboard`; any folder of the same layout (25 pairs
+//! `leftNN.jpg`/`rightNN.jpg` of a 9x6 board, `intrinsics.yml`, `extrinsics.yml`) works.
 
 use nalgebra::{Matrix3, Vector3};
 use std::path::PathBuf;
@@ -10,11 +12,10 @@ use vs_vision::chessboard::BoardSize;
 use vs_vision::two_view::{chessboard_pair, direction_error_deg, rotation_error_deg};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = PathBuf::from(
-        std::env::args()
-            .nth(1)
-            .unwrap_or_else(|| "../shared/data/stereo-chessboard".into()),
-    );
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(vs_vision::repo_data::stereo_chessboard_dir);
     let (l_cal, r_cal) = (
         read_intrinsics(&dir.join("intrinsics.yml"), 1)?,
         read_intrinsics(&dir.join("intrinsics.yml"), 2)?,
@@ -28,8 +29,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| pair | detected | inliers | rms (px) | rotation error (deg) | translation error (deg) |\n|---|---|---|---|---|---|");
     for i in 1..=25 {
         let read = |side: &str| {
-            opencv::imgcodecs::imread(
-                dir.join(format!("{side}{i:02}.jpg")).display().to_string(),
+            vs_vision::repo_data::read_image(
+                &dir.join(format!("{side}{i:02}.jpg")),
                 opencv::imgcodecs::IMREAD_COLOR,
             )
         };

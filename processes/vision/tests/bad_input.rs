@@ -101,11 +101,9 @@ fn frames_without_a_board_give_a_typed_reason() {
 
 #[test]
 fn a_board_half_out_of_view_is_not_found_rather_than_misordered() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/stereo-chessboard/left01.jpg");
-    let img =
-        opencv::imgcodecs::imread(path.display().to_string(), opencv::imgcodecs::IMREAD_COLOR)
-            .unwrap();
+    let path = vs_vision::repo_data::stereo_chessboard_dir().join("left01.jpg");
+    let img = vs_vision::repo_data::read_image(&path, opencv::imgcodecs::IMREAD_COLOR)
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(
         find_corners(&img, BOARD).is_ok(),
         "the whole board is found in {}",

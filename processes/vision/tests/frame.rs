@@ -13,19 +13,15 @@ const BOARD: BoardSize = BoardSize {
 };
 
 fn data() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard")
+    vs_vision::repo_data::stereo_chessboard_dir()
 }
 
 fn left(i: u32) -> Mat {
-    opencv::imgcodecs::imread(
-        data()
-            .join(format!("left{i:02}.jpg"))
-            .display()
-            .to_string()
-            .as_str(),
+    vs_vision::repo_data::read_image(
+        &data().join(format!("left{i:02}.jpg")),
         opencv::imgcodecs::IMREAD_COLOR,
     )
-    .unwrap()
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn processor(cfg: FrameConfig) -> FrameProcessor {

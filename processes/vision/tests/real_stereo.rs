@@ -1,5 +1,5 @@
 //! The chessboard two-view pipeline on real pairs from a calibrated stereo rig
-//! (`shared/data/stereo-chessboard`), scored against the rig's calibration.
+//! (`data/stereo-chessboard`), scored against the rig's calibration.
 
 use nalgebra::{Matrix3, Vector3};
 use opencv::prelude::*;
@@ -9,7 +9,7 @@ use vs_vision::chessboard::BoardSize;
 use vs_vision::two_view::{chessboard_pair, direction_error_deg, rotation_error_deg};
 
 fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard")
+    vs_vision::repo_data::stereo_chessboard_dir()
 }
 
 /// Pairs 07 and 24 defeat OpenCV's fast-check flags; 10 needs the detection cascade.
@@ -28,13 +28,11 @@ fn hard_and_easy_pairs_match_the_calibrated_rig() {
     let (r_true, t_true) = read_extrinsics(&dir.join("extrinsics.yml")).unwrap();
     for pair in [1, 2, 7, 10, 17, 24] {
         let read = |side: &str| {
-            opencv::imgcodecs::imread(
-                dir.join(format!("{side}{pair:02}.jpg"))
-                    .display()
-                    .to_string(),
+            vs_vision::repo_data::read_image(
+                &dir.join(format!("{side}{pair:02}.jpg")),
                 opencv::imgcodecs::IMREAD_COLOR,
             )
-            .unwrap()
+            .unwrap_or_else(|e| panic!("{e}"))
         };
         let r = chessboard_pair(
             &read("left"),

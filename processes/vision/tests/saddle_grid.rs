@@ -3,7 +3,6 @@
 
 use nalgebra::Point2;
 use opencv::core::{Point2f, Size, Vector};
-use std::path::PathBuf;
 use vs_vision::chessboard::{canonical_order, BoardSize};
 use vs_vision::saddle_grid::{find_saddle_grid, SaddleGrid};
 
@@ -18,22 +17,13 @@ const BOARD: BoardSize = BoardSize {
 /// serve either detector.
 #[test]
 fn every_real_image_gives_the_board_where_opencv_finds_it() {
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo-chessboard");
-    assert!(
-        dir.is_dir(),
-        "the data set is expected at {}",
-        dir.display()
-    );
+    let dir = vs_vision::repo_data::stereo_chessboard_dir();
     let mut worst: f64 = 0.0;
     for side in ["left", "right"] {
         for i in 1..=25 {
             let path = dir.join(format!("{side}{i:02}.jpg"));
-            let gray = opencv::imgcodecs::imread(
-                path.display().to_string(),
-                opencv::imgcodecs::IMREAD_GRAYSCALE,
-            )
-            .unwrap();
+            let gray = vs_vision::repo_data::read_image(&path, opencv::imgcodecs::IMREAD_GRAYSCALE)
+                .unwrap_or_else(|e| panic!("{e}"));
             let SaddleGrid::Found(mut ours) = find_saddle_grid(&gray, BOARD, 2).unwrap() else {
                 panic!("{}: no board", path.display());
             };
