@@ -43,19 +43,21 @@ impl BoardSize {
 /// Smallest image side the detector accepts, pixels.
 pub(crate) const MIN_SIDE_PX: i32 = 32;
 
-/// Detection attempts, in order: OpenCV's default flags (adaptive threshold and
-/// normalisation), then adaptive threshold alone. With OpenCV 4.6 the default misses
-/// `left10.jpg` of the stereo data set, which adaptive threshold alone finds.
+/// Detection attempts of the classic detector, in order: OpenCV's default flags
+/// (adaptive threshold and normalisation), then adaptive threshold alone. With OpenCV
+/// 4.6 the default misses `left10.jpg` of the stereo data set, which adaptive
+/// threshold alone finds. The sector-based detector comes last.
 const DETECTION_FLAGS: [i32; 2] = [
     calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE,
     calib3d::CALIB_CB_ADAPTIVE_THRESH,
 ];
 
 /// Finds the board's inner corners in a gray or BGR image, refined to sub-pixel with
-/// `cornerSubPix`, in a canonical order: row by row, starting from the corner whose
-/// row runs left to right and whose columns run top to bottom in the image. OpenCV's
-/// own order can start at either end of the board; for a board viewed from the front
-/// the canonical order is the same in every view, which matching needs.
+/// `cornerSubPix`, row by row in the board's own frame
+/// ([`crate::corner_parity::order_in_board_frame`]): the same physical corner comes
+/// first in every view, whatever the board's in-plane rotation, which matching two
+/// views needs. OpenCV's own order can start at any end of the board. A board whose
+/// two ends look alike (8x6) gets the image-based [`canonical_order`] instead.
 pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, BoardError> {
     if image.empty() {
         return Err(BoardError::BadImage("empty"));
@@ -74,6 +76,13 @@ pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, B
         if found && corners.len() == board.corners() {
             break;
         }
+    }
+    if !(found && corners.len() == board.corners()) {
+        // The classic detector misses some boards seen at about 45 degrees of roll
+        // (the real rig's right03 rolled by 135 degrees); the sector-based one finds
+        // them.
+        found = calib3d::find_chessboard_corners_sb(&gray, size, &mut corners, 0)
+            .map_err(|_| BoardError::OpenCv)?;
     }
     if !found || corners.len() != board.corners() {
         return Err(BoardError::NotFound);
@@ -101,7 +110,7 @@ pub fn find_corners(image: &Mat, board: BoardSize) -> Result<Vec<Point2<f64>>, B
         .iter()
         .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
         .collect();
-    canonical_order(&mut pts, board);
+    crate::corner_parity::order_in_board_frame(&gray, &mut pts, board);
     Ok(pts)
 }
 
@@ -134,8 +143,10 @@ pub fn subpix_half_window(corners: &[Point2<f64>], board: BoardSize) -> i32 {
     (shortest.floor() as i32 - 2).clamp(2, MAX_SUBPIX_HALF_WINDOW_PX)
 }
 
-/// Reverses the corner list if it runs from the bottom-right end of the board (the
-/// 180-degree ambiguity of a board with an even/odd corner count).
+/// Reverses the corner list if it runs from the bottom-right end of the image (the
+/// 180-degree ambiguity), deciding from the image alone: right for two views of a
+/// board rolled by less than about 90 degrees between them. For a board whose ends
+/// differ, [`crate::corner_parity::order_in_board_frame`] decides from the board.
 pub fn canonical_order(pts: &mut [Point2<f64>], board: BoardSize) {
     let n = pts.len();
     if n < 2 || board.columns < 2 {

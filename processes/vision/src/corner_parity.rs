@@ -89,6 +89,87 @@ pub fn parity_matches(contrast: &[Option<f64>], reference: &[Option<f64>]) -> bo
     strong * 10 >= contrast.len() * 9
 }
 
+/// How a corner list was put in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CornerOrder {
+    /// In the board's own frame: corner 0 is the board corner whose corner square is
+    /// bright, the list runs along the board's long side first, with the board's
+    /// handedness. The same physical corner comes first in every view, whatever the
+    /// board's in-plane rotation in the image.
+    BoardFrame,
+    /// From the image alone ([`crate::chessboard::canonical_order`]): a board whose two
+    /// ends look alike (an even number of corners per row plus column, such as 8x6),
+    /// or whose checker contrast is too weak to tell them apart. Right only while the
+    /// board is rolled by less than about 90 degrees between views.
+    ImageOnly,
+}
+
+/// Puts OpenCV's row-major corners (`board.columns` per row) in the board's own frame
+/// where the board allows it, else in the image-based order; says which.
+///
+/// OpenCV may start its list at any of the board's ends. Two things fix the order:
+/// - the handedness: a board seen from its front shows its row and column directions
+///   with one orientation in every view (`row x column > 0` in image coordinates, x
+///   right and y down). A mirrored list, which starts at the other end of its first
+///   row, has the other orientation and is un-mirrored row by row;
+/// - the half turn: on a board with an odd number of corners per row plus column (9x6,
+///   10x7 squares) the two ends differ, because the corner squares at the ends of a
+///   diagonal have different colours. Reversing the list flips the sign of
+///   `contrast_i * (-1)^(column + row)` at every corner (see [`diagonal_contrast`]), so
+///   the sign of its sum says which end comes first. It is required to be positive
+///   (corner 0's own corner square is bright), and at least 90% of the strong corners
+///   to agree, and at least half the corners to be strong.
+pub fn order_in_board_frame(
+    gray: &Mat,
+    pts: &mut [Point2<f64>],
+    board: crate::chessboard::BoardSize,
+) -> CornerOrder {
+    let (columns, rows) = (board.columns as usize, board.rows as usize);
+    if columns < 2 || rows < 2 || pts.len() != columns * rows {
+        crate::chessboard::canonical_order(pts, board);
+        return CornerOrder::ImageOnly;
+    }
+    let a = pts[columns - 1] - pts[0];
+    let b = pts[(rows - 1) * columns] - pts[0];
+    if a.x * b.y - a.y * b.x < 0.0 {
+        for row in pts.chunks_mut(columns) {
+            row.reverse();
+        }
+    }
+    if (columns + rows).is_multiple_of(2) {
+        crate::chessboard::canonical_order(pts, board);
+        return CornerOrder::ImageOnly;
+    }
+    let contrast = diagonal_contrast(gray, pts, columns);
+    let (mut positive, mut negative) = (0usize, 0usize);
+    for (i, c) in contrast.iter().enumerate() {
+        let Some(c) = c else { continue };
+        if c.abs() < MIN_CONTRAST_GRAY {
+            continue;
+        }
+        let checker = if (i % columns + i / columns).is_multiple_of(2) {
+            *c
+        } else {
+            -*c
+        };
+        if checker > 0.0 {
+            positive += 1;
+        } else {
+            negative += 1;
+        }
+    }
+    let strong = positive + negative;
+    let agreeing = positive.max(negative);
+    if 2 * strong < pts.len() || agreeing * 10 < strong * 9 {
+        crate::chessboard::canonical_order(pts, board);
+        return CornerOrder::ImageOnly;
+    }
+    if negative > positive {
+        pts.reverse();
+    }
+    CornerOrder::BoardFrame
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,9 +5,7 @@
 //! processed once; each frame's corners are matched to it by their canonical order.
 
 use crate::calibration::CameraCalibration;
-use crate::chessboard::{
-    canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize,
-};
+use crate::chessboard::{find_corners, subpix_half_window, undistort, BoardError, BoardSize};
 use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::homography::{dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
@@ -295,7 +293,7 @@ impl FrameProcessor {
         let half = subpix_half_window(coarse, self.board);
         let mut refined = refine_corners(gray, coarse, half.min(5 + 2 * s as i32))?;
         refined = refine_corners(gray, &refined, half)?;
-        canonical_order(&mut refined, self.board);
+        crate::corner_parity::order_in_board_frame(gray, &mut refined, self.board);
         Ok(refined)
     }
 
