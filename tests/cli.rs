@@ -145,8 +145,7 @@ fn bad_input_is_rejected_with_a_message_that_names_it() {
 
 #[test]
 fn two_view_writes_the_pose_of_a_real_stereo_pair() {
-    let data =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/stereo-chessboard");
+    let data = vs_vision::repo_data::stereo_chessboard_dir();
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("pair.json");
     let out = vservo()
@@ -198,4 +197,266 @@ fn two_view_writes_the_pose_of_a_real_stereo_pair() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("cannot read image"));
+}
+
+/// An OpenCV FileStorage matrix entry.
+fn yml_matrix(key: &str, rows: usize, cols: usize, data: &[f64]) -> String {
+    let values: Vec<String> = data.iter().map(|v| format!("{v:e}")).collect();
+    format!(
+        "{key}: !!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n   dt: d\n   data: [ {} ]\n",
+        values.join(", ")
+    )
+}
+
+fn stereo_calibration_yml(
+    left: &vs_vision::calibration::CameraCalibration,
+    right: &vs_vision::calibration::CameraCalibration,
+) -> String {
+    let k = |c: &vs_vision::calibration::CameraCalibration| -> Vec<f64> {
+        (0..9).map(|i| c.k[(i / 3, i % 3)]).collect()
+    };
+    format!(
+        "%YAML:1.0\n---\n{}{}{}{}",
+        yml_matrix("M1", 3, 3, &k(left)),
+        yml_matrix("D1", left.distortion.len(), 1, &left.distortion),
+        yml_matrix("M2", 3, 3, &k(right)),
+        yml_matrix("D2", right.distortion.len(), 1, &right.distortion)
+    )
+}
+
+/// The command a user runs, on a real pair whose right image is turned upside down
+/// (a camera rolled by a half turn), with the calibration of the rolled camera: the
+/// pose comes out as the roll predicts, not 180 degrees off.
+#[test]
+fn two_view_of_a_real_pair_with_one_image_rolled_upside_down_gives_the_rolled_pose() {
+    use vs_vision::calibration::{read_extrinsics, read_intrinsics};
+    let file =
+        |n: &str| vs_vision::repo_data::stereo_chessboard_file(n).unwrap_or_else(|e| panic!("{e}"));
+    let cal_l = read_intrinsics(&file("intrinsics.yml"), 1).unwrap();
+    let cal_r = read_intrinsics(&file("intrinsics.yml"), 2).unwrap();
+    let (r_true, t_true) = read_extrinsics(&file("extrinsics.yml")).unwrap();
+    let right = vs_vision::repo_data::read_image(&file("right05.jpg"), 1).unwrap();
+    let rolled = vs_vision::rolled_view::roll_view(&right, &cal_r, std::f64::consts::PI).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (image, calib, json) = (
+        dir.path().join("right05-rolled.png"),
+        dir.path().join("rolled.yml"),
+        dir.path().join("pair.json"),
+    );
+    assert!(opencv::imgcodecs::imwrite(
+        image.display().to_string().as_str(),
+        &rolled.image,
+        &opencv::core::Vector::new()
+    )
+    .unwrap());
+    std::fs::write(&calib, stereo_calibration_yml(&cal_l, &rolled.calibration)).unwrap();
+    let out = vservo()
+        .args(["two-view", "--left"])
+        .arg(file("left05.jpg"))
+        .arg("--right")
+        .arg(&image)
+        .arg("--calib")
+        .arg(&calib)
+        .args(["--board", "9x6", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let rows: Vec<f64> = v["rotation"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+        .collect();
+    let t: Vec<f64> = v["translation_dir"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let rot_err = vs_vision::two_view::rotation_error_deg(
+        &nalgebra::Matrix3::from_row_slice(&rows),
+        &(rolled.roll * r_true),
+    );
+    let dir_err = vs_vision::two_view::direction_error_deg(
+        &nalgebra::Vector3::new(t[0], t[1], t[2]),
+        &(rolled.roll * t_true),
+    );
+    assert!(
+        rot_err <= 1.0 && dir_err <= 5.0,
+        "rotation {rot_err:.2} deg, translation {dir_err:.2} deg"
+    );
+}
+
+/// A calibration file with a NaN is refused by `vservo run` before any process starts,
+/// with the file and the key in the message.
+#[test]
+fn run_refuses_a_calibration_with_a_nan_before_starting_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let calib = dir.path().join("nan.yml");
+    std::fs::write(
+        &calib,
+        format!(
+            "%YAML:1.0\n---\n{}{}",
+            yml_matrix("camera_matrix", 3, 3, &[500.0, 0.0, 320.0, 0.0, 500.0, 240.0, 0.0, 0.0, 1.0]),
+            "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0.1, .NaN, 0., 0., 0. ]\n"
+        ),
+    )
+    .unwrap();
+    let data = vs_vision::repo_data::stereo_chessboard_dir();
+    let config = dir.path().join("file.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[iceoryx]\nprefix = \"vs_cli_nan_{}_\"\n\n[scene]\ncamera = {{ fx_px = 500.0, fy_px = 500.0, cx_px = 320.0, cy_px = 240.0, width_px = 640, height_px = 512, focal_length_m = 0.04 }}\ncalibration_file = {:?}\n\n[camera]\nbackend = \"file\"\n\n[camera.file]\npath = {:?}\n\n[vision]\ndesired_image = {:?}\n",
+            std::process::id(),
+            calib.display().to_string(),
+            data.join("left*.jpg").display().to_string(),
+            data.join("left01.jpg").display().to_string(),
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.path().join("out");
+    let out = vservo()
+        .args(["run", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--until-converged")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("nan.yml")
+            && stderr.contains("distortion_coefficients")
+            && stderr.contains("coefficient 1"),
+        "{stderr}"
+    );
+    assert!(!out_dir.join("logs").exists(), "no process was started");
+}
+
+/// A recording written the way `vservo run --record` writes it (zstd chunks, JSON
+/// messages), with drive states and commands, then cut short as by a power loss and
+/// corrupted: `vservo report` and `vservo replay` refuse it with the file named, exit
+/// code 1, and no panic.
+#[test]
+fn report_and_replay_refuse_a_truncated_or_corrupted_recording_without_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.mcap");
+    {
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&good).unwrap(),
+            ))
+            .unwrap();
+        let schema = w.add_schema("vs.DriveState", "jsonschema", b"{}").unwrap();
+        let states = w
+            .add_channel(schema, "/drive/state", "json", &Default::default())
+            .unwrap();
+        let measurements = w
+            .add_channel(schema, "/vision/epipoles", "json", &Default::default())
+            .unwrap();
+        let commands = w
+            .add_channel(schema, "/control/velocity", "json", &Default::default())
+            .unwrap();
+        for i in 0..2000u64 {
+            let s = i as f64 * 1e-3;
+            let mut state = vs_ipc_types::DriveState::default();
+            state.true_pose.x_m = 2.0 - s;
+            state.odometry.x_m = 2.0 - s;
+            let mut m = vs_ipc_types::EpipoleMeasurement {
+                epipoles_defined: true.into(),
+                e_au_m: 0.01 * (1.0 - s),
+                e_du_m: -0.01 * (1.0 - s),
+                feature_error_defined: true.into(),
+                d_m2: 1e-4 * (1.0 - s),
+                desired_norm_sq_m2: 1e-3,
+                feature_count: 4,
+                ..Default::default()
+            };
+            for (k, p) in m.features_px.iter_mut().take(4).enumerate() {
+                *p = [100.0 + 10.0 * k as f32, 200.0 - s as f32];
+            }
+            let c = vs_ipc_types::VelocityCommand {
+                v_m_s: 0.1,
+                step: 1 + (i / 700) as u32,
+                ..Default::default()
+            };
+            for (channel, data) in [
+                (states, serde_json::to_vec(&state).unwrap()),
+                (measurements, serde_json::to_vec(&m).unwrap()),
+                (commands, serde_json::to_vec(&c).unwrap()),
+            ] {
+                let header = mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: i as u32,
+                    log_time: 1_000_000_000 + i * 1_000_000,
+                    publish_time: 1_000_000_000 + i * 1_000_000,
+                };
+                w.write_to_known_channel(&header, &data).unwrap();
+            }
+        }
+        w.finish().unwrap();
+    }
+    let bytes = std::fs::read(&good).unwrap();
+    let report = |mcap: &std::path::Path| {
+        vservo()
+            .arg("report")
+            .arg(mcap)
+            .arg("--out")
+            .arg(dir.path().join("report"))
+            .output()
+            .unwrap()
+    };
+    let intact = report(&good);
+    assert!(
+        intact.status.success(),
+        "the intact recording reports: {}",
+        String::from_utf8_lossy(&intact.stderr)
+    );
+    // Inside the first chunk's zstd frame (its magic is 28 b5 2f fd).
+    let mut flipped = bytes.clone();
+    let frame = bytes
+        .windows(4)
+        .position(|w| w == [0x28, 0xb5, 0x2f, 0xfd])
+        .expect("a zstd chunk");
+    for b in &mut flipped[frame + 32..frame + 48] {
+        *b ^= 0x5a;
+    }
+    for (name, content) in [
+        ("truncated.mcap", &bytes[..bytes.len() * 2 / 3]),
+        ("header-only.mcap", &bytes[..8]),
+        ("corrupted.mcap", &flipped[..]),
+        ("not-mcap.mcap", &b"this is not a recording"[..]),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, content).unwrap();
+        let replay = vservo()
+            .arg("replay")
+            .arg(&path)
+            .args([
+                "--config",
+                concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml"),
+            ])
+            .arg("--out")
+            .arg(dir.path().join("replay"))
+            .output()
+            .unwrap();
+        for (command, out) in [("report", report(&path)), ("replay", replay)] {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{command} {name}: {stderr}");
+            assert!(
+                stderr.contains(name) && !stderr.contains("panicked"),
+                "{command} {name}: {stderr}"
+            );
+        }
+    }
 }

@@ -15,8 +15,8 @@ pub enum ConfigError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// Not valid TOML, an unknown key, or a value of the wrong type. toml's message
-    /// names the key and shows the offending line.
+    /// Not valid TOML, an unknown key, or a value of the wrong type. The message names
+    /// the key (its dotted path, where the value had one) and toml shows the line.
     #[error("{path}: {message}")]
     Syntax {
         /// The file.
@@ -63,9 +63,22 @@ pub trait Validate {
 
 /// Parses `text` (named `path` in errors) and validates it.
 pub fn parse<T: DeserializeOwned + Validate>(text: &str, path: &str) -> Result<T, ConfigError> {
-    let value: T = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+    let syntax = |message: String| ConfigError::Syntax {
         path: path.to_string(),
-        message: e.to_string(),
+        message,
+    };
+    let document = toml::Deserializer::parse(text).map_err(|e| syntax(e.to_string()))?;
+    // serde_path_to_error keeps the dotted path of the value that failed: toml's own
+    // message shows the line, but for a value of the wrong shape (a table where an
+    // enum belongs) the line alone does not say which key it is.
+    let value: T = serde_path_to_error::deserialize(document).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.into_inner();
+        syntax(if key.is_empty() || key == "." {
+            inner.to_string()
+        } else {
+            format!("`{key}`: {inner}")
+        })
     })?;
     value.validate().map_err(|e| ConfigError::Invalid {
         path: path.to_string(),

@@ -5,6 +5,8 @@
 
 mod children;
 pub mod deployment_file;
+#[cfg(test)]
+mod deployment_file_fuzz;
 mod latency;
 pub use latency::StageLatency;
 mod monitor;

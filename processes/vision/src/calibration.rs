@@ -170,7 +170,22 @@ fn read_pair(
     let p = p.to_string();
     let (m, r, c) = read_matrix(fs, &p, mk)?;
     let k = matrix3(&m, r, c, &p, mk)?;
-    let (distortion, _, _) = read_matrix(fs, &p, dk)?;
+    check_camera_matrix(&k, &p, mk)?;
+    let (distortion, rows, cols) = read_matrix(fs, &p, dk)?;
+    if rows != 1 && cols != 1 {
+        return Err(CalibrationError::Key {
+            path: p,
+            key: dk.into(),
+            reason: format!("must be a row or a column, is {rows}x{cols}"),
+        });
+    }
+    if let Some(i) = distortion.iter().position(|d| !d.is_finite()) {
+        return Err(CalibrationError::Key {
+            path: p,
+            key: dk.into(),
+            reason: format!("coefficient {i} is {}", distortion[i]),
+        });
+    }
     if ![4, 5, 8, 12, 14].contains(&distortion.len()) {
         return Err(CalibrationError::Key {
             path: p,
@@ -182,6 +197,35 @@ fn read_pair(
         });
     }
     Ok(CameraCalibration { k, distortion })
+}
+
+/// A camera matrix is `[fx s cx; 0 fy cy; 0 0 1]` with positive focal lengths: anything
+/// else (a transposed or unnormalised matrix, a zero focal length) would project every
+/// point wrongly without any error later.
+fn check_camera_matrix(k: &Matrix3<f64>, path: &str, key: &str) -> Result<(), CalibrationError> {
+    let reason = if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
+        Some(format!(
+            "focal lengths must be positive, are {} and {}",
+            k[(0, 0)],
+            k[(1, 1)]
+        ))
+    } else if k[(1, 0)] != 0.0 || k[(2, 0)] != 0.0 || k[(2, 1)] != 0.0 || k[(2, 2)] != 1.0 {
+        Some(format!(
+            "must be upper triangular with a last row of 0 0 1, has rows {:?} {:?}",
+            [k[(1, 0)], k[(1, 1)], k[(1, 2)]],
+            [k[(2, 0)], k[(2, 1)], k[(2, 2)]]
+        ))
+    } else {
+        None
+    };
+    match reason {
+        Some(reason) => Err(CalibrationError::Key {
+            path: path.into(),
+            key: key.into(),
+            reason,
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Reads `R`, `T` of a stereo extrinsics file (`x_right = R x_left + T`).
@@ -198,4 +242,67 @@ pub fn read_extrinsics(path: &Path) -> Result<(Matrix3<f64>, Vector3<f64>), Cali
         });
     }
     Ok((r, Vector3::new(t[0], t[1], t[2])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file_with(m1: &str, d1: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.yml");
+        std::fs::write(
+            &path,
+            format!("%YAML:1.0\n---\nM1: !!opencv-matrix\n   {m1}\nD1: !!opencv-matrix\n   {d1}\n"),
+        )
+        .unwrap();
+        (dir, path)
+    }
+
+    const GOOD_K: &str =
+        "rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]";
+    const GOOD_D: &str = "rows: 1\n   cols: 5\n   dt: d\n   data: [ 0.1, -0.2, 0., 0., 0.05 ]";
+
+    fn refusal(m1: &str, d1: &str) -> String {
+        let (_dir, path) = file_with(m1, d1);
+        read_camera(&path).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_good_calibration_reads() {
+        let (_dir, path) = file_with(GOOD_K, GOOD_D);
+        let cal = read_camera(&path).unwrap();
+        assert_eq!(cal.k[(0, 2)], 320.0);
+        assert_eq!(cal.distortion.len(), 5);
+    }
+
+    #[test]
+    fn a_calibration_with_a_wrong_shape_or_nans_is_refused_naming_the_key() {
+        for (m1, d1, key, says) in [
+            ("rows: 2\n   cols: 3\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240. ]", GOOD_D, "M1", "3x3"),
+            ("rows: 3\n   cols: 3\n   dt: d\n   data: [ .NaN, 0., 320., 0., 500., 240., 0., 0., 1. ]", GOOD_D, "M1", "finite"),
+            ("rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 0., 0., 500., 0., 320., 240., 1. ]", GOOD_D, "M1", "upper triangular"),
+            ("rows: 3\n   cols: 3\n   dt: d\n   data: [ 0., 0., 320., 0., 500., 240., 0., 0., 1. ]", GOOD_D, "M1", "positive"),
+            (GOOD_K, "rows: 1\n   cols: 5\n   dt: d\n   data: [ 0.1, .NaN, 0., 0., 0. ]", "D1", "coefficient 1"),
+            (GOOD_K, "rows: 1\n   cols: 5\n   dt: d\n   data: [ 0.1, .Inf, 0., 0., 0. ]", "D1", "coefficient 1"),
+            (GOOD_K, "rows: 1\n   cols: 3\n   dt: d\n   data: [ 0.1, 0., 0. ]", "D1", "3 coefficients"),
+            (GOOD_K, "rows: 2\n   cols: 4\n   dt: d\n   data: [ 0.1, 0., 0., 0., 0., 0., 0., 0. ]", "D1", "2x4"),
+        ] {
+            let err = refusal(m1, d1);
+            assert!(err.contains(&format!("`{key}`")) && err.contains(says), "{key} {says}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_missing_or_unparsable_file_is_refused_naming_it() {
+        let err = read_camera(Path::new("/nonexistent/cal.yml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/nonexistent/cal.yml"), "{err}");
+        let dir = tempfile::tempdir().unwrap();
+        let junk = dir.path().join("junk.yml");
+        std::fs::write(&junk, "%YAML:1.0\n---\nM1: [ unterminated\n").unwrap();
+        let err = read_camera(&junk).unwrap_err().to_string();
+        assert!(err.contains("junk.yml"), "{err}");
+    }
 }
