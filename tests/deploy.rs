@@ -119,3 +119,66 @@ fn a_bad_deployment_file_installs_nothing() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("drive.deadline_ms"));
     assert!(!root.path().join("r").exists(), "nothing installed");
 }
+
+/// Every installed unit is hardened: `systemd-analyze security --offline=yes` (the
+/// check systemd ships) scores each at most 4.0, where the unhardened units scored 9.2
+/// (UNSAFE). Skipped with the reason printed where systemd-analyze is missing
+/// (`scripts/install-deps.sh` installs it).
+#[test]
+fn every_installed_unit_scores_at_most_4_in_systemd_analyze_security() {
+    let probe = Command::new("systemd-analyze").arg("--version").output();
+    if !probe.as_ref().is_ok_and(|o| o.status.success()) {
+        println!("SKIPPED: systemd-analyze is not installed ({probe:?})");
+        return;
+    }
+    let root = tempfile::tempdir().unwrap();
+    let out = Command::new("bash")
+        .arg(repo().join("deploy/install.sh"))
+        .arg("--root")
+        .arg(root.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for p in ["camera", "vision", "control", "drive"] {
+        let unit = format!("vservo-{p}.service");
+        let out = Command::new("systemd-analyze")
+            .args(["security", "--offline=yes", "--no-pager"])
+            .arg(format!("--root={}", root.path().display()))
+            .arg(&unit)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let score: f64 = text
+            .lines()
+            .find_map(|l| l.split(&format!("for {unit}: ")).nth(1))
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| {
+                panic!(
+                    "no score for {unit}: {text}{}",
+                    String::from_utf8_lossy(&out.stderr)
+                )
+            });
+        println!("{unit}: {score}");
+        assert!(score <= 4.0, "{unit} scores {score}:\n{text}");
+        let installed =
+            std::fs::read_to_string(root.path().join("etc/systemd/system").join(&unit)).unwrap();
+        for needed in [
+            "NoNewPrivileges=yes",
+            "ProtectSystem=strict",
+            "ReadWritePaths=/tmp",
+            "ProtectHome=yes",
+            "RemoveIPC=no",
+        ] {
+            assert!(installed.contains(needed), "{unit} lacks {needed}");
+        }
+        assert!(
+            !installed.contains("PrivateTmp=yes"),
+            "{unit}: the units must share /tmp/iceoryx2"
+        );
+    }
+}
