@@ -65,7 +65,7 @@ if [ ! -e "$root/etc/vservo/session.env" ]; then
   (umask 077; printf 'VSERVO_SESSION_TOKEN=%s\n' "$token" > "$root/etc/vservo/session.env")
 fi
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
-install -m 0644 ARCHITECTURE.md README.md "$root/usr/local/share/doc/vservo/"
+install -m 0644 ARCHITECTURE.md README.md docs/*.md "$root/usr/local/share/doc/vservo/"
 if [ -z "$root" ] && ! id vservo >/dev/null 2>&1; then
   useradd --system --no-create-home --shell /usr/sbin/nologin vservo
 fi

@@ -51,7 +51,7 @@ pub struct ReplayOptions {
 ///
 /// JPEG at quality 95 changes pixels by about a gray level, as the camera's own noise
 /// does from one frame to the next, so the measurements move by a fraction of their
-/// frame-to-frame jitter. Measured (README, "Replay", and the pipeline test's output):
+/// frame-to-frame jitter. Measured (docs/RESULTS.md, "Replay", and the pipeline test's output):
 /// the median epipole bearing moved by 0.075-0.10 of its jitter and the median heading
 /// by 0.16-0.22 of its jitter in the other runs measured, but by 0.25 and 0.81 in one CI run. That
 /// run's cause is not established: the message does not record which fit gave the

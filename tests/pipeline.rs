@@ -14,7 +14,7 @@ use vs_ipc_types::{monotonic_ns, MeasurementStatus};
 /// process, the pipeline converges, and its recording reads back with the `mcap`
 /// crate: one channel per stage, each with its schema, and replays (control exactly,
 /// vision on the JPEG frames within the stated tolerance). Measured over four runs on
-/// the development machine (README): 0.19-1.55 cm and 0.006-0.063 degrees, in
+/// the development machine (docs/RESULTS.md): 0.19-1.55 cm and 0.006-0.063 degrees, in
 /// 43.8-46.4 s of wall time. The bounds here are 4 cm and 1 degree, and the
 /// supervisor's 120 s limit: wall time is not asserted, the machine is shared.
 #[test]

@@ -3,7 +3,7 @@
 //! quality [`JPEG_QUALITY`] or PNG ([`ImageEncoding`]); the other messages as JSON
 //! with a JSON schema each.
 //!
-//! Why JPEG by default: with the camera's pixel noise PNG hardly compresses (README,
+//! Why JPEG by default: with the camera's pixel noise PNG hardly compresses (docs/RESULTS.md,
 //! "Recording": about ten times the size). JPEG is lossy, so vision on the replayed
 //! frames departs slightly from the live run; PNG is lossless, and `vservo replay`
 //! then reproduces every measurement and command bit for bit.
