@@ -192,6 +192,8 @@ fn another_uid_can_neither_move_the_robot_nor_read_its_frames() {
     std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
 
     let prefix = format!("vs_other_uid_{}_", std::process::id());
+    // Declared first, dropped last: removes the prefix's files whatever happens.
+    let _cleanup = PrefixCleanup(prefix.clone());
     let deployment = config(work.path(), |t| t);
     let token = vs_ipc_types::session::format_token(vs_ipc_types::session::new_token().unwrap());
     let spawn = |name: &str| {
@@ -273,12 +275,25 @@ fn another_uid_can_neither_move_the_robot_nor_read_its_frames() {
 
     drop((states, frames, node));
     drop((camera, drive));
-    let config = config_with_prefix(&prefix).unwrap();
-    remove_dead_nodes(&config);
-    // SAFETY: every process of this test's prefix has exited.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+    remove_prefix(&prefix);
     let left = leftovers(&prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
+}
+
+fn remove_prefix(prefix: &str) {
+    let config = config_with_prefix(prefix).unwrap();
+    remove_dead_nodes(&config);
+    // SAFETY: every process of this test's prefix has exited (or been killed).
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+}
+
+/// Removes a prefix's resources on the way out, a failed assertion included.
+struct PrefixCleanup(String);
+
+impl Drop for PrefixCleanup {
+    fn drop(&mut self) {
+        remove_prefix(&self.0);
+    }
 }
 
 fn wait_for_state(
