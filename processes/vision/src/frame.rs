@@ -5,7 +5,9 @@
 //! processed once; each frame's corners are matched to it by their canonical order.
 
 use crate::calibration::CameraCalibration;
-use crate::chessboard::{find_corners, subpix_half_window, undistort, BoardError, BoardSize};
+use crate::chessboard::{
+    canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize,
+};
 use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::homography::{dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
@@ -197,10 +199,15 @@ impl FrameProcessor {
         desired_image: &Mat,
         cfg: FrameConfig,
     ) -> Result<Self, NoMeasurement> {
-        let raw = find_corners(desired_image, board).map_err(|e| match e {
+        let mut raw = find_corners(desired_image, board).map_err(|e| match e {
             BoardError::NotFound => NoMeasurement::NoTarget,
             other => NoMeasurement::BadFrame(other.to_string()),
         })?;
+        // The per-frame path orders every frame from the image and then like the
+        // desired image (`orient_like_desired`): the same rule for the desired image
+        // and the frames, so a frame whose checker contrast is too weak for the
+        // board-frame order still matches the desired order.
+        canonical_order(&mut raw, board);
         let desired = undistort(&raw, &cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
         let model: Vec<Point2<f64>> = (0..board.rows)
             .flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r))))
@@ -275,10 +282,12 @@ impl FrameProcessor {
                 .collect();
             return self.refine_detection(gray, &scaled, s);
         }
-        find_corners(gray, self.board).map_err(|e| match e {
+        let mut raw = find_corners(gray, self.board).map_err(|e| match e {
             BoardError::NotFound => NoMeasurement::NoTarget,
             other => NoMeasurement::BadFrame(other.to_string()),
-        })
+        })?;
+        canonical_order(&mut raw, self.board);
+        Ok(raw)
     }
 
     /// Refines corners found on an image downscaled by `s` at full resolution: a window
@@ -293,7 +302,7 @@ impl FrameProcessor {
         let half = subpix_half_window(coarse, self.board);
         let mut refined = refine_corners(gray, coarse, half.min(5 + 2 * s as i32))?;
         refined = refine_corners(gray, &refined, half)?;
-        crate::corner_parity::order_in_board_frame(gray, &mut refined, self.board);
+        canonical_order(&mut refined, self.board);
         Ok(refined)
     }
 
