@@ -161,7 +161,16 @@ fn apply(doc: &mut Table, m: &Mutation) -> Vec<String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 10_000, failure_persistence: None, ..ProptestConfig::default() })]
+    // A fixed seed: CI runs the same 10,000 files every time (`VS_FUZZ_SEED=N` picks
+    // another set, for exploring).
+    #![proptest_config(ProptestConfig {
+        cases: 10_000,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(
+            std::env::var("VS_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
+        ),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn every_mutated_deployment_file_loads_or_names_a_key(
@@ -198,7 +207,10 @@ proptest! {
                         .map(String::as_str)
                         .filter(|k| !k.is_empty())
                         .collect();
+                    // toml quotes the unknown or missing name itself, even an empty
+                    // one ("unknown field ``").
                     message.contains("missing field `")
+                        || message.contains("unknown field `")
                         || message
                             .split('`')
                             .skip(1)
