@@ -9,8 +9,8 @@ fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-#[test]
-fn install_into_a_root_puts_every_piece_in_place() {
+/// A fresh `deploy/install.sh --root DIR` (with the default deployment file).
+fn installed_root() -> tempfile::TempDir {
     let root = tempfile::tempdir().unwrap();
     let out = Command::new("bash")
         .arg(repo().join("deploy/install.sh"))
@@ -23,6 +23,12 @@ fn install_into_a_root_puts_every_piece_in_place() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    root
+}
+
+#[test]
+fn install_into_a_root_puts_every_piece_in_place() {
+    let root = installed_root();
     for bin in ["vs-camera", "vs-vision", "vs-control", "vs-drive", "vservo"] {
         assert!(
             root.path().join("usr/local/bin").join(bin).is_file(),
@@ -131,18 +137,7 @@ fn every_installed_unit_scores_at_most_4_in_systemd_analyze_security() {
         println!("SKIPPED: systemd-analyze is not installed ({probe:?})");
         return;
     }
-    let root = tempfile::tempdir().unwrap();
-    let out = Command::new("bash")
-        .arg(repo().join("deploy/install.sh"))
-        .arg("--root")
-        .arg(root.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let root = installed_root();
     for p in ["camera", "vision", "control", "drive"] {
         let unit = format!("vservo-{p}.service");
         let out = Command::new("systemd-analyze")

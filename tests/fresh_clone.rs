@@ -3,8 +3,8 @@
 //! commands read. CI checks out the repository with other folders beside it, which
 //! would hide a path that leaves the repository; this test clones the committed
 //! state into a fresh temporary directory and runs from there:
-//! - no tracked file refers to `../shared` (where the project's source material lives
-//!   outside the repository);
+//! - no tracked file refers to the `shared` folder beside the checkout (where the
+//!   project's source material lives, outside the repository);
 //! - the tests that read the real stereo data, and the README's `score_stereo`
 //!   example, pass in the clone.
 //!
@@ -60,23 +60,14 @@ fn a_fresh_clone_with_nothing_beside_it_runs_the_tests_that_read_data() {
         "the clone has nothing beside it"
     );
 
-    // Nothing tracked points out of the repository.
-    let grep = git(
-        &[
-            "grep",
-            "-n",
-            "-I",
-            "../shared",
-            "--",
-            ".",
-            ":!tests/fresh_clone.rs",
-        ],
-        &clone,
-    );
+    // Nothing tracked points out of the repository. (The pattern is built, so that
+    // this file does not hold the path it looks for.)
+    let outside = format!("../{}", "shared");
+    let grep = git(&["grep", "-n", "-I", &outside, "--", "."], &clone);
     let hits = String::from_utf8_lossy(&grep.stdout);
     assert!(
         hits.trim().is_empty(),
-        "tracked files refer to ../shared:\n{hits}"
+        "tracked files refer to {outside}:\n{hits}"
     );
     for data in [
         "data/stereo-chessboard/left01.jpg",
