@@ -8,8 +8,10 @@
 //! - vision processes exactly the frames the live vision measured, in its order (the
 //!   measurement carries the frame's capture stamp), through the same
 //!   [`FrameMeasurer`] as the vision process;
-//! - control ticks once per recorded command, with `dt` the process's
-//!   [`tick_period`](vs_control::ControlProcessConfig::tick_period), after consuming
+//! - control computes once per recorded command, with the `dt` the process used
+//!   ([`command_dt_s`](vs_control::ControlProcessConfig::command_dt_s) of the
+//!   recorded `control_out_ns` stamps: control computes on its ticks and on every
+//!   measurement), after consuming
 //!   the measurements the live control had consumed (each command carries the stamps
 //!   of the last one). The recorder must not miss commands
 //!   ([`SMALL_CHANNEL_BUFFER`](vs_ipc_types::services::SMALL_CHANNEL_BUFFER), a
@@ -197,7 +199,7 @@ fn replay_control(
     commands: &[VelocityCommand],
 ) -> Result<CommandAgreement> {
     let mut controller = Controller::new(file.control.law).context("control config")?;
-    let dt = file.control.tick_period().as_secs_f64();
+    let mut previous_ns: Option<u64> = None;
     let position: HashMap<u64, usize> = recorded
         .iter()
         .enumerate()
@@ -226,7 +228,12 @@ fn replay_control(
         if i > 0 && cmd.header.sequence == 0 {
             controller = Controller::new(file.control.law).context("control config")?;
             fed = None;
+            previous_ns = None;
         }
+        let dt = file
+            .control
+            .command_dt_s(previous_ns, cmd.header.stamps.control_out_ns);
+        previous_ns = Some(cmd.header.stamps.control_out_ns);
         let consumed = match cmd.header.stamps.vision_out_ns {
             0 => None,
             ns => Some(*position.get(&ns).with_context(|| {

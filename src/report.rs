@@ -127,8 +127,8 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let mut e2e_ms = Vec::new();
     let mut last_capture = 0;
     for (_, s) in &rec.states {
-        latency.record(&s.header.stamps);
-        let st = s.header.stamps;
+        latency.record(&s.frame_stamps);
+        let st = s.frame_stamps;
         if st.capture_ns != 0 && st.drive_applied_ns != 0 && st.capture_ns != last_capture {
             last_capture = st.capture_ns;
             e2e_ms.push(st.drive_applied_ns.saturating_sub(st.capture_ns) as f64 * 1e-6);
@@ -179,6 +179,17 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
             md,
             "| {} | {} | {:.2} | {:.2} | {:.2} |",
             f.stage, f.count, f.p50_ms, f.p99_ms, f.max_ms
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nEach stage runs between two stamps of the first command computed from each frame:\n\n| stage | from | to | holds |\n|---|---|---|---|"
+    );
+    for stage in &crate::run::STAGES {
+        let _ = writeln!(
+            md,
+            "| {} | `{}` | `{}` | {} |",
+            stage.name, stage.from, stage.to, stage.holds
         );
     }
     let _ = writeln!(md, "\n![trajectory](trajectory.png)\n![epipoles](epipoles.png)\n![velocity](velocity.png)\n![feature error](feature_error.png)\n![features](features.png)\n![latency](latency.png)");

@@ -1,6 +1,6 @@
 //! Drive -> everyone (the simulated camera renders from `true_pose`).
 
-use crate::header::MessageHeader;
+use crate::header::{MessageHeader, StageStamps};
 use crate::pose::PoseMsg;
 use crate::wire::WireEnum;
 use iceoryx2::prelude::*;
@@ -72,6 +72,12 @@ impl DriveFault {
 pub struct DriveState {
     /// Sequence and the stamps of the command last applied.
     pub header: MessageHeader,
+    /// The stamps of the *first* command applied that was computed from the newest
+    /// frame (control computes several from each frame: one the moment its
+    /// measurement arrives, then one per tick). The per-stage latency is measured on
+    /// these: from a frame's capture to the first command from it at the motors.
+    #[serde(default)]
+    pub frame_stamps: StageStamps,
     /// Ground-truth pose (simulated drive only; equal to `odometry` on hardware).
     pub true_pose: PoseMsg,
     /// Pose integrated from wheel odometry.

@@ -11,8 +11,13 @@ use serde::{Deserialize, Serialize};
 #[type_name("vs::StageStamps")]
 #[repr(C)]
 pub struct StageStamps {
-    /// The camera exposed the frame.
+    /// The camera exposed the frame (the simulated camera: it took the pose it renders
+    /// from; a real one: OpenCV returned the image).
     pub capture_ns: u64,
+    /// The camera published the frame (rendered or converted into shared memory, sent
+    /// and signalled): `camera_out_ns - capture_ns` is the camera's own time.
+    #[serde(default)]
+    pub camera_out_ns: u64,
     /// Vision received the frame.
     pub vision_in_ns: u64,
     /// Vision published the measurement.
@@ -44,6 +49,7 @@ impl MessageHeader {
             sequence,
             stamps: StageStamps {
                 capture_ns: 0,
+                camera_out_ns: 0,
                 vision_in_ns: 0,
                 vision_out_ns: 0,
                 control_in_ns: 0,

@@ -20,12 +20,16 @@ pub mod drive_state;
 pub mod epipole_measurement;
 pub mod event_loop;
 pub mod header;
+pub mod heartbeat;
 pub mod image_frame;
+pub mod periodic_timer;
 pub mod pose;
 pub mod rearm_request;
+pub mod servo_cycle;
 pub mod services;
 pub mod session;
 pub mod shutdown;
+pub mod ticks;
 pub mod velocity_command;
 pub mod wire;
 
@@ -33,11 +37,15 @@ pub use clock::monotonic_ns;
 pub use drive_state::{DriveFault, DriveState};
 pub use epipole_measurement::{EpipoleMeasurement, MeasurementStatus, MAX_FEATURES};
 pub use header::{MessageHeader, StageStamps};
+pub use heartbeat::{Heartbeat, HeartbeatSender, ProcessRole, HEARTBEAT_PERIOD_MS};
 pub use image_frame::{
     ImageFrame, PixelFormat, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX, IMAGE_CAPACITY_BYTES,
     MAX_HEIGHT_PX, MAX_WIDTH_PX,
 };
+pub use periodic_timer::PeriodicTimer;
 pub use pose::PoseMsg;
 pub use rearm_request::RearmRequest;
+pub use servo_cycle::ServoCycleRequest;
+pub use ticks::{TickCounter, TickCounts};
 pub use velocity_command::{HoldSource, VelocityCommand};
 pub use wire::{WireBool, WireEnum};

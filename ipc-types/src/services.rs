@@ -1,6 +1,9 @@
 //! Service names and the `open_*` helpers that both ends of each channel call.
 
-use crate::{DriveState, EpipoleMeasurement, ImageFrame, RearmRequest, VelocityCommand};
+use crate::{
+    DriveState, EpipoleMeasurement, Heartbeat, ImageFrame, RearmRequest, ServoCycleRequest,
+    VelocityCommand,
+};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -16,6 +19,10 @@ pub const VELOCITY_COMMANDS: &str = "vs/control/velocity";
 pub const DRIVE_STATE: &str = "vs/drive/state";
 /// Re-arm requests to the drive (`vservo rearm`).
 pub const REARM_REQUESTS: &str = "vs/drive/rearm";
+/// Every process's heartbeat, to the supervisor.
+pub const HEARTBEATS: &str = "vs/heartbeat";
+/// New servoing cycles of a soak test, to the simulated drive and control.
+pub const SERVO_CYCLES: &str = "vs/sim/cycle";
 
 /// Why a service could not be opened.
 #[derive(Debug, Error)]
@@ -67,6 +74,8 @@ struct Qos {
     subscribers: usize,
     /// Samples a subscriber may hold at once.
     borrowed: usize,
+    /// Publishers at once (1 but for the heartbeats).
+    publishers: usize,
 }
 
 fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
@@ -83,7 +92,7 @@ fn open<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(qos.buffer)
         .history_size(qos.history)
-        .max_publishers(1)
+        .max_publishers(qos.publishers)
         .max_subscribers(qos.subscribers)
         .subscriber_max_borrowed_samples(qos.borrowed)
         .open_or_create()
@@ -108,6 +117,7 @@ pub fn open_image_frames(
             history: 0,
             subscribers: 2,
             borrowed: 2,
+            publishers: 1,
         },
     )
 }
@@ -130,6 +140,7 @@ pub fn open_epipole_measurements(
             history: 1,
             subscribers: 4,
             borrowed: 2,
+            publishers: 1,
         },
     )
 }
@@ -146,6 +157,7 @@ pub fn open_velocity_commands(
             history: 0,
             subscribers: 4,
             borrowed: 2,
+            publishers: 1,
         },
     )
 }
@@ -163,6 +175,7 @@ pub fn open_drive_state(
             history: 1,
             subscribers: 6,
             borrowed: 2,
+            publishers: 1,
         },
     )
 }
@@ -179,6 +192,42 @@ pub fn open_rearm_requests(
             history: 0,
             subscribers: 2,
             borrowed: 1,
+            publishers: 1,
+        },
+    )
+}
+
+/// Heartbeats: each of the four processes publishes, and a process being replaced
+/// may still hold its publisher while its successor opens one, hence 8.
+pub fn open_heartbeats(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, Heartbeat, ()>, OpenServiceError> {
+    open(
+        node,
+        HEARTBEATS,
+        Qos {
+            buffer: SMALL_CHANNEL_BUFFER,
+            history: 0,
+            subscribers: 4,
+            borrowed: 2,
+            publishers: 8,
+        },
+    )
+}
+
+/// Servo-cycle requests (`vservo soak`): the newest only.
+pub fn open_servo_cycles(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, ServoCycleRequest, ()>, OpenServiceError> {
+    open(
+        node,
+        SERVO_CYCLES,
+        Qos {
+            buffer: 4,
+            history: 0,
+            subscribers: 4,
+            borrowed: 1,
+            publishers: 1,
         },
     )
 }
@@ -189,6 +238,9 @@ pub const FRAME_EVENTS: &str = "vs/camera/frames/ready";
 /// Control "command published" events, so that the drive can watch the command
 /// deadline in a WaitSet.
 pub const COMMAND_EVENTS: &str = "vs/control/velocity/ready";
+/// Vision "measurement published" events, so that control computes the command the
+/// moment a measurement arrives instead of at its next tick.
+pub const MEASUREMENT_EVENTS: &str = "vs/vision/epipoles/ready";
 
 /// Why an event service could not be opened.
 #[derive(Debug, Error)]
@@ -231,6 +283,13 @@ pub fn open_command_events(
     node: &Node<ipc::Service>,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
     open_event(node, COMMAND_EVENTS)
+}
+
+/// Vision's measurement events (notifier: vision; listener: control).
+pub fn open_measurement_events(
+    node: &Node<ipc::Service>,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, OpenEventError> {
+    open_event(node, MEASUREMENT_EVENTS)
 }
 
 /// Removes what processes that died without cleaning up (SIGKILL) left in shared

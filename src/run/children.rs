@@ -1,7 +1,10 @@
-//! One supervised child process: how it is started, its restart policy, crash
-//! detection, and how it is stopped.
+//! One supervised child process: how it is started (with its real-time settings),
+//! its restart policy, crash and crash-loop detection, hang detection from its
+//! heartbeat, and how it is stopped.
 
+use super::realtime::RealtimeSettings;
 use anyhow::{Context, Result};
+use std::collections::VecDeque;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -29,6 +32,9 @@ pub struct ChildSpec {
     pub initial: Option<Pose2>,
     /// Environment variables it gets beyond the supervisor's own.
     pub env: Vec<(String, String)>,
+    /// SCHED_FIFO and CPU affinity, applied between fork and exec, so that every
+    /// thread of the process has them (`[supervisor] realtime`).
+    pub realtime: Option<RealtimeSettings>,
 }
 
 impl ChildSpec {
@@ -53,6 +59,31 @@ pub struct RestartPolicy {
     pub reset_after: Duration,
     /// Restarts after which the run is abandoned.
     pub max_restarts: u32,
+    /// This many crashes ...
+    pub crash_loop_count: u32,
+    /// ... within this long are a crash loop: the run stops.
+    pub crash_loop_window: Duration,
+    /// A process that has beaten once and then not for this long is hung.
+    pub hang_timeout: Duration,
+    /// Before its first beat, a (re)started process has this long (it may be loading
+    /// its desired image): the start-up timeout.
+    pub first_beat_timeout: Duration,
+}
+
+/// What the supervisor does about a process that exited.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CrashVerdict {
+    /// Start it again after this delay.
+    Restart(Duration),
+    /// `count` crashes within `window`: stop everything.
+    CrashLoop {
+        /// Crashes within the window.
+        count: u32,
+        /// The window.
+        window: Duration,
+    },
+    /// `max_restarts` used up.
+    RestartsUsedUp,
 }
 
 /// One supervised process.
@@ -69,6 +100,14 @@ pub struct Supervised {
     restart_due: Option<Instant>,
     /// Its log file (its stderr).
     pub log_path: PathBuf,
+    /// When it crashed, within the crash-loop window.
+    crashes: VecDeque<Instant>,
+    /// When the current generation last beat (`None`: not yet).
+    last_beat: Option<Instant>,
+    /// Times it was killed as hung.
+    pub hangs: u32,
+    /// The current generation was sent SIGKILL as hung and is not reaped yet.
+    killed_as_hung: bool,
 }
 
 /// Sends `sig` to a child.
@@ -98,6 +137,10 @@ impl Supervised {
             backoff: Duration::ZERO,
             restart_due: None,
             log_path,
+            crashes: VecDeque::new(),
+            last_beat: None,
+            hangs: 0,
+            killed_as_hung: false,
         };
         s.spawn(ready)?;
         Ok(s)
@@ -122,8 +165,16 @@ impl Supervised {
         // SAFETY: getpid before the fork; the closure runs in the forked child before
         // exec and makes only async-signal-safe system calls.
         let supervisor = unsafe { libc::getpid() };
+        let realtime = self.spec.realtime.clone();
         let mut child = unsafe {
             command.pre_exec(move || {
+                // The policy and the affinity survive exec and pass to every thread the
+                // process creates. `Plan::prepare` checked that they are permitted;
+                // should one fail all the same, the process runs without it (and
+                // logs its policy at start-up).
+                if let Some(rt) = &realtime {
+                    let _ = rt.apply_to_this_process();
+                }
                 // If the supervisor dies (even by SIGKILL), the child gets SIGTERM:
                 // no orphaned pipeline keeps driving the robot.
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
@@ -148,7 +199,56 @@ impl Supervised {
         });
         self.child = Some(child);
         self.started_at = Instant::now();
+        self.last_beat = None;
+        self.killed_as_hung = false;
         Ok(())
+    }
+
+    /// A heartbeat from `pid` arrived: it counts if `pid` is the current generation.
+    pub fn on_heartbeat(&mut self, pid: u32, at: Instant) {
+        if self.pid() == Some(pid) {
+            self.last_beat = Some(at);
+        }
+    }
+
+    /// How long the running process has been silent past its limit: the hang
+    /// timeout after its first beat, the first-beat timeout before it. `None` while it
+    /// is within its limit (or not running).
+    pub fn silent_for(&self, now: Instant) -> Option<Duration> {
+        self.child.as_ref()?;
+        if self.killed_as_hung {
+            return None; // killed already; reaped soon
+        }
+        let (since, limit) = match self.last_beat {
+            Some(b) => (b, self.policy.hang_timeout),
+            None => (self.started_at, self.policy.first_beat_timeout),
+        };
+        let silent = now.saturating_duration_since(since);
+        (silent > limit).then_some(silent)
+    }
+
+    /// Kills a hung process (SIGKILL works on a stopped one too); the next
+    /// [`Self::reap`] sees it exit, and it is restarted as after a crash.
+    pub fn kill_hung(&mut self) {
+        self.hangs += 1;
+        self.killed_as_hung = true;
+        if let Some(c) = &self.child {
+            signal(c, libc::SIGKILL);
+        }
+    }
+
+    /// The last non-empty line of its log (for the crash-loop message).
+    pub fn last_log_line(&self) -> String {
+        std::fs::read(&self.log_path)
+            .ok()
+            .and_then(|bytes| {
+                let text = String::from_utf8_lossy(&bytes).into_owned();
+                text.lines()
+                    .rev()
+                    .find(|l| !l.trim().is_empty())
+                    .map(|l| l.trim().to_string())
+            })
+            .unwrap_or_else(|| "(its log is empty)".to_string())
     }
 
     /// The process id, if running.
@@ -181,9 +281,34 @@ impl Supervised {
         }
     }
 
+    /// After an exit: a crash loop (`crash_loop_count` crashes within
+    /// `crash_loop_window`), the restarts used up, or a restart scheduled after the
+    /// current backoff (doubled for next time).
+    pub fn on_crash(&mut self) -> CrashVerdict {
+        let now = Instant::now();
+        self.crashes.push_back(now);
+        while self
+            .crashes
+            .front()
+            .is_some_and(|t| now.duration_since(*t) > self.policy.crash_loop_window)
+        {
+            self.crashes.pop_front();
+        }
+        if self.crashes.len() as u32 >= self.policy.crash_loop_count {
+            return CrashVerdict::CrashLoop {
+                count: self.crashes.len() as u32,
+                window: self.policy.crash_loop_window,
+            };
+        }
+        match self.schedule_restart() {
+            Some(delay) => CrashVerdict::Restart(delay),
+            None => CrashVerdict::RestartsUsedUp,
+        }
+    }
+
     /// Schedules a restart after the current backoff, doubling it for next time;
     /// returns the delay, or `None` when the policy's restarts are used up.
-    pub fn schedule_restart(&mut self) -> Option<Duration> {
+    fn schedule_restart(&mut self) -> Option<Duration> {
         if self.restarts >= self.policy.max_restarts {
             return None;
         }

@@ -31,6 +31,26 @@ pub struct SupervisorConfig {
     /// On shutdown, how long to wait for the drive to report the robot stopped, ms.
     /// Default 500.
     pub stop_timeout_ms: u64,
+    /// A process that sends no heartbeat for this long is hung: it is killed
+    /// (SIGKILL) and restarted as after a crash, ms. Default 500 (five heartbeat
+    /// periods, `vs_ipc_types::HEARTBEAT_PERIOD_MS`).
+    pub hang_timeout_ms: u64,
+    /// This many crashes (hangs included) of one process ... Default 5.
+    pub crash_loop_count: u32,
+    /// ... within this long, s, are a crash loop: the supervisor stops the robot and
+    /// everything else and exits non-zero, naming the process and its last log line.
+    /// Default 10.
+    pub crash_loop_window_s: f64,
+    /// SCHED_FIFO and CPU affinity for control and the drive (where permitted: else a
+    /// warning, and the run goes on without). Default false.
+    pub realtime: bool,
+    /// Control's SCHED_FIFO priority (1-99). Default 80.
+    pub control_priority: i32,
+    /// The drive's SCHED_FIFO priority (1-99): above control, since it is the last
+    /// stage before the motors and runs the command deadline. Default 85.
+    pub drive_priority: i32,
+    /// The CPU control and the drive are pinned to. Default: the machine's last CPU.
+    pub realtime_cpu: Option<usize>,
 }
 
 impl Default for SupervisorConfig {
@@ -44,6 +64,13 @@ impl Default for SupervisorConfig {
             max_run_s: 120.0,
             progress_interval_s: 1.0,
             stop_timeout_ms: 500,
+            hang_timeout_ms: 500,
+            crash_loop_count: 5,
+            crash_loop_window_s: 10.0,
+            realtime: false,
+            control_priority: 80,
+            drive_priority: 85,
+            realtime_cpu: None,
         }
     }
 }
@@ -86,7 +113,41 @@ impl SupervisorConfig {
             self.stop_timeout_ms as f64,
             0.0,
             10_000.0,
-        )
+        )?;
+        check_range(
+            "supervisor.hang_timeout_ms",
+            self.hang_timeout_ms as f64,
+            (3 * vs_ipc_types::HEARTBEAT_PERIOD_MS) as f64,
+            600_000.0,
+        )?;
+        check_range(
+            "supervisor.crash_loop_count",
+            f64::from(self.crash_loop_count),
+            2.0,
+            1000.0,
+        )?;
+        check_range(
+            "supervisor.crash_loop_window_s",
+            self.crash_loop_window_s,
+            0.1,
+            3600.0,
+        )?;
+        check_range(
+            "supervisor.control_priority",
+            f64::from(self.control_priority),
+            1.0,
+            99.0,
+        )?;
+        check_range(
+            "supervisor.drive_priority",
+            f64::from(self.drive_priority),
+            1.0,
+            99.0,
+        )?;
+        if let Some(cpu) = self.realtime_cpu {
+            check_range("supervisor.realtime_cpu", cpu as f64, 0.0, 1023.0)?;
+        }
+        Ok(())
     }
 }
 

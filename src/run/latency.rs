@@ -1,22 +1,84 @@
-//! Per-stage latency from the stage stamps that every message carries.
+//! Per-stage latency from the stage stamps that every message carries, measured on
+//! the drive state's `frame_stamps`: the first command computed from each frame, as
+//! the drive applied it. Each stage runs between two stamps of
+//! `vs_ipc_types::StageStamps`; [`STAGES`] says which, and what the time holds (the
+//! run report prints the same table, `docs/LATENCY.md` explains it).
 
 use hdrhistogram::Histogram;
 use serde::Serialize;
 use vs_ipc_types::StageStamps;
 
-/// The stamps a stage runs between.
-type Span = fn(&StageStamps) -> (u64, u64);
+/// One latency stage: its name, the two stamps it runs between, and what it holds.
+pub struct Stage {
+    /// The name in the summary and the report.
+    pub name: &'static str,
+    /// The stamp it starts at.
+    pub from: &'static str,
+    /// The stamp it ends at.
+    pub to: &'static str,
+    /// What the time between them is.
+    pub holds: &'static str,
+    span: fn(&StageStamps) -> (u64, u64),
+}
 
-/// The stages, in pipeline order: name, and the stamps it runs between.
-const STAGES: [(&str, Span); 6] = [
-    ("capture_to_vision", |s| (s.capture_ns, s.vision_in_ns)),
-    ("vision", |s| (s.vision_in_ns, s.vision_out_ns)),
-    ("vision_to_control", |s| (s.vision_out_ns, s.control_in_ns)),
-    ("control", |s| (s.control_in_ns, s.control_out_ns)),
-    ("control_to_drive", |s| {
-        (s.control_out_ns, s.drive_applied_ns)
-    }),
-    ("end_to_end", |s| (s.capture_ns, s.drive_applied_ns)),
+/// The stages, in pipeline order.
+pub const STAGES: [Stage; 8] = [
+    Stage {
+        name: "camera",
+        from: "capture_ns",
+        to: "camera_out_ns",
+        holds: "the camera's own work: the simulated camera renders the frame into shared memory (blur and noise included); a real one converts OpenCV's image into it",
+        span: |s| (s.capture_ns, s.camera_out_ns),
+    },
+    Stage {
+        name: "camera_to_vision",
+        from: "camera_out_ns",
+        to: "vision_in_ns",
+        holds: "the frame event waking vision, and its drain of the frame queue",
+        span: |s| (s.camera_out_ns, s.vision_in_ns),
+    },
+    Stage {
+        name: "capture_to_vision",
+        from: "capture_ns",
+        to: "vision_in_ns",
+        holds: "the two above",
+        span: |s| (s.capture_ns, s.vision_in_ns),
+    },
+    Stage {
+        name: "vision",
+        from: "vision_in_ns",
+        to: "vision_out_ns",
+        holds: "features, geometry and the measurement",
+        span: |s| (s.vision_in_ns, s.vision_out_ns),
+    },
+    Stage {
+        name: "vision_to_control",
+        from: "vision_out_ns",
+        to: "control_in_ns",
+        holds: "the measurement event waking control",
+        span: |s| (s.vision_out_ns, s.control_in_ns),
+    },
+    Stage {
+        name: "control",
+        from: "control_in_ns",
+        to: "control_out_ns",
+        holds: "the command computed from the measurement, in the same wake-up",
+        span: |s| (s.control_in_ns, s.control_out_ns),
+    },
+    Stage {
+        name: "control_to_drive",
+        from: "control_out_ns",
+        to: "drive_applied_ns",
+        holds: "the command event waking the drive, which applies it",
+        span: |s| (s.control_out_ns, s.drive_applied_ns),
+    },
+    Stage {
+        name: "end_to_end",
+        from: "capture_ns",
+        to: "drive_applied_ns",
+        holds: "all of it: from the frame's capture to the first command from it at the motors",
+        span: |s| (s.capture_ns, s.drive_applied_ns),
+    },
 ];
 
 /// p50, p99 and max of one stage, milliseconds.
@@ -69,6 +131,7 @@ impl StageLatency {
     pub fn record(&mut self, stamps: &StageStamps) {
         let all = [
             stamps.capture_ns,
+            stamps.camera_out_ns,
             stamps.vision_in_ns,
             stamps.vision_out_ns,
             stamps.control_in_ns,
@@ -79,8 +142,8 @@ impl StageLatency {
             return;
         }
         self.last_capture_ns = stamps.capture_ns;
-        for (h, (_, span)) in self.histograms.iter_mut().zip(STAGES.iter()) {
-            let (from, to) = span(stamps);
+        for (h, stage) in self.histograms.iter_mut().zip(STAGES.iter()) {
+            let (from, to) = (stage.span)(stamps);
             let us = to.saturating_sub(from) / 1000;
             h.saturating_record(us.max(1));
         }
@@ -91,8 +154,8 @@ impl StageLatency {
         self.histograms
             .iter()
             .zip(STAGES.iter())
-            .map(|(h, (stage, _))| StageFigures {
-                stage,
+            .map(|(h, stage)| StageFigures {
+                stage: stage.name,
                 count: h.len(),
                 p50_ms: h.value_at_quantile(0.5) as f64 / 1000.0,
                 p99_ms: h.value_at_quantile(0.99) as f64 / 1000.0,
@@ -111,6 +174,7 @@ mod tests {
         let mut l = StageLatency::new();
         let s = StageStamps {
             capture_ns: 1_000_000,
+            camera_out_ns: 1_500_000,
             vision_in_ns: 2_000_000,
             vision_out_ns: 7_000_000,
             control_in_ns: 8_000_000,
@@ -124,9 +188,11 @@ mod tests {
             ..s
         }); // incomplete
         let f = l.figures();
-        assert_eq!(f[1].stage, "vision");
-        assert_eq!(f[1].count, 1);
-        assert!((f[1].p50_ms - 5.0).abs() < 0.01, "{:?}", f[1]);
-        assert!((f[5].max_ms - 9.0).abs() < 0.01, "{:?}", f[5]);
+        assert_eq!(f[3].stage, "vision");
+        assert_eq!(f[3].count, 1);
+        assert!((f[3].p50_ms - 5.0).abs() < 0.01, "{:?}", f[3]);
+        assert!((f[0].p50_ms - 0.5).abs() < 0.01, "{:?}", f[0]);
+        assert_eq!(f[7].stage, "end_to_end");
+        assert!((f[7].max_ms - 9.0).abs() < 0.01, "{:?}", f[7]);
     }
 }

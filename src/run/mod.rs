@@ -8,8 +8,10 @@ pub mod deployment_file;
 #[cfg(test)]
 mod deployment_file_fuzz;
 mod latency;
-pub use latency::StageLatency;
+pub use latency::{StageLatency, STAGES};
+mod liveness;
 mod monitor;
+pub mod realtime;
 pub mod recorder;
 mod recorder_thread;
 pub mod supervisor;
@@ -74,6 +76,9 @@ pub enum Outcome {
     Interrupted,
     /// A process crashed more than `supervisor.max_restarts` times.
     TooManyRestarts,
+    /// A process crashed `supervisor.crash_loop_count` times within
+    /// `crash_loop_window_s` (the summary's `error` names it and its last log line).
+    CrashLoop,
     /// The supervisor itself failed (the summary's `error` says how); the robot was
     /// stopped first all the same.
     Failed,
@@ -103,6 +108,18 @@ pub struct RunSummary {
     pub step_durations_s: [f64; 3],
     /// Restarts per process.
     pub restarts: BTreeMap<&'static str, u32>,
+    /// Of those, kills of a hung process (no heartbeat within `hang_timeout_ms`).
+    pub hangs: BTreeMap<&'static str, u32>,
+    /// Control's 200 Hz ticks that were due, over every generation.
+    pub control_ticks: u64,
+    /// Of those, ticks that ran more than half a period late or not at all.
+    pub control_missed_ticks: u64,
+    /// The drive's 1 kHz ticks that were due.
+    pub drive_ticks: u64,
+    /// Of those, the missed ones.
+    pub drive_missed_ticks: u64,
+    /// `[supervisor] realtime`: `"off"`, `"on"`, or why it was not permitted.
+    pub realtime: String,
     /// Valid measurements received.
     pub valid_measurements: u64,
     /// Invalid measurements received (no target, bad frame, ...).
@@ -182,8 +199,10 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         (Err(e), Err(cause)) => Err(e.context(format!("{cause:#}"))),
         (r, _) => r,
     };
+    let crash_loop = sup.crash_loop.as_ref().map(ToString::to_string);
     let (outcome, error) = match (&result, &recording) {
         (Err(e), _) => (Outcome::Failed, Some(format!("{e:#}"))),
+        (Ok(Outcome::CrashLoop), _) => (Outcome::CrashLoop, crash_loop.clone()),
         // The run ended as it did; the recording of it failed.
         (Ok(o), Err(cause)) => (*o, Some(format!("the recording: {cause:#}"))),
         (Ok(o), Ok(_)) => (*o, None),
@@ -200,6 +219,18 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         .iter()
         .map(|c| (c.spec.name, c.restarts))
         .collect();
+    let hangs = sup
+        .children
+        .iter()
+        .map(|c| (c.spec.name, c.hangs))
+        .collect();
+    let control_ticks = sup.heartbeats.ticks(vs_ipc_types::ProcessRole::Control);
+    let drive_ticks = sup.heartbeats.ticks(vs_ipc_types::ProcessRole::Drive);
+    let realtime = match &sup.plan.realtime {
+        None => "off".to_string(),
+        Some(Ok(())) => "on".to_string(),
+        Some(Err(why)) => format!("not permitted: {why}"),
+    };
     let logs = sup
         .children
         .iter()
@@ -218,6 +249,12 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         heading_error_deg: pose.map(|p| p.heading_error_rad().abs().to_degrees()),
         step_durations_s: monitor.step_durations_s(wall_time_s),
         restarts,
+        hangs,
+        control_ticks: control_ticks.ticks,
+        control_missed_ticks: control_ticks.missed,
+        drive_ticks: drive_ticks.ticks,
+        drive_missed_ticks: drive_ticks.missed,
+        realtime,
         valid_measurements: monitor.valid_measurements,
         invalid_measurements: monitor.invalid_measurements,
         drive: monitor.drive_faults(),
@@ -234,6 +271,10 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     }
     result?;
     recording?;
+    if let Some(crash_loop) = crash_loop {
+        // Exit non-zero with the message; the summary is written.
+        anyhow::bail!(crash_loop);
+    }
     if let Some(path) = &opts.record {
         let dir = opts.out.join("report");
         crate::report::write(path, &dir).context("write the run report")?;

@@ -162,7 +162,7 @@ impl Monitor {
             .receive()
             .map_err(|e| anyhow!("receive drive state: {e:?}"))?
         {
-            self.latency.record(&s.header.stamps);
+            self.latency.record(&s.frame_stamps);
             if let Some(r) = rec.as_deref_mut() {
                 r.state(&s, monotonic_ns())?;
             }

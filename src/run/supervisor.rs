@@ -3,17 +3,20 @@
 //! 1. [`Plan::prepare`]: check everything and decide what to start; nothing runs yet.
 //! 2. [`Supervisor::start`]: the processes in order (drive, camera, vision, control),
 //!    each awaited until it prints `READY`.
-//! 3. [`Supervisor::supervise`]: watch the run, restart crashed processes under their
-//!    [`RestartPolicy`], show progress, until convergence, the time limit, a signal,
-//!    or an error.
+//! 3. [`Supervisor::supervise`]: watch the run, kill hung processes (no heartbeat
+//!    within `hang_timeout_ms`), restart crashed ones under their [`RestartPolicy`],
+//!    show progress, until convergence, the time limit, a signal, a crash loop, or an
+//!    error.
 //! 4. [`Supervisor::stop`]: stop the robot first (control sends its last held
 //!    command and exits; the drive reports zero velocity after that), then the rest.
 //!    It runs whatever ended phase 2 or 3, errors included, and from `Drop` if the
 //!    supervisor is left any other way.
 
-use super::children::{ChildSpec, ReadyReport, RestartPolicy, Supervised};
+use super::children::{ChildSpec, CrashVerdict, ReadyReport, RestartPolicy, Supervised};
 use super::deployment_file::DeploymentFile;
+use super::liveness::Heartbeats;
 use super::monitor::Monitor;
+use super::realtime::RealtimeSettings;
 use super::{recorder, Outcome, RunOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
@@ -41,6 +44,34 @@ pub struct Plan {
     pub specs: Vec<ChildSpec>,
     /// The process logs.
     pub log_dir: PathBuf,
+    /// Whether control and the drive got the real-time settings they asked for
+    /// (`None`: not asked for; `Some(Err)`: not permitted, the reason).
+    pub realtime: Option<std::result::Result<(), String>>,
+}
+
+/// Control's and the drive's real-time settings, if asked for and permitted.
+fn realtime_settings(
+    file: &DeploymentFile,
+) -> Result<(Option<std::result::Result<(), String>>, [Option<RealtimeSettings>; 2])> {
+    let sup = &file.supervisor;
+    if !sup.realtime {
+        return Ok((None, [None, None]));
+    }
+    let cpus: Vec<usize> = sup.realtime_cpu.into_iter().collect();
+    let control = RealtimeSettings::new(sup.control_priority, &cpus)
+        .context("supervisor.realtime_cpu")?;
+    let drive = RealtimeSettings::new(sup.drive_priority, &cpus)
+        .context("supervisor.realtime_cpu")?;
+    match control.probe().and_then(|()| drive.probe()) {
+        Ok(()) => {
+            tracing::info!(control = ?control, drive = ?drive, "real-time settings for control and the drive");
+            Ok((Some(Ok(())), [Some(control), Some(drive)]))
+        }
+        Err(e) => {
+            tracing::warn!(reason = %e, "real-time settings not permitted (root, CAP_SYS_NICE or an RLIMIT_RTPRIO of the priority is needed): control and the drive run without them");
+            Ok((Some(Err(e.to_string())), [None, None]))
+        }
+    }
 }
 
 fn bin_dir(opts: &RunOptions) -> Result<PathBuf> {
@@ -105,7 +136,12 @@ impl Plan {
         if opts.log_json {
             common.push("--log-json".into());
         }
-        let spec = |name: &'static str, extra: &[String], initial, env: &[(String, String)]| {
+        let (realtime, [control_rt, drive_rt]) = realtime_settings(&file)?;
+        let spec = |name: &'static str,
+                    extra: &[String],
+                    initial,
+                    env: &[(String, String)],
+                    realtime: Option<RealtimeSettings>| {
             let mut args = common.clone();
             args.extend_from_slice(extra);
             ChildSpec {
@@ -114,18 +150,20 @@ impl Plan {
                 args,
                 initial,
                 env: env.to_vec(),
+                realtime,
             }
         };
         let specs = vec![
-            spec("drive", &[], Some(initial), &session),
-            spec("camera", &[], None, &[]),
+            spec("drive", &[], Some(initial), &session, drive_rt),
+            spec("camera", &[], None, &[], None),
             spec(
                 "vision",
                 &["--desired".into(), desired.to_string_lossy().to_string()],
                 None,
                 &[],
+                None,
             ),
-            spec("control", &[], None, &session),
+            spec("control", &[], None, &session, control_rt),
         ];
         Ok(Self {
             file,
@@ -134,7 +172,31 @@ impl Plan {
             initial,
             specs,
             log_dir,
+            realtime,
         })
+    }
+}
+
+/// Why supervision ended early: the process in a crash loop, and what it said last.
+#[derive(Debug, Clone)]
+pub struct CrashLoop {
+    /// The process.
+    pub name: &'static str,
+    /// Its crashes within the window.
+    pub count: u32,
+    /// The window, s.
+    pub window_s: f64,
+    /// The last line of its log.
+    pub last_log_line: String,
+}
+
+impl std::fmt::Display for CrashLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} crashed {} times within {} s (a crash loop): the robot and every process were stopped; its last log line: {}",
+            self.name, self.count, self.window_s, self.last_log_line
+        )
     }
 }
 
@@ -146,6 +208,10 @@ pub struct Supervisor {
     pub node: Node<ipc::Service>,
     /// What it has seen of the pipeline.
     pub monitor: Monitor,
+    /// The processes' heartbeats and tick counts.
+    pub heartbeats: Heartbeats,
+    /// The crash loop that ended the run, if one did.
+    pub crash_loop: Option<CrashLoop>,
     /// The processes started so far, in [`START_ORDER`].
     pub children: Vec<Supervised>,
     ready_tx: Sender<ReadyReport>,
@@ -172,18 +238,25 @@ impl Supervisor {
         if let Some(path) = &opts.record {
             monitor.record(&node, recorder::Recorder::create(path, opts.record_images)?)?;
         }
+        let heartbeats = Heartbeats::new(&node)?;
         let sup = plan.file.supervisor;
         let policy = RestartPolicy {
             initial: Duration::from_millis(sup.restart_backoff_initial_ms),
             max: Duration::from_millis(sup.restart_backoff_max_ms),
             reset_after: Duration::from_secs_f64(sup.restart_backoff_reset_s),
             max_restarts: sup.max_restarts,
+            crash_loop_count: sup.crash_loop_count,
+            crash_loop_window: Duration::from_secs_f64(sup.crash_loop_window_s),
+            hang_timeout: Duration::from_millis(sup.hang_timeout_ms),
+            first_beat_timeout: Duration::from_secs_f64(sup.ready_timeout_s),
         };
         let (ready_tx, ready_rx) = channel();
         Ok(Self {
             plan,
             node,
             monitor,
+            heartbeats,
+            crash_loop: None,
             children: Vec::new(),
             ready_tx,
             ready_rx,
@@ -202,6 +275,14 @@ impl Supervisor {
             let child = self.children.last_mut().context("just started")?;
             await_ready(&self.ready_rx, child, timeout)?;
             tracing::info!(name = child.spec.name, pid = child.pid(), "ready");
+            if let (Some(rt), Some(pid)) = (&child.spec.realtime, child.pid()) {
+                let policies = super::realtime::thread_policies(pid);
+                let fifo = policies
+                    .iter()
+                    .filter(|(p, prio)| *p == libc::SCHED_FIFO && *prio == rt.priority)
+                    .count();
+                tracing::info!(name = child.spec.name, threads = policies.len(), fifo, priority = rt.priority, cpus = ?rt.cpus(), "real-time scheduling");
+            }
         }
         self.started = Some(Instant::now());
         Ok(())
@@ -215,6 +296,7 @@ impl Supervisor {
         let mut next_progress = Instant::now();
         loop {
             self.monitor.poll()?;
+            self.watch_heartbeats()?;
             if until_converged && self.monitor.converged() {
                 return Ok(Outcome::Converged);
             }
@@ -225,9 +307,10 @@ impl Supervisor {
                     Outcome::TimeLimit
                 });
             }
-            if let Some(name) = self.restart_crashed()? {
-                tracing::error!(name, restarts = sup.max_restarts, "too many restarts");
-                return Ok(Outcome::TooManyRestarts);
+            match self.restart_crashed()? {
+                None => {}
+                Some(CrashVerdict::CrashLoop { .. }) => return Ok(Outcome::CrashLoop),
+                Some(_) => return Ok(Outcome::TooManyRestarts),
             }
             while let Ok((name, generation)) = self.ready_rx.try_recv() {
                 tracing::info!(name, generation, "ready again");
@@ -247,9 +330,27 @@ impl Supervisor {
         }
     }
 
-    /// Reaps crashed processes and restarts those that are due; returns the name of
-    /// one whose restarts are used up.
-    fn restart_crashed(&mut self) -> Result<Option<&'static str>> {
+    /// Notes every heartbeat, and kills a process that has been silent past its
+    /// limit: [`Self::restart_crashed`] then reaps it and restarts it as a crash.
+    fn watch_heartbeats(&mut self) -> Result<()> {
+        let now = Instant::now();
+        for beat in self.heartbeats.poll()? {
+            if let Some(c) = self.child(beat.name) {
+                c.on_heartbeat(beat.pid, now);
+            }
+        }
+        for c in self.children.iter_mut() {
+            if let Some(silent) = c.silent_for(now) {
+                tracing::error!(name = c.spec.name, pid = c.pid(), silent_ms = silent.as_millis() as u64, "hung: no heartbeat; killing it (SIGKILL) to restart it");
+                c.kill_hung();
+            }
+        }
+        Ok(())
+    }
+
+    /// Reaps crashed processes and restarts those that are due; returns the verdict
+    /// that ends the run (a crash loop, or the restarts used up), if any.
+    fn restart_crashed(&mut self) -> Result<Option<CrashVerdict>> {
         let pose = self.monitor.pose();
         for c in self.children.iter_mut() {
             if let Some(status) = c.reap() {
@@ -260,13 +361,24 @@ impl Supervisor {
                         c.spec.initial = Some(p);
                     }
                 }
-                match c.schedule_restart() {
-                    Some(delay) => {
+                match c.on_crash() {
+                    CrashVerdict::Restart(delay) => {
                         tracing::warn!(name = c.spec.name, %status, cleaned, ?delay, restarts = c.restarts, "process exited; restarting")
                     }
-                    None => {
-                        tracing::error!(name = c.spec.name, %status, "process exited");
-                        return Ok(Some(c.spec.name));
+                    verdict @ CrashVerdict::CrashLoop { count, window } => {
+                        let crash_loop = CrashLoop {
+                            name: c.spec.name,
+                            count,
+                            window_s: window.as_secs_f64(),
+                            last_log_line: c.last_log_line(),
+                        };
+                        tracing::error!(%status, "{crash_loop}");
+                        self.crash_loop = Some(crash_loop);
+                        return Ok(Some(verdict));
+                    }
+                    verdict @ CrashVerdict::RestartsUsedUp => {
+                        tracing::error!(name = c.spec.name, %status, restarts = c.restarts, "process exited; too many restarts");
+                        return Ok(Some(verdict));
                     }
                 }
             }

@@ -21,7 +21,10 @@ use vs_geometry::Pose2;
 use vs_ipc_types::services::{
     open_drive_state, open_epipole_measurements, open_frame_events, open_image_frames, process_node,
 };
-use vs_ipc_types::{monotonic_ns, ImageFrame, MessageHeader, PixelFormat};
+use vs_ipc_types::{
+    monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, PixelFormat, ProcessRole,
+    TickCounts,
+};
 use vs_vision::calibration::CameraCalibration;
 
 #[derive(Parser)]
@@ -48,6 +51,8 @@ struct FrameOut {
     /// `(f_x, f_y, c_x, c_y)`, pixels, stamped on every frame.
     intrinsics: [f64; 4],
     sequence: u64,
+    /// Beats from every loop of the backends, waits included.
+    heartbeat: HeartbeatSender,
 }
 
 impl FrameOut {
@@ -67,6 +72,7 @@ impl FrameOut {
         frame.header.stamps.capture_ns = capture_ns;
         [frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px] = self.intrinsics;
         fill(frame)?;
+        frame.header.stamps.camera_out_ns = monotonic_ns();
         // SAFETY: init_in_place initialised the whole payload.
         let sample = unsafe { slot.assume_init() };
         sample.send().map_err(|e| anyhow!("send frame: {e:?}"))?;
@@ -74,7 +80,21 @@ impl FrameOut {
             .notify()
             .map_err(|e| anyhow!("notify frame: {e:?}"))?;
         self.sequence += 1;
+        self.beat()?;
         Ok(capture_ns)
+    }
+
+    /// A heartbeat, if one is due.
+    fn beat(&mut self) -> Result<()> {
+        self.heartbeat
+            .beat_if_due(TickCounts::default())
+            .map_err(|e| anyhow!(e))
+    }
+
+    /// Sleeps for `duration` (beating) or returns `false` on a signal.
+    fn sleep(&mut self, node: &Node<ipc::Service>, duration: Duration) -> Result<bool> {
+        self.beat()?;
+        Ok(vs_ipc_types::shutdown::sleep(node, duration))
     }
 }
 
@@ -98,11 +118,13 @@ fn main() -> Result<()> {
         .notifier_builder()
         .create()
         .map_err(|e| anyhow!("notify frames: {e:?}"))?;
+    let heartbeat = HeartbeatSender::new(&node, ProcessRole::Camera).map_err(|e| anyhow!(e))?;
     let mut out = FrameOut {
         frames,
         notifier,
         intrinsics: [cal.k[(0, 0)], cal.k[(1, 1)], cal.k[(0, 2)], cal.k[(1, 2)]],
         sequence: 0,
+        heartbeat,
     };
     match file.camera.backend {
         CameraBackend::Sim => run_sim(&node, &mut out, &file.scene, &file.camera),
@@ -155,6 +177,7 @@ fn run_sim(
     announce_ready();
     tracing::info!(rate_hz = cfg.rate_hz, video_out = ?cfg.video_out, "simulated camera ready; waiting for the drive's pose");
     loop {
+        out.beat()?;
         while let Some(state) = states
             .receive()
             .map_err(|e| anyhow!("receive drive state: {e:?}"))?
@@ -240,7 +263,7 @@ fn run_capture(
             .map_err(|e| anyhow!("receive measurement: {e:?}"))?
             .is_none()
         {
-            if !vs_ipc_types::shutdown::sleep(node, Duration::from_millis(5)) {
+            if !out.sleep(node, Duration::from_millis(5))? {
                 return Ok(());
             }
         }
@@ -252,7 +275,7 @@ fn run_capture(
                 frames = capture.frames_read(),
                 "end of the source: no more frames"
             );
-            while vs_ipc_types::shutdown::sleep(node, Duration::from_secs(1)) {}
+            while out.sleep(node, Duration::from_millis(50))? {}
             return Ok(());
         };
         let capture_ns = out.publish(monotonic_ns(), |frame| fill_frame(frame, &image, size))?;
@@ -273,7 +296,7 @@ fn run_capture(
                 if measured {
                     break true;
                 }
-                if !vs_ipc_types::shutdown::sleep(node, Duration::from_micros(500)) {
+                if !out.sleep(node, Duration::from_micros(500))? {
                     break false;
                 }
             }

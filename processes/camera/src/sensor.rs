@@ -6,11 +6,16 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-/// Samples in the noise table: 2^16 + a frame's stride slack.
+/// Offsets into the noise table: 2^16.
 const NOISE_TABLE_LEN: usize = 1 << 16;
+/// Bytes noised from one offset: a run of the table read in order, which the
+/// compiler vectorises (a byte-by-byte stride through the table did not: 1 ms of
+/// the simulated camera's 2.2 ms per frame).
+const NOISE_RUN: usize = 1024;
 
-/// Gaussian pixel noise, drawn from a precomputed table at a random offset per frame:
-/// drawing 921,600 fresh normals per frame would cost more than rendering it.
+/// Gaussian pixel noise, drawn from a precomputed table, in runs of [`NOISE_RUN`]
+/// bytes each from its own random offset: drawing 921,600 fresh normals per frame
+/// would cost more than rendering it.
 #[derive(Debug, Clone)]
 pub struct PixelNoise {
     table: Vec<i16>,
@@ -22,7 +27,7 @@ impl PixelNoise {
     pub fn new(std_gray: f64, seed: u64) -> Option<Self> {
         let normal = Normal::new(0.0, std_gray).ok().filter(|_| std_gray > 0.0)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let table = (0..NOISE_TABLE_LEN)
+        let table = (0..NOISE_TABLE_LEN + NOISE_RUN)
             .map(|_| normal.sample(&mut rng).round().clamp(-255.0, 255.0) as i16)
             .collect();
         Some(Self { table, rng })
@@ -30,12 +35,13 @@ impl PixelNoise {
 
     /// Adds noise to every byte of `pixels`, saturating.
     pub fn apply(&mut self, pixels: &mut [u8]) {
-        let mut k = self.rng.random_range(0..NOISE_TABLE_LEN);
-        // An odd stride through the table: consecutive frames do not repeat a pattern.
-        let stride = 2 * self.rng.random_range(0..NOISE_TABLE_LEN / 2) + 1;
-        for p in pixels {
-            *p = (i16::from(*p) + self.table[k]).clamp(0, 255) as u8;
-            k = (k + stride) % NOISE_TABLE_LEN;
+        let Self { table, rng } = self;
+        for run in pixels.chunks_mut(NOISE_RUN) {
+            let k = rng.random_range(0..NOISE_TABLE_LEN);
+            let noise = &table[k..k + run.len()];
+            for (p, n) in run.iter_mut().zip(noise) {
+                *p = (i16::from(*p) + n).clamp(0, 255) as u8;
+            }
         }
     }
 }

@@ -40,6 +40,28 @@ impl ControlProcessConfig {
         std::time::Duration::from_secs_f64(1.0 / self.rate_hz)
     }
 
+    /// The `dt` a command is computed with, s: the time since the previous command
+    /// (`previous_ns`, its `control_out_ns`), since control computes one on every
+    /// tick and, at once, on every measurement; one [`Self::tick_period`] for the
+    /// first command; at most five periods, so that a process that was frozen does not
+    /// integrate the whole freeze into the laws' states (it holds then anyway: the
+    /// measurement is stale). One function for the process and for `vservo replay`,
+    /// which recomputes it from the recorded stamps bit for bit.
+    pub fn command_dt_s(&self, previous_ns: Option<u64>, now_ns: u64) -> f64 {
+        let period = self.tick_period();
+        match previous_ns {
+            None => period.as_secs_f64(),
+            Some(p) => {
+                let elapsed = std::time::Duration::from_nanos(now_ns.saturating_sub(p));
+                // At least a microsecond: a tick and a measurement in the same
+                // microsecond still give a positive, finite dt.
+                elapsed
+                    .clamp(std::time::Duration::from_micros(1), 5 * period)
+                    .as_secs_f64()
+            }
+        }
+    }
+
     /// Checks the rate, the laws, and that the laws measure in the camera's units.
     pub fn validate(&self, scene: &SceneConfig) -> Result<(), InvalidKey> {
         check_range("control.rate_hz", self.rate_hz, 1.0, 1000.0)?;

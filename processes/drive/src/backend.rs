@@ -64,6 +64,18 @@ impl Backend {
         }
     }
 
+    /// A new servoing cycle at `pose` (`vservo soak`): the simulated robot is put
+    /// there at rest; a real base refuses, since nothing can carry it there.
+    pub fn start_cycle(&mut self, pose: Pose2) -> Result<(), &'static str> {
+        match self {
+            Backend::Sim(d) => {
+                d.place_at_rest(pose);
+                Ok(())
+            }
+            Backend::Serial(_) => Err("a real base cannot be placed at a new start"),
+        }
+    }
+
     /// One step.
     pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
         match self {

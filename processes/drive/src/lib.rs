@@ -66,6 +66,13 @@ impl DriveSim {
         self.gate.step(0.0, u64::MAX);
     }
 
+    /// Puts the simulated robot at rest at `pose`: a new servoing cycle of a soak
+    /// test (`vservo soak`).
+    pub fn place_at_rest(&mut self, pose: Pose2) {
+        self.stop_now();
+        self.pose = pose;
+    }
+
     /// The simulated robot's pose.
     pub fn pose(&self) -> Pose2 {
         self.pose

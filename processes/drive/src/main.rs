@@ -1,5 +1,5 @@
 //! `vs-drive`: the motor-driver process (backend `sim` or `serial`). Integrates the simulated base in
-//! an iceoryx2 WaitSet: an interval at the integration rate, and the command events
+//! an iceoryx2 WaitSet: a timer at the integration rate, and the command events
 //! attached with the command deadline, so a silent controller is noticed by the
 //! WaitSet itself. Publishes the drive state.
 //!
@@ -20,10 +20,13 @@ use vs_drive::Verdict;
 use vs_drive::{Backend, DriveFile};
 use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use vs_ipc_types::services::{
-    open_command_events, open_drive_state, open_rearm_requests, open_velocity_commands,
-    process_node,
+    open_command_events, open_drive_state, open_rearm_requests, open_servo_cycles,
+    open_velocity_commands, process_node,
 };
-use vs_ipc_types::{monotonic_ns, DriveFault, DriveState, MessageHeader, PoseMsg};
+use vs_ipc_types::{
+    monotonic_ns, DriveFault, DriveState, HeartbeatSender, MessageHeader, PeriodicTimer, PoseMsg,
+    ProcessRole, StageStamps, TickCounter,
+};
 
 #[derive(Parser)]
 #[command(
@@ -117,6 +120,12 @@ fn main() -> Result<()> {
         .publisher_builder()
         .create()
         .map_err(|e| anyhow!("publish drive state: {e:?}"))?;
+    let cycles = open_servo_cycles(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("subscribe to servo cycles: {e:?}"))?;
+    let mut heartbeat =
+        HeartbeatSender::new(&node, ProcessRole::Drive).map_err(|e| anyhow!(e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("create waitset: {e:?}"))?;
@@ -126,9 +135,13 @@ fn main() -> Result<()> {
         .attach_deadline(&listener, deadline)
         .map_err(|e| anyhow!("attach command deadline: {e:?}"))?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    // A timerfd, not `attach_interval`: the WaitSet's own timeouts have a resolution
+    // of a millisecond, a whole period at 1 kHz (`vs_ipc_types::PeriodicTimer`).
+    let timer = PeriodicTimer::new(period).context("integration timer")?;
     let tick_guard = waitset
-        .attach_interval(period)
-        .map_err(|e| anyhow!("attach integration interval: {e:?}"))?;
+        .attach_notification(&timer)
+        .map_err(|e| anyhow!("attach integration timer: {e:?}"))?;
+    let mut ticks = TickCounter::new(period.as_nanos() as u64, timer.first_expiry_ns());
 
     // From here on the backend exists: every way out of `main` ends in `stop_now`
     // (below) or, on a panic, in the serial backend's `Drop`.
@@ -140,8 +153,11 @@ fn main() -> Result<()> {
     let mut refused = Refused::default();
     let mut publisher_id = None;
     let mut failure: Option<anyhow::Error> = None;
-    let state = |drive: &Backend, header: MessageHeader, refused: Refused| DriveState {
+    // The stamps of the first command applied from the newest frame.
+    let mut frame_stamps = StageStamps::default();
+    let state = |drive: &Backend, header: MessageHeader, frame_stamps, refused: Refused| DriveState {
         header,
+        frame_stamps,
         true_pose: pose_msg(&drive.true_pose()),
         odometry: pose_msg(&drive.odometry()),
         commanded_v_m_s: drive.command().v_m_s,
@@ -156,7 +172,7 @@ fn main() -> Result<()> {
     };
     // Publish the initial pose at once, so the simulated camera can render.
     publisher
-        .send_copy(state(&drive, header, refused))
+        .send_copy(state(&drive, header, frame_stamps, refused))
         .map_err(|e| anyhow!("send drive state: {e:?}"))?;
     header.sequence += 1;
     announce_ready();
@@ -223,6 +239,9 @@ fn main() -> Result<()> {
                 }
                 header.stamps = cmd.header.stamps;
                 header.stamps.drive_applied_ns = now;
+                if header.stamps.capture_ns != frame_stamps.capture_ns {
+                    frame_stamps = header.stamps;
+                }
             }
         } else if id.has_missed_deadline(&command_guard) {
             deadline_misses += 1;
@@ -234,8 +253,33 @@ fn main() -> Result<()> {
                 );
             }
         }
-        if id.has_event_from(&tick_guard) {
+        if id.has_event_from(&tick_guard) && timer.take_expirations() > 0 {
             let now = monotonic_ns();
+            ticks.on_tick(now);
+            if let Err(e) = heartbeat.beat_if_due(ticks.counts()) {
+                failure = Some(anyhow!(e));
+                return CallbackProgression::Stop;
+            }
+            loop {
+                match cycles.receive() {
+                    Ok(Some(r)) if r.is_current(now, session_token) => {
+                        let p = r.initial_pose;
+                        let pose = vs_geometry::Pose2::new(p.x_m, p.y_m, p.theta_rad);
+                        match drive.start_cycle(pose) {
+                            Ok(()) => tracing::info!(cycle = r.cycle, ?pose, "new servoing cycle: placed at rest"),
+                            Err(why) => tracing::warn!(why, "servo-cycle request refused"),
+                        }
+                    }
+                    Ok(Some(_)) => tracing::warn!(
+                        "ignored a servo-cycle request that is not this run's or not from now"
+                    ),
+                    Ok(None) => break,
+                    Err(e) => {
+                        failure = Some(anyhow!("receive servo cycle: {e:?}"));
+                        return CallbackProgression::Stop;
+                    }
+                }
+            }
             loop {
                 match rearm_requests.receive() {
                     Ok(Some(r)) => {
@@ -288,7 +332,7 @@ fn main() -> Result<()> {
             }
             // A change of fault (a stop) is published at once, not at the next period.
             if steps.is_multiple_of(cfg.publish_every) || fault != fault_before {
-                if let Err(e) = publisher.send_copy(state(&drive, header, refused)) {
+                if let Err(e) = publisher.send_copy(state(&drive, header, frame_stamps, refused)) {
                     failure = Some(anyhow!("send drive state: {e:?}"));
                     return CallbackProgression::Stop;
                 }
@@ -300,10 +344,11 @@ fn main() -> Result<()> {
     let end = run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"));
     // Whatever ended the loop: zero to the motors first, then say so.
     drive.stop_now();
-    let _ = publisher.send_copy(state(&drive, header, refused));
+    let _ = publisher.send_copy(state(&drive, header, frame_stamps, refused));
     if matches!(end, Ok(LoopEnd::Signal)) {
         tracing::info!(signal = ?vs_ipc_types::shutdown::signal(), "signal received, drive stopped");
     }
+    tracing::info!(counts = ?ticks.counts(), "drive ticks");
     if let Backend::Serial(base) = &drive {
         tracing::info!(counters = ?base.counters(), "serial link");
     }

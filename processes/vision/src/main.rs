@@ -9,9 +9,13 @@ use std::path::PathBuf;
 use vs_deployment::{announce_ready, init_logging};
 use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use vs_ipc_types::services::{
-    open_epipole_measurements, open_frame_events, open_image_frames, process_node,
+    open_epipole_measurements, open_frame_events, open_image_frames, open_measurement_events,
+    process_node,
 };
-use vs_ipc_types::{monotonic_ns, EpipoleMeasurement, MeasurementStatus, MessageHeader};
+use vs_ipc_types::{
+    monotonic_ns, EpipoleMeasurement, HeartbeatSender, MeasurementStatus, MessageHeader,
+    ProcessRole, TickCounts, HEARTBEAT_PERIOD_MS,
+};
 use vs_vision::frame_message::FrameMeasurer;
 use vs_vision::process_config::VisionFile;
 
@@ -79,6 +83,22 @@ fn main() -> Result<()> {
         .publisher_builder()
         .create()
         .map_err(|e| anyhow!("publish measurements: {e:?}"))?;
+    // Control wakes on this event and computes its command at once.
+    let measurement_events = open_measurement_events(&node)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("notify measurements: {e:?}"))?;
+    let publish = |message: EpipoleMeasurement| -> Result<()> {
+        publisher
+            .send_copy(message)
+            .map_err(|e| anyhow!("publish measurement: {e:?}"))?;
+        measurement_events
+            .notify()
+            .map_err(|e| anyhow!("notify measurement: {e:?}"))?;
+        Ok(())
+    };
+    let mut heartbeat =
+        HeartbeatSender::new(&node, ProcessRole::Vision).map_err(|e| anyhow!(e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("create waitset: {e:?}"))?;
@@ -91,6 +111,9 @@ fn main() -> Result<()> {
     let stats_guard = waitset
         .attach_interval(std::time::Duration::from_secs(5))
         .map_err(|e| anyhow!("attach stats interval: {e:?}"))?;
+    let heartbeat_guard = waitset
+        .attach_interval(std::time::Duration::from_millis(HEARTBEAT_PERIOD_MS))
+        .map_err(|e| anyhow!("attach heartbeat interval: {e:?}"))?;
 
     let mut counts = FrameCounts::default();
     let mut missed_deadlines = 0u64;
@@ -99,6 +122,15 @@ fn main() -> Result<()> {
     announce_ready();
     tracing::info!(%prefix, desired = %desired_path.display(), "vision ready");
     let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
+        // Every wake-up beats (at most every HEARTBEAT_PERIOD_MS); the interval makes
+        // sure there are wake-ups.
+        if let Err(e) = heartbeat.beat_if_due(TickCounts::default()) {
+            failure = Some(anyhow!(e));
+            return CallbackProgression::Stop;
+        }
+        if id.has_event_from(&heartbeat_guard) {
+            return CallbackProgression::Continue;
+        }
         if id.has_event_from(&stats_guard) {
             tracing::info!(
                 processed = counts.processed,
@@ -120,11 +152,11 @@ fn main() -> Result<()> {
             }
             let mut header = MessageHeader::new(sequence);
             header.stamps.vision_out_ns = monotonic_ns();
-            if let Err(e) = publisher.send_copy(EpipoleMeasurement::invalid(
+            if let Err(e) = publish(EpipoleMeasurement::invalid(
                 header,
                 MeasurementStatus::NoFrame,
             )) {
-                failure = Some(anyhow!("publish measurement: {e:?}"));
+                failure = Some(e);
                 return CallbackProgression::Stop;
             }
             sequence += 1;
@@ -164,8 +196,8 @@ fn main() -> Result<()> {
         let mut message = message;
         message.header.stamps.vision_out_ns = monotonic_ns();
         tracing::debug!(status = ?message.status, ms = (message.header.stamps.vision_out_ns - vision_in_ns) as f64 * 1e-6, "measured");
-        if let Err(e) = publisher.send_copy(message) {
-            failure = Some(anyhow!("publish measurement: {e:?}"));
+        if let Err(e) = publish(message) {
+            failure = Some(e);
             return CallbackProgression::Stop;
         }
         counts.processed += 1;
