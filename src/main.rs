@@ -4,6 +4,7 @@
 //! - `vservo simulate --initial X,Y,THETA ...`: one closed-loop run.
 //! - `vservo sweep --runs N --seed S --json FILE`: success rates over random starts.
 //! - `vservo run [--config configs/sim.toml] ...`: the four-process pipeline, supervised.
+//! - `vservo soak --minutes N`: the pipeline through cycle after cycle, watching for leaks.
 
 mod args;
 mod plots;
@@ -13,6 +14,7 @@ mod replay;
 mod report;
 mod repro;
 mod run;
+mod soak;
 mod sweep_cmd;
 mod two_view_cmd;
 
@@ -78,6 +80,10 @@ enum Command {
     },
     /// Start the camera, vision, control and drive processes under supervision.
     Run(run::RunOptions),
+    /// The pipeline through repeated servoing cycles from seeded starts, sampling
+    /// every process's memory, descriptors and iceoryx2 files; writes `OUT/soak.json`
+    /// and `OUT/rss.png`. Exits 1 if a cycle did not converge or the soak ended early.
+    Soak(soak::SoakOptions),
     /// Re-arm the drive after a motor-board fault (emergency stop, motor fault,
     /// over-current) has cleared: check the robot first. Exits 0 once the drive
     /// executes commands again, 1 if it refused or did not answer.
@@ -193,6 +199,26 @@ fn main() -> Result<()> {
             let summary = run::run(&opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(opts.until_converged));
+        }
+        Command::Soak(opts) => {
+            vs_ipc_types::shutdown::install()?;
+            let report = soak::soak(&opts)?;
+            let converged = report.cycles.iter().filter(|c| c.converged).count();
+            println!(
+                "{} of {} cycles converged; ended: {}; report in {}",
+                converged,
+                report.cycles.len(),
+                report.ended,
+                opts.out.join("soak.json").display()
+            );
+            for (name, g) in &report.growth {
+                println!(
+                    "{name}: RSS {} -> {} kB ({:+.2}%), fds {:?}, pids {}",
+                    g.rss_reference_kb, g.rss_end_kb, g.rss_growth_percent, g.open_fds_min_max, g.pids
+                );
+            }
+            println!("iceoryx2 files {:?}", report.iceoryx2_files_min_max);
+            std::process::exit(i32::from(!(report.all_converged && report.ended == "completed")));
         }
         Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),

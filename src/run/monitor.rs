@@ -83,6 +83,12 @@ pub struct Monitor {
     /// With `--record`: the recorder and its frame subscription.
     recorder: Option<(RecorderThread, Subscriber<ipc::Service, ImageFrame, ()>)>,
     start: Instant,
+    /// Commands issued before this (a servoing cycle's start, `vservo soak`) belong to
+    /// the previous cycle: they set neither the step timeline nor convergence.
+    cycle_started_ns: u64,
+    /// Until control's first command of the new cycle (sequence 0: it restarted its
+    /// controller), the commands are still the old cycle's.
+    awaiting_cycle_start: bool,
 }
 
 impl Monitor {
@@ -113,6 +119,8 @@ impl Monitor {
             refused: [Accumulated::default(); 3],
             recorder: None,
             start: Instant::now(),
+            cycle_started_ns: 0,
+            awaiting_cycle_start: false,
         })
     }
 
@@ -193,12 +201,21 @@ impl Monitor {
             .receive()
             .map_err(|e| anyhow!("receive command: {e:?}"))?
         {
+            if let Some(r) = rec.as_deref_mut() {
+                r.command(&c, monotonic_ns())?;
+            }
+            if c.header.stamps.control_out_ns < self.cycle_started_ns {
+                continue;
+            }
+            if self.awaiting_cycle_start {
+                if c.header.sequence != 0 {
+                    continue;
+                }
+                self.awaiting_cycle_start = false;
+            }
             let step = c.step as usize;
             if step < self.step_started_s.len() && self.step_started_s[step].is_none() {
                 self.step_started_s[step] = Some(self.start.elapsed().as_secs_f64());
-            }
-            if let Some(r) = rec.as_deref_mut() {
-                r.command(&c, monotonic_ns())?;
             }
             self.command = Some(*c);
         }
@@ -229,6 +246,16 @@ impl Monitor {
             foreign_commands_refused: self.refused[1].total(),
             malformed_commands_refused: self.refused[2].total(),
         }
+    }
+
+    /// A new servoing cycle starts now (`vservo soak`): the step timeline and the
+    /// convergence flag start over, and commands issued before now are the old
+    /// cycle's.
+    pub fn start_cycle(&mut self) {
+        self.cycle_started_ns = monotonic_ns();
+        self.awaiting_cycle_start = true;
+        self.command = None;
+        self.step_started_s = [None; 5];
     }
 
     /// Whether the controller reports convergence.

@@ -47,6 +47,8 @@ pub struct Plan {
     /// Whether control and the drive got the real-time settings they asked for
     /// (`None`: not asked for; `Some(Err)`: not permitted, the reason).
     pub realtime: Option<std::result::Result<(), String>>,
+    /// The run's session token (drive and control act only on requests with it).
+    pub session_token: u64,
 }
 
 /// Control's and the drive's real-time settings, if asked for and permitted.
@@ -173,6 +175,7 @@ impl Plan {
             specs,
             log_dir,
             realtime,
+            session_token: token,
         })
     }
 }
@@ -295,8 +298,9 @@ impl Supervisor {
         let start = self.started.unwrap_or_else(Instant::now);
         let mut next_progress = Instant::now();
         loop {
-            self.monitor.poll()?;
-            self.watch_heartbeats()?;
+            if let Some(outcome) = self.watch()? {
+                return Ok(outcome);
+            }
             if until_converged && self.monitor.converged() {
                 return Ok(Outcome::Converged);
             }
@@ -307,27 +311,51 @@ impl Supervisor {
                     Outcome::TimeLimit
                 });
             }
-            match self.restart_crashed()? {
-                None => {}
-                Some(CrashVerdict::CrashLoop { .. }) => return Ok(Outcome::CrashLoop),
-                Some(_) => return Ok(Outcome::TooManyRestarts),
-            }
-            while let Ok((name, generation)) = self.ready_rx.try_recv() {
-                tracing::info!(name, generation, "ready again");
-            }
             if Instant::now() >= next_progress {
-                let restarts = self.children.iter().map(|c| c.restarts).sum();
-                eprintln!(
-                    "{}",
-                    self.monitor
-                        .progress_line(start.elapsed().as_secs_f64(), restarts)
-                );
+                eprintln!("{}", self.progress_line());
                 next_progress += Duration::from_secs_f64(sup.progress_interval_s);
             }
-            if !vs_ipc_types::shutdown::sleep(&self.node, Duration::from_millis(10)) {
+            if !self.sleep(Duration::from_millis(10)) {
                 return Ok(Outcome::Interrupted);
             }
         }
+    }
+
+    /// One look at the pipeline: drains what the processes published, kills hung
+    /// processes, reaps and restarts crashed ones. Returns the outcome that ends the
+    /// run if one does (a crash loop, the restarts used up).
+    pub fn watch(&mut self) -> Result<Option<Outcome>> {
+        self.monitor.poll()?;
+        self.watch_heartbeats()?;
+        match self.restart_crashed()? {
+            None => {}
+            Some(CrashVerdict::CrashLoop { .. }) => return Ok(Some(Outcome::CrashLoop)),
+            Some(_) => return Ok(Some(Outcome::TooManyRestarts)),
+        }
+        while let Ok((name, generation)) = self.ready_rx.try_recv() {
+            tracing::info!(name, generation, "ready again");
+        }
+        Ok(None)
+    }
+
+    /// The progress line, from the start of supervision.
+    pub fn progress_line(&self) -> String {
+        let elapsed = self.started.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let restarts = self.children.iter().map(|c| c.restarts).sum();
+        self.monitor.progress_line(elapsed, restarts)
+    }
+
+    /// Sleeps, or returns `false` on SIGINT or SIGTERM.
+    pub fn sleep(&self, duration: Duration) -> bool {
+        vs_ipc_types::shutdown::sleep(&self.node, duration)
+    }
+
+    /// The pids of the running processes, by name.
+    pub fn pids(&self) -> Vec<(&'static str, u32)> {
+        self.children
+            .iter()
+            .filter_map(|c| c.pid().map(|p| (c.spec.name, p)))
+            .collect()
     }
 
     /// Notes every heartbeat, and kills a process that has been silent past its

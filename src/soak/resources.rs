@@ -1,0 +1,80 @@
+//! What a soak test samples of each process: resident memory and open file
+//! descriptors (from `/proc`), and the iceoryx2 files of the deployment's prefix.
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One process at one moment.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+pub struct ProcessSample {
+    /// Its pid (a restarted process has a new one).
+    pub pid: u32,
+    /// `VmRSS`, kB.
+    pub rss_kb: u64,
+    /// Entries of `/proc/PID/fd`.
+    pub open_fds: u64,
+}
+
+/// Every process at one moment.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    /// Since the soak started, s.
+    pub t_s: f64,
+    /// Per process.
+    pub processes: BTreeMap<&'static str, ProcessSample>,
+    /// Files in `/dev/shm` and `/tmp/iceoryx2` whose names carry the prefix.
+    pub iceoryx2_files: usize,
+}
+
+/// `VmRSS` of `pid`, kB.
+fn rss_kb(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+}
+
+/// Open file descriptors of `pid`.
+fn open_fds(pid: u32) -> Option<u64> {
+    Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64)
+}
+
+/// Samples `pids` (a process that vanished in between is left out) and the files of
+/// `prefix`.
+pub fn sample(t_s: f64, pids: &[(&'static str, u32)], prefix: &str) -> Sample {
+    let processes = pids
+        .iter()
+        .filter_map(|&(name, pid)| {
+            Some((
+                name,
+                ProcessSample {
+                    pid,
+                    rss_kb: rss_kb(pid)?,
+                    open_fds: open_fds(pid)?,
+                },
+            ))
+        })
+        .collect();
+    Sample {
+        t_s,
+        processes,
+        iceoryx2_files: vs_ipc_types::event_loop::resources_with_prefix(prefix).len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn this_process_has_memory_and_descriptors() {
+        let me = std::process::id();
+        let s = sample(0.0, &[("me", me)], "no-such-prefix-in-any-file");
+        let p = s.processes["me"];
+        assert!(p.rss_kb > 100, "{p:?}");
+        assert!(p.open_fds >= 3, "{p:?}");
+        assert_eq!(s.iceoryx2_files, 0);
+        assert!(sample(0.0, &[("gone", u32::MAX)], "x").processes.is_empty());
+    }
+}
