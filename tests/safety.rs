@@ -528,9 +528,10 @@ fn watch_freshness(probe: &Probe, duration: Duration) -> usize {
 }
 
 /// Defect 3 in the running pipeline: control, then the drive, frozen (SIGSTOP) for
-/// 0.4 s and for 2 s in step 2. No command that moves the robot acts on a measurement
-/// older than 0.2 s, the drive applies none older than its deadline, and the run
-/// still converges with no restart (a SIGSTOP/SIGCONT is not a crash).
+/// 0.4 s in step 2, less than the supervisor's 500 ms heartbeat deadline (a longer
+/// freeze is a hang: `tests/realtime.rs`). No command that moves the robot acts on a
+/// measurement older than 0.2 s, the drive applies none older than its deadline, and
+/// the run still converges with no restart (a short SIGSTOP/SIGCONT is not a crash).
 #[test]
 fn freezing_control_or_the_drive_moves_nothing_on_old_input_and_the_run_converges() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -540,7 +541,7 @@ fn freezing_control_or_the_drive_moves_nothing_on_old_input_and_the_run_converge
         moving(s) && s.true_pose.y_m > 1.5
     });
     for name in ["vs-control", "vs-drive"] {
-        for freeze in [Duration::from_millis(400), Duration::from_secs(2)] {
+        for freeze in [Duration::from_millis(400)] {
             let pids = pids_of(name, &run.prefix);
             assert_eq!(pids.len(), 1, "{name}: {pids:?}");
             watch_freshness(&probe, Duration::from_millis(200));
