@@ -39,7 +39,9 @@ for t in 3 40 100; do
   cp /tmp/frame-\$t.png /out/ 2>/dev/null || true
 done
 for u in camera vision control drive; do
-  echo "vservo-\$u \$(systemctl show -p ActiveState -p NRestarts -p ExecMainStatus vservo-\$u | sort | tr '\n' ' ')" >> /out/units.txt
+  pid=\$(systemctl show -p MainPID --value vservo-\$u)
+  sched=\$(chrt -p "\$pid" 2>&1 | tr '\n' ' '; grep Cpus_allowed_list /proc/\$pid/status)
+  echo "vservo-\$u \$(systemctl show -p ActiveState -p NRestarts -p ExecMainStatus vservo-\$u | sort | tr '\n' ' ') | \$sched" >> /out/units.txt
 done
 journalctl --no-pager -u 'vservo-*' > /out/journal.txt
 systemctl stop vservo.target

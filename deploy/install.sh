@@ -65,6 +65,9 @@ if [ ! -e "$root/etc/vservo/session.env" ]; then
   (umask 077; printf 'VSERVO_SESSION_TOKEN=%s\n' "$token" > "$root/etc/vservo/session.env")
 fi
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
+# Control and the drive are pinned to this machine's last CPU (docs/REALTIME.md).
+last_cpu=$(( $(nproc) - 1 ))
+sed -i "s/^CPUAffinity=.*/CPUAffinity=$last_cpu/" "$root/etc/systemd/system/vservo-control.service" "$root/etc/systemd/system/vservo-drive.service"
 install -m 0644 ARCHITECTURE.md README.md docs/*.md "$root/usr/local/share/doc/vservo/"
 if [ -z "$root" ] && ! id vservo >/dev/null 2>&1; then
   useradd --system --no-create-home --shell /usr/sbin/nologin vservo

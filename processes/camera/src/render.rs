@@ -18,6 +18,25 @@ pub const WHITE_GRAY: f64 = 225.0;
 /// Gray level of everything but the board.
 pub const BACKGROUND_GRAY: f64 = 110.0;
 
+/// The per-column part of a pixel's shading ([`Renderer::column`]).
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    /// Ray parameter at the board's plane (per unit of forward ray).
+    t: f64,
+    /// Depth of the plane along world `y`, m, and `cos(theta)`.
+    depth_y_c: (f64, f64),
+    /// `dir_y^2 f_x s`: the denominator of `db/du`.
+    db_du_den: f64,
+    /// `db/dv`, squares per pixel.
+    db_dv: f64,
+    /// Coverage of the board with its margin along `a`.
+    on_board_a: f64,
+    /// Coverage of the squares along `a`.
+    in_squares_a: f64,
+    /// The box-filtered square wave along `a`.
+    wave_a: f64,
+}
+
 /// Renders one target for one camera.
 #[derive(Debug, Clone)]
 pub struct Renderer {
@@ -73,8 +92,11 @@ impl Renderer {
         )
     }
 
-    /// Gray level of the pixel whose normalised ray is `(rx, ry)`.
-    fn shade(&self, pose: &Pose2, rx: f64, ry: f64) -> f64 {
+    /// What a pixel's gray level needs of its column (normalised ray `rx`): where its
+    /// rays meet the board's plane, and the board axis `a`, which the column fixes
+    /// (the plane is vertical and the camera level). `None`: the plane is behind the
+    /// camera along this column.
+    fn column(&self, pose: &Pose2, rx: f64) -> Option<Column> {
         let (s, c) = pose.theta_rad.sin_cos();
         let board = &self.target;
         // World ray: rx * right + ry * down + forward, with right = (s, -c, 0),
@@ -84,28 +106,43 @@ impl Renderer {
         let depth_y = board.centre_m[1] - pose.y_m;
         let t = depth_y / dir_y;
         if !(t.is_finite() && t > 0.0) {
-            return BACKGROUND_GRAY; // the plane is behind the camera along this ray
+            return None;
         }
         let sq = board.square_m;
-        let (w_sq, h_sq) = (
-            f64::from(board.squares_across()),
-            f64::from(board.squares_down()),
-        );
+        let w_sq = f64::from(board.squares_across());
         let a = (pose.x_m + t * dir_x - board.centre_m[0]) / sq + w_sq / 2.0;
-        let b = (board.centre_m[2] + t * ry) / sq + h_sq / 2.0;
         // Footprint of one pixel on the board, squares (derivatives of a and b).
         let (fx, fy) = (self.camera.fx_px, self.camera.fy_px);
         let da_du = depth_y / (dir_y * dir_y * fx * sq);
-        let db_du = depth_y * ry * c / (dir_y * dir_y * fx * sq);
-        let db_dv = depth_y / (dir_y * fy * sq);
-        let (wa, wb) = (da_du.abs(), db_du.abs() + db_dv.abs());
+        let wa = da_du.abs();
         let m = board.margin_squares;
-        let on_board = coverage(a, wa, -m, w_sq + m) * coverage(b, wb, -m, h_sq + m);
+        Some(Column {
+            t,
+            depth_y_c: (depth_y, c),
+            db_du_den: dir_y * dir_y * fx * sq,
+            db_dv: depth_y / (dir_y * fy * sq),
+            on_board_a: coverage(a, wa, -m, w_sq + m),
+            in_squares_a: coverage(a, wa, 0.0, w_sq),
+            wave_a: filtered_square_wave(a, wa),
+        })
+    }
+
+    /// Gray level of the pixel of column `col` whose normalised ray has `ry`.
+    fn shade(&self, col: &Column, ry: f64) -> f64 {
+        let board = &self.target;
+        let sq = board.square_m;
+        let h_sq = f64::from(board.squares_down());
+        let b = (board.centre_m[2] + col.t * ry) / sq + h_sq / 2.0;
+        let (depth_y, c) = col.depth_y_c;
+        let db_du = depth_y * ry * c / col.db_du_den;
+        let wb = db_du.abs() + col.db_dv.abs();
+        let m = board.margin_squares;
+        let on_board = col.on_board_a * coverage(b, wb, -m, h_sq + m);
         if on_board == 0.0 {
             return BACKGROUND_GRAY;
         }
-        let in_squares = coverage(a, wa, 0.0, w_sq) * coverage(b, wb, 0.0, h_sq);
-        let checker = 0.5 - 0.5 * filtered_square_wave(a, wa) * filtered_square_wave(b, wb);
+        let in_squares = col.in_squares_a * coverage(b, wb, 0.0, h_sq);
+        let checker = 0.5 - 0.5 * col.wave_a * filtered_square_wave(b, wb);
         let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
         let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
         on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
@@ -174,11 +211,17 @@ impl Renderer {
         );
         out.fill(BACKGROUND_GRAY as u8);
         let (u0, u1, v0, v1) = self.board_rect(pose);
+        // What depends on the column only is computed once per column.
+        let columns: Vec<Option<Column>> = (u0..u1)
+            .map(|u| self.column(pose, self.ray_x[u]))
+            .collect();
         for v in v0..v1 {
+            let ry = self.ray_y[v];
             let row = &mut out[channels * w * v..channels * w * (v + 1)];
-            for u in u0..u1 {
-                let g = self
-                    .shade(pose, self.ray_x[u], self.ray_y[v])
+            for (u, col) in (u0..u1).zip(&columns) {
+                let g = col
+                    .as_ref()
+                    .map_or(BACKGROUND_GRAY, |col| self.shade(col, ry))
                     .round()
                     .clamp(0.0, 255.0) as u8;
                 row[channels * u..channels * (u + 1)].fill(g);
@@ -225,7 +268,47 @@ mod tests {
         );
     }
 
-    /// Shading only the board's rectangle gives the same image as shading every pixel.
+/// The shading before the per-column split, pixel by pixel from scratch: the
+    /// reference the split must reproduce bit for bit.
+    fn shade_reference(r: &Renderer, pose: &Pose2, rx: f64, ry: f64) -> f64 {
+        let (s, c) = pose.theta_rad.sin_cos();
+        let board = &r.target;
+        // World ray: rx * right + ry * down + forward, with right = (s, -c, 0),
+        // down = (0, 0, -1), forward = (c, s, 0).
+        let dir_x = rx * s + c;
+        let dir_y = -rx * c + s;
+        let depth_y = board.centre_m[1] - pose.y_m;
+        let t = depth_y / dir_y;
+        if !(t.is_finite() && t > 0.0) {
+            return BACKGROUND_GRAY; // the plane is behind the camera along this ray
+        }
+        let sq = board.square_m;
+        let (w_sq, h_sq) = (
+            f64::from(board.squares_across()),
+            f64::from(board.squares_down()),
+        );
+        let a = (pose.x_m + t * dir_x - board.centre_m[0]) / sq + w_sq / 2.0;
+        let b = (board.centre_m[2] + t * ry) / sq + h_sq / 2.0;
+        // Footprint of one pixel on the board, squares (derivatives of a and b).
+        let (fx, fy) = (r.camera.fx_px, r.camera.fy_px);
+        let da_du = depth_y / (dir_y * dir_y * fx * sq);
+        let db_du = depth_y * ry * c / (dir_y * dir_y * fx * sq);
+        let db_dv = depth_y / (dir_y * fy * sq);
+        let (wa, wb) = (da_du.abs(), db_du.abs() + db_dv.abs());
+        let m = board.margin_squares;
+        let on_board = coverage(a, wa, -m, w_sq + m) * coverage(b, wb, -m, h_sq + m);
+        if on_board == 0.0 {
+            return BACKGROUND_GRAY;
+        }
+        let in_squares = coverage(a, wa, 0.0, w_sq) * coverage(b, wb, 0.0, h_sq);
+        let checker = 0.5 - 0.5 * filtered_square_wave(a, wa) * filtered_square_wave(b, wb);
+        let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
+        let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
+        on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
+    }
+
+    /// Shading only the board's rectangle, split per column, gives the same image as
+    /// shading every pixel from scratch.
     #[test]
     fn the_board_rectangle_holds_every_board_pixel() {
         let s = vs_deployment::SceneConfig::default();
@@ -242,7 +325,7 @@ mod tests {
             let full: Vec<u8> = (0..h)
                 .flat_map(|v| (0..w).map(move |u| (u, v)))
                 .map(|(u, v)| {
-                    r.shade(&pose, r.ray_x[u], r.ray_y[v])
+                    shade_reference(&r, &pose, r.ray_x[u], r.ray_y[v])
                         .round()
                         .clamp(0.0, 255.0) as u8
                 })

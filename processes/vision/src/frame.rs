@@ -67,6 +67,59 @@ pub struct FrameMeasurement {
     pub pure_rotation: bool,
 }
 
+/// Adjacent spacings along a row or a column of the grid may differ by this factor
+/// (perspective changes them gradually: a few percent per square on the default
+/// board, 20% at the closest oblique views); a corner that slid by a square makes one
+/// spacing about zero, or two or more times its neighbour.
+const MAX_ADJACENT_SPACING_RATIO: f64 = 1.6;
+
+/// Whether the corners of a row-major grid of `columns` per row form a regular
+/// lattice: along every row and every column, each spacing between neighbours is
+/// within [`MAX_ADJACENT_SPACING_RATIO`] of the next, and no two corners lie closer
+/// than half the median spacing in a row. A tracked corner that slid by a square
+/// fails.
+pub fn grid_regular(corners: &[Point2<f64>], columns: usize) -> bool {
+    if columns < 2 || corners.len() < 2 || corners.len() % columns != 0 {
+        return true;
+    }
+    let rows = corners.len() / columns;
+    let at = |r: usize, c: usize| corners[r * columns + c];
+    let line_regular = |points: &[Point2<f64>]| {
+        points.windows(3).all(|w| {
+            let (a, b) = ((w[1] - w[0]).norm(), (w[2] - w[1]).norm());
+            a > 0.0 && b > 0.0 && a.max(b) <= MAX_ADJACENT_SPACING_RATIO * a.min(b)
+        })
+    };
+    let rows_regular = (0..rows).all(|r| {
+        let row: Vec<_> = (0..columns).map(|c| at(r, c)).collect();
+        line_regular(&row)
+    });
+    let columns_regular = (0..columns).all(|c| {
+        let column: Vec<_> = (0..rows).map(|r| at(r, c)).collect();
+        line_regular(&column)
+    });
+    rows_regular && columns_regular && corners_distinct(corners, columns)
+}
+
+/// Whether no two corners of a row-major grid of `columns` per row lie closer than
+/// half the median distance between neighbours in a row.
+fn corners_distinct(corners: &[Point2<f64>], columns: usize) -> bool {
+    let mut spacing: Vec<f64> = corners
+        .chunks(columns)
+        .flat_map(|row| row.windows(2).map(|w| (w[1] - w[0]).norm()))
+        .collect();
+    if spacing.is_empty() {
+        return true;
+    }
+    spacing.sort_by(f64::total_cmp);
+    let half_median = 0.5 * spacing[spacing.len() / 2];
+    corners.iter().enumerate().all(|(i, p)| {
+        corners[i + 1..]
+            .iter()
+            .all(|q| (q - p).norm() >= half_median)
+    })
+}
+
 /// A pure rotation whose RMS error exceeds the homography's by less than this counts
 /// as explaining the corners, pixels: three times the corners' noise (about 0.1 px on
 /// the rendered board).
@@ -338,11 +391,18 @@ impl FrameProcessor {
             };
             let refined = refine_corners(&gray, &predicted, subpix_half_window(&prev, self.board));
             // A grid shifted by one square still fits a homography: check the parity.
+            // A single corner that slid by a square (onto its neighbour two squares
+            // away, or diagonally off the board's end onto the outer corner of its
+            // last square: both keep the parity) is one outlier of the homography,
+            // within the 90% allowed below, and would be tracked on for ever, biasing
+            // step 3's `D` (measured: the run ended 15-49 cm from the goal after a
+            // vision restart). Check that the grid is regular.
             let refined = refined.ok().filter(|raw| {
-                parity_matches(
-                    &diagonal_contrast(&gray, raw, self.board.columns as usize),
-                    &self.desired_parity,
-                )
+                grid_regular(raw, self.board.columns as usize)
+                    && parity_matches(
+                        &diagonal_contrast(&gray, raw, self.board.columns as usize),
+                        &self.desired_parity,
+                    )
             });
             if let Some(raw) = refined {
                 if let Ok(m) = self.measure(raw, true) {
@@ -494,5 +554,48 @@ impl FrameProcessor {
             img
         };
         self.process(&bgr)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_corner_that_slid_by_a_square_makes_the_grid_irregular() {
+        // 7x5 corners, 8.6 px apart, like the default board from 14 m.
+        let grid: Vec<Point2<f64>> = (0..5)
+            .flat_map(|r| (0..7).map(move |c| Point2::new(263.0 + 8.6 * c as f64, 221.0 + 8.6 * r as f64)))
+            .collect();
+        assert!(grid_regular(&grid, 7));
+        // Corner 0 two rows down, onto corner 14 (the parity is the same there).
+        let mut slid = grid.clone();
+        slid[0] = grid[14] + nalgebra::Vector2::new(0.3, -0.2);
+        assert!(!grid_regular(&slid, 7));
+        // Corner 0 a square up and left, off the board (seen in a run).
+        let mut off = grid.clone();
+        off[0] = grid[0] - nalgebra::Vector2::new(8.6, 8.6);
+        assert!(!grid_regular(&off, 7));
+        // An interior corner onto its right neighbour.
+        let mut onto = grid.clone();
+        onto[17] = grid[18];
+        assert!(!grid_regular(&onto, 7));
+        // Perspective: spacings growing 15% per square along the rows stay regular.
+        let persp: Vec<Point2<f64>> = (0..5)
+            .flat_map(|r| {
+                (0..7).map(move |c| {
+                    let u: f64 = (0..c).map(|k| 8.0 * 1.15f64.powi(k)).sum();
+                    Point2::new(263.0 + u, 221.0 + 8.6 * r as f64 * 1.15f64.powi(c))
+                })
+            })
+            .collect();
+        assert!(grid_regular(&persp, 7));
+        // Sub-pixel noise on every corner is fine.
+        let noisy: Vec<_> = grid
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p + nalgebra::Vector2::new(0.4 * ((i % 3) as f64 - 1.0), 0.3))
+            .collect();
+        assert!(grid_regular(&noisy, 7));
     }
 }
