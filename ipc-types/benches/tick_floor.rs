@@ -20,25 +20,24 @@ enum Wake {
     Timer,
 }
 
-/// The counts, and the p50 and p99 of how late the wake-ups were, ms.
-fn run(period: Duration, wake: Wake, seconds: f64) -> (TickCounts, f64, f64) {
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-    let timer = PeriodicTimer::new(period).unwrap();
-    let (guard, origin) = match wake {
-        Wake::Interval => (waitset.attach_interval(period).unwrap(), monotonic_ns()),
-        Wake::Timer => (
-            waitset.attach_notification(&timer).unwrap(),
-            timer.first_expiry_ns(),
-        ),
-    };
-    let mut ticks = TickCounter::new(period.as_nanos() as u64, origin);
+/// Runs `waitset` for `seconds`, counting a tick whenever `is_tick` says a wake-up
+/// was one; the counts, and the p50 and p99 of how late the ticks ran after their due
+/// time (from -T/4 to 3T/4: the tick a wake-up counts as), ms.
+fn measure(
+    waitset: &WaitSet<ipc::Service>,
+    mut is_tick: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> bool,
+    period: Duration,
+    origin: u64,
+    seconds: f64,
+) -> (TickCounts, f64, f64) {
     let t = period.as_nanos() as u64;
+    let mut ticks = TickCounter::new(t, origin);
     let mut late_ms = Vec::new();
     let until = Instant::now() + Duration::from_secs_f64(seconds);
     while Instant::now() < until {
         waitset
             .wait_and_process_once(|id| {
-                if id.has_event_from(&guard) && (wake == Wake::Interval || timer.take_expirations() > 0) {
+                if is_tick(id) {
                     let now = monotonic_ns();
                     ticks.on_tick(now);
                     let since = now.saturating_sub(origin) + t / 4;
@@ -49,8 +48,36 @@ fn run(period: Duration, wake: Wake, seconds: f64) -> (TickCounts, f64, f64) {
             .unwrap();
     }
     late_ms.sort_by(f64::total_cmp);
-    let q = |p: f64| late_ms.get(((late_ms.len().max(1) - 1) as f64 * p) as usize).copied().unwrap_or(f64::NAN);
+    let q = |p: f64| {
+        late_ms
+            .get(((late_ms.len().max(1) - 1) as f64 * p) as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     (ticks.counts(), q(0.5), q(0.99))
+}
+
+fn run(period: Duration, wake: Wake, seconds: f64) -> (TickCounts, f64, f64) {
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
+    let timer = PeriodicTimer::new(period).unwrap();
+    match wake {
+        Wake::Interval => {
+            let guard = waitset.attach_interval(period).unwrap();
+            let origin = monotonic_ns();
+            measure(&waitset, |id| id.has_event_from(&guard), period, origin, seconds)
+        }
+        Wake::Timer => {
+            let guard = waitset.attach_notification(&timer).unwrap();
+            let origin = timer.first_expiry_ns();
+            measure(
+                &waitset,
+                |id| id.has_event_from(&guard) && timer.take_expirations() > 0,
+                period,
+                origin,
+                seconds,
+            )
+        }
+    }
 }
 
 fn fifo_on_last_cpu() -> bool {
