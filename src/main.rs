@@ -213,8 +213,10 @@ fn main() -> Result<()> {
             );
             for (name, g) in &report.growth {
                 println!(
-                    "{name}: RSS {} -> {} kB ({:+.2}%), fds {:?}, pids {}",
-                    g.rss_reference_kb, g.rss_end_kb, g.rss_growth_percent, g.open_fds_min_max, g.pids
+                    "{name}: RSS {} -> {} kB ({:+.2}%); private {} -> {} kB ({:+.2}%); shared memory {:?} kB; fds {:?}, pids {}",
+                    g.rss_reference_kb, g.rss_end_kb, g.rss_growth_percent,
+                    g.anon_reference_kb, g.anon_end_kb, g.anon_growth_percent,
+                    g.shmem_reference_end_kb, g.open_fds_min_max, g.pids
                 );
             }
             println!("iceoryx2 files {:?}", report.iceoryx2_files_min_max);

@@ -34,6 +34,15 @@ pub struct Growth {
     pub rss_end_kb: u64,
     /// `(end - reference) / reference`, percent.
     pub rss_growth_percent: f64,
+    /// `RssAnon` (private memory, where a leak shows) at the reference sample, kB.
+    pub anon_reference_kb: u64,
+    /// `RssAnon` at the last sample, kB.
+    pub anon_end_kb: u64,
+    /// Its growth, percent.
+    pub anon_growth_percent: f64,
+    /// `RssShmem` at the reference and the last sample, kB: shared-memory pages
+    /// touched, bounded by the pools' size.
+    pub shmem_reference_end_kb: [u64; 2],
     /// Fewest and most open descriptors over every sample from the reference on.
     pub open_fds_min_max: [u64; 2],
     /// Distinct pids seen (more than one: it was restarted).
@@ -104,6 +113,12 @@ pub fn growth(samples: &[Sample], reference_t_s: f64) -> (BTreeMap<&'static str,
                 rss_growth_percent: (end.rss_kb as f64 - reference.rss_kb as f64)
                     / (reference.rss_kb.max(1) as f64)
                     * 100.0,
+                anon_reference_kb: reference.rss_anon_kb,
+                anon_end_kb: end.rss_anon_kb,
+                anon_growth_percent: (end.rss_anon_kb as f64 - reference.rss_anon_kb as f64)
+                    / (reference.rss_anon_kb.max(1) as f64)
+                    * 100.0,
+                shmem_reference_end_kb: [reference.rss_shmem_kb, end.rss_shmem_kb],
                 open_fds_min_max: [fds.clone().min().unwrap_or(0), fds.max().unwrap_or(0)],
                 pids: pids.len(),
             },
@@ -162,7 +177,18 @@ mod tests {
     fn at(t_s: f64, rss_kb: u64, fds: u64, files: usize) -> Sample {
         Sample {
             t_s,
-            processes: [("vision", ProcessSample { pid: 7, rss_kb, open_fds: fds })].into(),
+            processes: [(
+                "vision",
+                ProcessSample {
+                    pid: 7,
+                    rss_kb,
+                    rss_anon_kb: rss_kb / 2,
+                    rss_shmem_kb: rss_kb / 2,
+                    rss_file_kb: 0,
+                    open_fds: fds,
+                },
+            )]
+            .into(),
             iceoryx2_files: files,
         }
     }

@@ -9,8 +9,15 @@ use std::collections::BTreeMap;
 pub struct ProcessSample {
     /// Its pid (a restarted process has a new one).
     pub pid: u32,
-    /// `VmRSS`, kB.
+    /// `VmRSS`, kB: the next three together.
     pub rss_kb: u64,
+    /// `RssAnon`, kB: private memory (heap, stacks), where a leak shows.
+    pub rss_anon_kb: u64,
+    /// `RssShmem`, kB: the shared-memory pages the process has touched (the frame
+    /// pool is 25 MB; a sample first used late in the run adds its pages then).
+    pub rss_shmem_kb: u64,
+    /// `RssFile`, kB: mapped files (the binary, libraries).
+    pub rss_file_kb: u64,
     /// Entries of `/proc/PID/fd`.
     pub open_fds: u64,
 }
@@ -26,13 +33,21 @@ pub struct Sample {
     pub iceoryx2_files: usize,
 }
 
-/// `VmRSS` of `pid`, kB.
-fn rss_kb(pid: u32) -> Option<u64> {
+/// `VmRSS`, `RssAnon`, `RssShmem` and `RssFile` of `pid`, kB.
+fn rss_kb(pid: u32) -> Option<[u64; 4]> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+    let field = |name: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(name))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+    };
+    Some([
+        field("VmRSS:")?,
+        field("RssAnon:")?,
+        field("RssShmem:")?,
+        field("RssFile:")?,
+    ])
 }
 
 /// Open file descriptors of `pid`.
@@ -46,11 +61,15 @@ pub fn sample(t_s: f64, pids: &[(&'static str, u32)], prefix: &str) -> Sample {
     let processes = pids
         .iter()
         .filter_map(|&(name, pid)| {
+            let [rss_kb, rss_anon_kb, rss_shmem_kb, rss_file_kb] = rss_kb(pid)?;
             Some((
                 name,
                 ProcessSample {
                     pid,
-                    rss_kb: rss_kb(pid)?,
+                    rss_kb,
+                    rss_anon_kb,
+                    rss_shmem_kb,
+                    rss_file_kb,
                     open_fds: open_fds(pid)?,
                 },
             ))
@@ -73,6 +92,7 @@ mod tests {
         let s = sample(0.0, &[("me", me)], "no-such-prefix-in-any-file");
         let p = s.processes["me"];
         assert!(p.rss_kb > 100, "{p:?}");
+        assert_eq!(p.rss_kb, p.rss_anon_kb + p.rss_shmem_kb + p.rss_file_kb, "{p:?}");
         assert!(p.open_fds >= 3, "{p:?}");
         assert_eq!(s.iceoryx2_files, 0);
         assert!(sample(0.0, &[("gone", u32::MAX)], "x").processes.is_empty());
