@@ -142,7 +142,11 @@ enum Command {
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum StrategyArg {
+    /// The three-step scheme with the tuned laws.
     ThreeStep,
+    /// The three-step scheme with the paper's gains.
+    ThreeStepPaperGains,
+    /// Ref. [6] as published.
     Baseline,
 }
 
@@ -150,6 +154,7 @@ impl From<StrategyArg> for Strategy {
     fn from(s: StrategyArg) -> Self {
         match s {
             StrategyArg::ThreeStep => Strategy::ThreeStep,
+            StrategyArg::ThreeStepPaperGains => Strategy::ThreeStepPaperGains,
             StrategyArg::Baseline => Strategy::Baseline,
         }
     }

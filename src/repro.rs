@@ -43,9 +43,24 @@ const PAPER_TABLE2: [(f64, f64); 14] = [
     (184.77, 4.1498),
 ];
 
-/// Position of the Table 2 starts, metres: 4.12 m from the goal, near the paper's
-/// 4.15 m SIC distance (the paper does not say where its Table 2 starts were).
-pub const TABLE2_POSITION_M: (f64, f64) = (1.0, 4.0);
+/// Position of the Table 2 starts, metres. The paper does not say where its Table 2
+/// starts were; every start in its simulation section is at `(1, 1, .)`, its [6]
+/// column at 90 degrees equals its three-step column (from 90 degrees the two schemes
+/// coincide), and from `(1, 1, pi/2)` the paper's step 2 gives the table's 4.1498 m to
+/// within 3%.
+pub const TABLE2_POSITION_M: (f64, f64) = (1.0, 1.0);
+
+/// The first reproduction's guess at the Table 2 start, kept as a second, labelled
+/// table: 4.12 m from the goal, near the paper's 4.15 m SIC distance.
+pub const TABLE2_SECOND_POSITION_M: (f64, f64) = (1.0, 4.0);
+
+/// The Table 2 columns: strategy, and where eq. (18)'s sign comes from.
+const TABLE2_COLUMNS: [(Strategy, CosSignSource); 4] = [
+    (Strategy::Baseline, CosSignSource::Cheirality),
+    (Strategy::Baseline, CosSignSource::EpipoleProduct),
+    (Strategy::ThreeStepPaperGains, CosSignSource::Cheirality),
+    (Strategy::ThreeStep, CosSignSource::Cheirality),
+];
 
 #[derive(Serialize)]
 struct Table2Row {
@@ -63,12 +78,27 @@ struct Table2Row {
 
 #[derive(Serialize)]
 struct Results<'a> {
-    /// How the runs were made (scene, camera, limits, controller).
+    /// How the runs were made (scene, camera, limits, and the tuned controller).
     scenario: &'a Scenario,
+    /// The scene's region and seed: one scene for every strategy and start.
+    scene_region_m: vs_geometry::scene::Region,
+    scene_seed: u64,
+    /// The controller of each strategy (the paper's gains, the tuned laws, ref. [6]).
+    controls: Vec<vs_control::ControlConfig>,
     table1: Vec<&'a RunSummary>,
     table2: Vec<Table2Row>,
     table2_initial_position_m: [f64; 2],
+    /// The same from the first reproduction's start, `(1, 4)`.
+    table2_second: Vec<Table2Row>,
+    table2_second_initial_position_m: [f64; 2],
 }
+
+/// The Table 1 strategies, in the order of the table.
+const TABLE1_STRATEGIES: [Strategy; 3] = [
+    Strategy::ThreeStepPaperGains,
+    Strategy::ThreeStep,
+    Strategy::Baseline,
+];
 
 /// Table runs follow the paper's simulation: features are measured wherever they are
 /// in front of the camera, and the field-of-view margin is reported, not enforced.
@@ -84,46 +114,29 @@ fn paper_mode(strategy: Strategy) -> Result<Scenario> {
 pub fn run(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
     let mut table1_runs: Vec<RunResult> = Vec::new();
-    for strategy in [Strategy::ThreeStep, Strategy::Baseline] {
+    for strategy in TABLE1_STRATEGIES {
         let sc = paper_mode(strategy)?;
         for start in TABLE1_STARTS {
             tracing::info!(%strategy, ?start, "table 1 run");
             table1_runs.push(simulate(&sc, start).context("table 1 run")?);
         }
     }
-    let mut table2 = Vec::new();
-    for (strategy, cos_sign) in [
-        (Strategy::ThreeStep, CosSignSource::Cheirality),
-        (Strategy::Baseline, CosSignSource::Cheirality),
-        (Strategy::Baseline, CosSignSource::EpipoleProduct),
-    ] {
-        let mut sc = paper_mode(strategy)?;
-        sc.sim.record = false;
-        sc.control.step2.cos_sign = cos_sign;
-        for theta_deg in (0..14).map(|i| 120.0 - 5.0 * f64::from(i)) {
-            let start = Pose2::new(
-                TABLE2_POSITION_M.0,
-                TABLE2_POSITION_M.1,
-                theta_deg.to_radians(),
-            );
-            let r = simulate(&sc, start).context("table 2 run")?.summary;
-            table2.push(Table2Row {
-                strategy,
-                cos_sign,
-                theta_deg,
-                sic_distance_m: r.sic_distance_m,
-                end_distance_m: r.position_error_m,
-                converged: r.converged,
-                min_fov_margin_deg: r.min_fov_margin_deg,
-            });
-        }
-    }
+    let table2 = table2_runs(TABLE2_POSITION_M)?;
+    let table2_second = table2_runs(TABLE2_SECOND_POSITION_M)?;
     let scenario = paper_mode(Strategy::ThreeStep)?;
     let results = Results {
         scenario: &scenario,
+        scene_region_m: vs_sim::PAPER_SCENE_REGION,
+        scene_seed: vs_sim::PAPER_SCENE_SEED,
+        controls: TABLE1_STRATEGIES
+            .iter()
+            .map(|s| vs_control::ControlConfig::for_strategy(*s))
+            .collect(),
         table1: table1_runs.iter().map(|r| &r.summary).collect(),
         table2,
         table2_initial_position_m: [TABLE2_POSITION_M.0, TABLE2_POSITION_M.1],
+        table2_second,
+        table2_second_initial_position_m: [TABLE2_SECOND_POSITION_M.0, TABLE2_SECOND_POSITION_M.1],
     };
     let json_path = out.join("results.json");
     std::fs::write(&json_path, serde_json::to_string_pretty(&results)? + "\n")
@@ -140,6 +153,30 @@ pub fn run(out: &Path) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// Table 2 from `(x, y, theta)` for theta = 120, 115, ..., 55 degrees, every column.
+fn table2_runs(position_m: (f64, f64)) -> Result<Vec<Table2Row>> {
+    let mut rows = Vec::new();
+    for (strategy, cos_sign) in TABLE2_COLUMNS {
+        let mut sc = paper_mode(strategy)?;
+        sc.sim.record = false;
+        sc.control.step2.cos_sign = cos_sign;
+        for theta_deg in (0..14).map(|i| 120.0 - 5.0 * f64::from(i)) {
+            let start = Pose2::new(position_m.0, position_m.1, theta_deg.to_radians());
+            let r = simulate(&sc, start).context("table 2 run")?.summary;
+            rows.push(Table2Row {
+                strategy,
+                cos_sign,
+                theta_deg,
+                sic_distance_m: r.sic_distance_m,
+                end_distance_m: r.position_error_m,
+                converged: r.converged,
+                min_fov_margin_deg: r.min_fov_margin_deg,
+            });
+        }
+    }
+    Ok(rows)
 }
 
 fn pose_text(p: &[f64; 3]) -> String {
@@ -189,41 +226,54 @@ fn tables_markdown(r: &Results<'_>) -> String {
             paper
         );
     }
-    let _ = writeln!(
-        s,
-        "\n## Table 2: distance from the second intermediate configuration (SIC) to the goal\n"
+    table2_markdown(
+        &mut s,
+        "Table 2: distance from the second intermediate configuration (SIC) to the goal",
+        &r.table2,
+        r.table2_initial_position_m,
     );
-    let _ = writeln!(s, "Starts at ({}, {}) m with heading theta; `never (d m)`: step 3 was never reached, and the run ended `d` m from the goal (300 s, or the robot stopped).\n", r.table2_initial_position_m[0], r.table2_initial_position_m[1]);
-    let _ = writeln!(s, "`baseline, eq. 18 as printed` takes step 2's sign from `sign(e_au e_du)`; the other two columns from cheirality.\n");
-    let _ = writeln!(s, "| theta (deg) | baseline SIC (m) | baseline, eq. 18 as printed (m) | three-step SIC (m) | paper [6] (m) | paper three-step (m) |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    table2_markdown(
+        &mut s,
+        "Table 2 from the first reproduction's start",
+        &r.table2_second,
+        r.table2_second_initial_position_m,
+    );
+    s
+}
+
+fn table2_markdown(s: &mut String, title: &str, rows: &[Table2Row], position_m: [f64; 2]) {
+    let _ = writeln!(s, "\n## {title}\n");
+    let _ = writeln!(s, "Starts at ({}, {}) m with heading theta; `never (d m)`: step 3 was never reached, and the run ended `d` m from the goal (300 s, or the robot stopped).\n", position_m[0], position_m[1]);
+    let _ = writeln!(s, "`baseline, eq. 18 as printed` takes step 2's sign from `sign(e_au e_du)`; the other columns from cheirality.\n");
+    let _ = writeln!(s, "| theta (deg) | baseline SIC (m) | baseline, eq. 18 as printed (m) | three-step, paper gains (m) | three-step, tuned (m) | paper [6] (m) | paper three-step (m) |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
     let fmt = |t: &Table2Row| {
         t.sic_distance_m
             .map_or(format!("never ({:.1} m)", t.end_distance_m), |d| {
                 format!("{d:.4}")
             })
     };
-    let column = |strategy: Strategy, cos_sign: CosSignSource| {
-        r.table2
-            .iter()
+    let column = |(strategy, cos_sign): (Strategy, CosSignSource)| {
+        rows.iter()
             .filter(move |t| t.strategy == strategy && t.cos_sign == cos_sign)
     };
-    let rows = column(Strategy::Baseline, CosSignSource::Cheirality)
-        .zip(column(Strategy::Baseline, CosSignSource::EpipoleProduct))
-        .zip(column(Strategy::ThreeStep, CosSignSource::Cheirality));
-    for (i, ((base, literal), three)) in rows.enumerate() {
+    let table = column(TABLE2_COLUMNS[0])
+        .zip(column(TABLE2_COLUMNS[1]))
+        .zip(column(TABLE2_COLUMNS[2]))
+        .zip(column(TABLE2_COLUMNS[3]));
+    for (i, (((base, literal), paper_gains), tuned)) in table.enumerate() {
         let _ = writeln!(
             s,
-            "| {:.0} | {} | {} | {} | {} | {} |",
-            three.theta_deg,
+            "| {:.0} | {} | {} | {} | {} | {} | {} |",
+            tuned.theta_deg,
             fmt(base),
             fmt(literal),
-            fmt(three),
+            fmt(paper_gains),
+            fmt(tuned),
             PAPER_TABLE2[i].0,
             PAPER_TABLE2[i].1
         );
     }
-    s
 }
 
 fn step_color(step: u8) -> plotters::style::RGBColor {
@@ -242,6 +292,10 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
     let base: Vec<&RunResult> = runs
         .iter()
         .filter(|r| r.summary.strategy == Strategy::Baseline)
+        .collect();
+    let paper_gains: Vec<&RunResult> = runs
+        .iter()
+        .filter(|r| r.summary.strategy == Strategy::ThreeStepPaperGains)
         .collect();
     // Figs 6, 8, 10: trajectories, coloured by step.
     let mut series = Vec::new();
@@ -379,6 +433,9 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
     )?;
     // Figs 12-13: three-step against the baseline from (2, 1, 0.3pi).
     let b = base.get(1).context("baseline run from the second start")?;
+    let p = paper_gains
+        .get(1)
+        .context("paper-gains run from the second start")?;
     let path = |r: &RunResult| {
         r.trajectory
             .iter()
@@ -392,7 +449,8 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         "x (m)",
         "y (m)",
         &[
-            Series::line("three-step", path(r), PALETTE[0]),
+            Series::line("three-step, tuned", path(r), PALETTE[0]),
+            Series::line("three-step, paper gains", path(p), PALETTE[2]),
             Series::line("baseline [6]", path(b), PALETTE[1]),
         ],
         true,
@@ -410,7 +468,8 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         "t (s)",
         "distance (m)",
         &[
-            Series::line("three-step", dist(r), PALETTE[0]),
+            Series::line("three-step, tuned", dist(r), PALETTE[0]),
+            Series::line("three-step, paper gains", dist(p), PALETTE[2]),
             Series::line("baseline [6]", dist(b), PALETTE[1]),
         ],
         false,

@@ -541,17 +541,16 @@ fn freezing_control_or_the_drive_moves_nothing_on_old_input_and_the_run_converge
         moving(s) && s.true_pose.y_m > 1.5
     });
     for name in ["vs-control", "vs-drive"] {
-        for freeze in [Duration::from_millis(400)] {
-            let pids = pids_of(name, &run.prefix);
-            assert_eq!(pids.len(), 1, "{name}: {pids:?}");
-            watch_freshness(&probe, Duration::from_millis(200));
-            kill(pids[0], "-STOP");
-            watch_freshness(&probe, freeze);
-            kill(pids[0], "-CONT");
-            let moving = watch_freshness(&probe, Duration::from_millis(600));
-            eprintln!("{name} frozen for {freeze:?}: {moving} moving commands in the 0.6 s after");
-            assert_eq!(pids_of(name, &run.prefix), pids, "{name} was not replaced");
-        }
+        let freeze = Duration::from_millis(400);
+        let pids = pids_of(name, &run.prefix);
+        assert_eq!(pids.len(), 1, "{name}: {pids:?}");
+        watch_freshness(&probe, Duration::from_millis(200));
+        kill(pids[0], "-STOP");
+        watch_freshness(&probe, freeze);
+        kill(pids[0], "-CONT");
+        let moving = watch_freshness(&probe, Duration::from_millis(600));
+        eprintln!("{name} frozen for {freeze:?}: {moving} moving commands in the 0.6 s after");
+        assert_eq!(pids_of(name, &run.prefix), pids, "{name} was not replaced");
     }
     let code = run.wait(Duration::from_secs(180));
     let s = run.summary();

@@ -1,6 +1,9 @@
 //! Prints a three-step run's trajectory, one line every N control ticks, for debugging.
 //!
 //! `cargo run --release -p vs-sim --example trace -- X Y THETA_OVER_PI [EVERY]`
+//!
+//! Environment: `NOISE_PX` (pixel noise), `SEED`, `THETA_DEG` (overrides the heading),
+//! `CONTROL_PATCH` (a JSON patch of the controller configuration), `ENFORCE_FOV=0`.
 
 use vs_control::Strategy;
 use vs_geometry::Pose2;
@@ -20,12 +23,22 @@ fn main() {
     if let Some(noise) = std::env::var("NOISE_PX").ok().and_then(|v| v.parse().ok()) {
         sc.sim.feature_noise_px = noise;
         sc.sim.epipole_noise_px = noise;
-        sc.sim.seed = 5;
+        sc.sim.seed = std::env::var("SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
     }
-    let run = simulate(
-        &sc,
-        Pose2::new(*x, *y, theta_over_pi * std::f64::consts::PI),
-    )
+    if let Ok(patch) = std::env::var("CONTROL_PATCH") {
+        let mut cfg = serde_json::to_value(sc.control).expect("serialises");
+        let patch: serde_json::Value = serde_json::from_str(&patch).expect("JSON");
+        merge(&mut cfg, &patch);
+        sc.control = serde_json::from_value(cfg).expect("a valid patch");
+    }
+    if std::env::var("ENFORCE_FOV").is_ok_and(|v| v == "0") {
+        sc.sim.enforce_fov = false;
+    }
+    let theta = std::env::var("THETA_DEG")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(theta_over_pi * std::f64::consts::PI, f64::to_radians);
+    let run = simulate(&sc, Pose2::new(*x, *y, theta))
     .expect("run");
     for (i, s) in run.trajectory.iter().enumerate() {
         if i % every == 0 || i + 1 == run.trajectory.len() {
@@ -43,4 +56,15 @@ fn main() {
         "{}",
         serde_json::to_string_pretty(&run.summary).expect("summary serialises")
     );
+}
+
+fn merge(base: &mut serde_json::Value, patch: &serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                merge(b.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+            }
+        }
+        (b, p) => *b = p.clone(),
+    }
 }

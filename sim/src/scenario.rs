@@ -21,8 +21,8 @@ pub const PAPER_SCENE_SEED: u64 = 2;
 /// The region the default scene is drawn from, metres: beyond every start, in front
 /// of the desired camera, around the camera's height.
 pub const PAPER_SCENE_REGION: Region = Region {
-    min: [-2.0, 15.0, -4.0],
-    max: [2.0, 19.0, 4.0],
+    min: [-1.5, 15.0, -4.0],
+    max: [1.5, 19.0, 4.0],
 };
 
 /// The default scene: ten points drawn (seed [`PAPER_SCENE_SEED`]) from
@@ -33,11 +33,17 @@ pub const PAPER_SCENE_REGION: Region = Region {
 /// paper's law drives the robot away from the goal, to about twice its initial
 /// distance (10.5 m from `(2, 4, 0.7 pi)`, up to 11 m over the sweep region), so the
 /// points lie 15-19 m out. They spread +-4 m vertically to give step 3 as much
-/// `dD/dy` as the field of view allows, but only +-2 m sideways: step 2 swings the
-/// heading by up to 45 degrees, and wider points left the view from starts at
-/// `|x| > 2`. Seed 2 is the fastest of the first seeds for which every Table 1
-/// three-step run keeps all points at least 2 degrees inside the 120-degree view
-/// (`cargo run --release -p vs-sim --example scene_search`).
+/// `dD/dy` as the field of view allows, but only +-1.5 m sideways: step 2 swings the
+/// heading by up to 50 degrees, and wider points leave the view from starts at
+/// `|x| > 2`. With +-2 m (the scene of the first reproduction), 4 of the 1000 noisy
+/// sweep runs lost a feature at the end of step 2, starts at `|x| ~ 2.45 m, y < 1.2 m`
+/// where the margin was a fraction of a degree, and the tuned laws could not brake
+/// step 2 harder than 0.3 of the acceleration limit without losing more
+/// (`cargo run --release -p vs-sim --example tune_laws`). Every seed from 0 to 11 keeps all
+/// points at least 9 degrees inside the 120-degree view along the Table 1 three-step
+/// runs, which take the same time whatever the seed (the tuned step 3 does not depend
+/// on the scene's depth); seed 2 is the first reproduction's
+/// (`cargo run --release -p vs-sim --example scene_search -- -1.5 1.5`).
 pub fn paper_scene(camera: &PinholeCamera) -> Result<Scene, SceneError> {
     let mut views = vec![DESIRED_POSE];
     views.extend_from_slice(&TABLE1_STARTS);

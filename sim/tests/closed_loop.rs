@@ -53,7 +53,7 @@ fn pairs(
 
 #[test]
 fn step_one_error_decays_as_eq_10() {
-    let sc = continuous(Strategy::ThreeStep);
+    let sc = continuous(Strategy::ThreeStepPaperGains);
     let f = sc.control.focal_length_m;
     let g_x = sc.control.step1.g_x;
     let run = simulate(&sc, TABLE1_STARTS[1]).unwrap();
@@ -77,7 +77,7 @@ fn step_one_error_decays_as_eq_10() {
 
 #[test]
 fn step_two_error_dynamics_follow_eqs_28_and_29() {
-    let sc = continuous(Strategy::ThreeStep);
+    let sc = continuous(Strategy::ThreeStepPaperGains);
     let f = sc.control.focal_length_m;
     let c = sc.control.step2;
     let alpha = c.beta / c.gamma;
@@ -110,8 +110,12 @@ fn step_two_error_dynamics_follow_eqs_28_and_29() {
 
 #[test]
 fn three_step_meets_the_table_1_accuracy_from_every_start_with_a_real_camera() {
-    for enforce_fov in [false, true] {
-        let mut sc = paper_mode(Strategy::ThreeStep);
+    for (strategy, enforce_fov) in [
+        (Strategy::ThreeStepPaperGains, false),
+        (Strategy::ThreeStepPaperGains, true),
+        (Strategy::ThreeStep, true),
+    ] {
+        let mut sc = paper_mode(strategy);
         sc.sim.record = false;
         sc.sim.enforce_fov = enforce_fov;
         for start in TABLE1_STARTS {
@@ -174,9 +178,49 @@ fn halving_the_integration_step_changes_the_final_error_by_less_than_a_millimetr
     }
 }
 
+/// The tuned laws against the paper's times (Table 1) under the reproduction's
+/// limits, exact features: at most 30, 15 and 13 s, 1 cm and 0.3 degrees, every
+/// feature in view. Simulated time, deterministic: not a wall-clock measurement.
+#[test]
+fn the_tuned_three_step_reaches_the_goal_within_its_table_1_times() {
+    let mut sc = paper_mode(Strategy::ThreeStep);
+    sc.sim.record = false;
+    sc.sim.enforce_fov = true;
+    for (start, limit_s) in TABLE1_STARTS.into_iter().zip([30.0, 15.0, 13.0]) {
+        let r = simulate(&sc, start).unwrap().summary;
+        assert!(r.converged && r.time_s <= limit_s, "{start:?}: {r:?}");
+        assert!(r.position_error_m <= 0.01 && r.heading_error_rad <= 0.3f64.to_radians(), "{r:?}");
+        assert!(r.min_fov_margin_deg > 0.0, "{r:?}");
+    }
+}
+
+/// Table 2's start is `(1, 1, theta)` (every start in the paper's simulation section
+/// is at `(1, 1)`): the SIC distance is within 5% of the paper's 4.1498 m for every
+/// heading from 55 to 120 degrees, with the paper's gains and with the tuned laws
+/// (which keep eq. 30's path: only the speed along it changes).
+#[test]
+fn three_step_sic_distance_is_the_papers_from_one_one_whatever_the_heading() {
+    for strategy in [Strategy::ThreeStepPaperGains, Strategy::ThreeStep] {
+        let mut sc = paper_mode(strategy);
+        sc.sim.record = false;
+        for i in 0..14 {
+            let theta_deg = 120.0 - 5.0 * f64::from(i);
+            let sic = simulate(&sc, Pose2::new(1.0, 1.0, theta_deg.to_radians()))
+                .unwrap()
+                .summary
+                .sic_distance_m
+                .unwrap();
+            assert!(
+                (sic / 4.1498 - 1.0).abs() <= 0.05,
+                "{strategy} at {theta_deg} degrees: SIC {sic} m"
+            );
+        }
+    }
+}
+
 #[test]
 fn three_step_sic_distance_does_not_depend_on_the_initial_heading() {
-    let mut sc = paper_mode(Strategy::ThreeStep);
+    let mut sc = paper_mode(Strategy::ThreeStepPaperGains);
     sc.sim.record = false;
     let sic: Vec<f64> = (0..14)
         .map(|i| {

@@ -165,7 +165,7 @@ impl Supervised {
         // SAFETY: getpid before the fork; the closure runs in the forked child before
         // exec and makes only async-signal-safe system calls.
         let supervisor = unsafe { libc::getpid() };
-        let realtime = self.spec.realtime.clone();
+        let realtime = self.spec.realtime;
         let mut child = unsafe {
             command.pre_exec(move || {
                 // The policy and the affinity survive exec and pass to every thread the

@@ -224,7 +224,7 @@ mod tests {
     fn the_shipped_sim_config_is_valid() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml");
         let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
-        assert_eq!(f.control.law.step3.g_t, 3000.0);
+        assert_eq!(f.control.law, vs_control::ControlConfig::default(), "the tuned laws");
     }
 
     #[test]

@@ -51,10 +51,14 @@ pub struct Plan {
     pub session_token: u64,
 }
 
+/// Whether the real-time settings were probed (`None`: not asked for), and why they
+/// were refused.
+type RealtimeProbe = Option<std::result::Result<(), String>>;
+
 /// Control's and the drive's real-time settings, if asked for and permitted.
 fn realtime_settings(
     file: &DeploymentFile,
-) -> Result<(Option<std::result::Result<(), String>>, [Option<RealtimeSettings>; 2])> {
+) -> Result<(RealtimeProbe, [Option<RealtimeSettings>; 2])> {
     let sup = &file.supervisor;
     if !sup.realtime {
         return Ok((None, [None, None]));

@@ -10,13 +10,16 @@
 //!              Preliminary -> ZeroEpipoles -> AlignRotation -> Approach -> Done
 //! ```
 
+use crate::approach_filter::ApproachFilter;
 use crate::config::{ConfigError, ControlConfig, CosSignSource, Strategy};
 use crate::epipole_kinematics::predict;
 use crate::laws::{self, ZeroEpipoleGains};
 use crate::limits::VelocityLimiter;
 use crate::measurement::Measurement;
 use crate::phase::{HoldReason, Phase};
+use crate::shaped_laws::{self, BrakingCurve};
 use crate::twist::Twist;
+use crate::window_mean::WindowMean;
 use serde::{Deserialize, Serialize};
 use vs_geometry::Epipoles;
 
@@ -62,7 +65,19 @@ pub struct Controller {
     law_d_m2: Option<f64>,
     /// Low-passed `e_du - e_au` that decides the end of step 1.
     step1_diff_filtered_m: Option<f64>,
+    /// The windows that replace the three low-passes above with the tuned handovers
+    /// (`step2.exit_window_s > 0`).
+    step1_exit: WindowMean,
+    zero_exit: WindowMean,
+    align_exit: WindowMean,
+    /// Tuned step 3: the distance filter, started at the handover from `d_hat`.
+    approach_filter: Option<ApproachFilter>,
+    /// A measurement arrived since step 3's filter last took one.
+    fresh_features: bool,
+    /// Tuned step 3: how long every command has been slower than `settle_speed_m_s`.
+    slow_for_s: f64,
 }
+
 
 /// First-order low-pass with time constant `tau_s` (0: no filtering); starts at the
 /// first sample.
@@ -75,6 +90,22 @@ fn low_pass(state: &mut Option<f64>, x: f64, dt_s: f64, tau_s: f64) -> f64 {
     let y = state.map_or(x, |p| p + alpha * (x - p));
     *state = Some(y);
     y
+}
+
+/// The value a handover tests: the window's mean when the tuned handovers are on
+/// (`None` until the window is full), else the low-pass.
+fn exit_value(
+    low_passed: &mut Option<f64>,
+    window: &mut WindowMean,
+    x: f64,
+    dt_s: f64,
+    low_pass_time_constant_s: f64,
+) -> Option<f64> {
+    if window.window_s() > 0.0 {
+        window.push(x, dt_s)
+    } else {
+        Some(low_pass(low_passed, x, dt_s, low_pass_time_constant_s))
+    }
 }
 
 /// Maximum phase changes in one tick; each handover is immediate, so a measurement
@@ -108,6 +139,12 @@ impl Controller {
             zero_e_du_filtered_m: None,
             law_d_m2: None,
             step1_diff_filtered_m: None,
+            step1_exit: WindowMean::new(cfg.step1.exit_window_s),
+            zero_exit: WindowMean::new(cfg.step2.exit_window_s),
+            align_exit: WindowMean::new(cfg.step2.align_exit_window_s),
+            approach_filter: None,
+            fresh_features: false,
+            slow_for_s: 0.0,
         })
     }
 
@@ -153,6 +190,7 @@ impl Controller {
             (_, meas) => meas,
         };
         self.latest = Some(m);
+        self.fresh_features = true;
         self.age_s = 0.0;
     }
 
@@ -260,8 +298,20 @@ impl Controller {
         })
     }
 
+    /// The braking curve of a tuned rotation, `None` (the paper's exponential) when
+    /// its fraction is 0.
+    fn rotation_curve(&self, braking_fraction: f64, gain_per_s: f64) -> Option<BrakingCurve> {
+        (braking_fraction > 0.0).then_some(BrakingCurve {
+            rate_max: self.cfg.limits.omega_max_rad_s,
+            decel: braking_fraction * self.cfg.limits.angular_accel_max_rad_s2,
+            gain_per_s,
+        })
+    }
+
     fn enter_step2(&mut self, e: &Epipoles) {
         self.zero_e_du_filtered_m = None;
+        self.zero_exit.clear();
+        self.align_exit.clear();
         let c = &self.cfg.step2;
         self.phase = if e.e_du_m.abs() < c.e_du_tolerance_m {
             Phase::AlignRotation
@@ -292,6 +342,8 @@ impl Controller {
         self.filtered_d_m2 = None;
         self.law_d_m2 = None;
         self.settled_s = 0.0;
+        self.approach_filter = None;
+        self.slow_for_s = 0.0;
     }
 
     /// Runs the current phase's law, handing over to the next phase as its exit
@@ -301,7 +353,9 @@ impl Controller {
         for _ in 0..MAX_HANDOVERS_PER_TICK {
             match self.phase {
                 Phase::Start => match self.cfg.strategy {
-                    Strategy::ThreeStep => self.phase = Phase::OrientEpipolar,
+                    Strategy::ThreeStep | Strategy::ThreeStepPaperGains => {
+                        self.phase = Phase::OrientEpipolar
+                    }
                     Strategy::Baseline => {
                         let e = self.usable_epipoles().ok_or(HoldReason::MissingEpipoles)?;
                         self.enter_step2(&e);
@@ -313,14 +367,20 @@ impl Controller {
                     Some(e) => {
                         // The exit is decided on a low-passed difference, as in step 2:
                         // with 0.5 px of noise a single frame rarely falls inside 2e-5 m.
-                        let diff = low_pass(
+                        let diff = exit_value(
                             &mut self.step1_diff_filtered_m,
+                            &mut self.step1_exit,
                             e.e_du_m - e.e_au_m,
                             dt_s,
                             self.cfg.step2.exit_filter_time_constant_s,
                         );
-                        if diff.abs() < self.cfg.step1.tolerance_m {
+                        if diff.is_some_and(|d| d.abs() < self.cfg.step1.tolerance_m) {
                             self.enter_step2(&e);
+                        } else if let Some(curve) = self.rotation_curve(
+                            self.cfg.step1.braking_fraction,
+                            self.cfg.step1.braking_gain_per_s,
+                        ) {
+                            return Ok(shaped_laws::step_one_braking(&e, &curve, f));
                         } else {
                             return Ok(laws::step_one_orientation(&e, self.cfg.step1.g_x));
                         }
@@ -368,15 +428,17 @@ impl Controller {
                     // As for the end of the pure rotation: one noisy frame below the
                     // tolerance must not end the phase (measured: 1.8 cm of lateral
                     // offset left at 0.5 px of noise).
-                    let filtered = low_pass(
+                    let filtered = exit_value(
                         &mut self.zero_e_du_filtered_m,
+                        &mut self.zero_exit,
                         e.e_du_m,
                         dt_s,
                         self.cfg.step2.exit_filter_time_constant_s,
                     );
-                    if filtered.abs() < self.cfg.step2.e_du_tolerance_m {
+                    if filtered.is_some_and(|d| d.abs() < self.cfg.step2.e_du_tolerance_m) {
                         self.phase = Phase::AlignRotation;
                         self.align_e_au_filtered_m = None;
+                        self.align_exit.clear();
                         continue;
                     }
                     if e.e_au_m == 0.0 {
@@ -402,15 +464,22 @@ impl Controller {
                     // one-sided heading bias (0.1 degrees at 0.5 px of noise), which step
                     // 3's straight drive turns into a lateral error. The filter's lag errs
                     // on the safe side.
-                    let filtered = low_pass(
+                    let filtered = exit_value(
                         &mut self.align_e_au_filtered_m,
+                        &mut self.align_exit,
                         e.e_au_m,
                         dt_s,
                         self.cfg.step2.exit_filter_time_constant_s,
                     );
-                    if filtered.abs() < self.cfg.step2.e_au_tolerance_m {
+                    if filtered.is_some_and(|a| a.abs() < self.cfg.step2.e_au_tolerance_m) {
                         self.enter_step3();
                         continue;
+                    }
+                    if let Some(curve) = self.rotation_curve(
+                        self.cfg.step2.align_braking_fraction,
+                        self.cfg.step2.align_braking_gain_per_s,
+                    ) {
+                        return Ok(shaped_laws::align_rotation_braking(&e, &curve, f));
                     }
                     return Ok(laws::align_rotation(&e, self.cfg.step2.g_1, f));
                 }
@@ -435,6 +504,105 @@ impl Controller {
     /// 2 cm short at 0.5 px of noise) and which resets the integral every frame.
     fn approach(&mut self, m: &Measurement, dt_s: f64) -> Result<Twist, HoldReason> {
         let fe = m.features.ok_or(HoldReason::MissingFeatures)?;
+        let v = if self.cfg.step3.depth_normalised {
+            self.approach_speed_depth_normalised(&fe, dt_s)?
+        } else {
+            self.approach_speed_paper(&fe, dt_s)
+        };
+        let Some(v) = v else {
+            self.phase = Phase::Done;
+            return Ok(Twist::ZERO);
+        };
+        let c = self.cfg.step3;
+        let omega = if !c.lateral_correction {
+            0.0
+        } else if self.d_hat_m >= c.lateral_min_distance_m {
+            self.estimate
+                .and_then(|e| {
+                    laws::approach_steering(
+                        &e,
+                        v,
+                        self.d_hat_m,
+                        self.cfg.focal_length_m,
+                        c.lateral_max_epipole_m,
+                    )
+                })
+                .unwrap_or(0.0)
+        } else {
+            m.heading_error_rad
+                .map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
+        };
+        Ok(Twist::new(v, omega))
+    }
+
+    /// Step 3's speed with the tuned law ([`shaped_laws::approach_braking`]); `None`
+    /// once converged: the distance the features give, averaged over
+    /// `settle_time_s`, within `position_tolerance_m`, with every command in that
+    /// window slower than `settle_speed_m_s`. The average is the noise filter: at
+    /// 0.5 px a single frame's distance scatters by centimetres.
+    fn approach_speed_depth_normalised(
+        &mut self,
+        fe: &crate::measurement::FeatureError,
+        dt_s: f64,
+    ) -> Result<Option<f64>, HoldReason> {
+        let c = self.cfg.step3;
+        let ratio = shaped_laws::depth_ratio(fe);
+        if !ratio.is_finite() {
+            return Err(HoldReason::MissingFeatures);
+        }
+        let last_v = self.limiter.last().v_m_s;
+        let filter = match self.approach_filter.as_mut() {
+            Some(filter) => {
+                filter.predict(last_v, dt_s);
+                if self.fresh_features {
+                    filter.update(ratio);
+                }
+                filter
+            }
+            None => self.approach_filter.insert(
+                ApproachFilter::start(self.d_hat_m, ratio, c.distance_filter)
+                    .ok_or(HoldReason::NonFinite)?,
+            ),
+        };
+        self.fresh_features = false;
+        let y_hat = filter.distance_m();
+        let settled_estimate =
+            y_hat.abs() < c.position_tolerance_m && filter.distance_std_m() < c.position_tolerance_m;
+        if (self.integral_d_m2_s > 0.0) != (y_hat > 0.0) {
+            self.integral_d_m2_s = 0.0;
+        }
+        if last_v.abs() < 0.999 * self.cfg.limits.v_max_m_s {
+            self.integral_d_m2_s += y_hat * dt_s;
+        }
+        if c.integral_gain_per_s2 > 0.0 {
+            let bound = c.integral_limit_m_s / c.integral_gain_per_s2;
+            self.integral_d_m2_s = self.integral_d_m2_s.clamp(-bound, bound);
+        }
+        self.slow_for_s = if last_v.abs() < c.settle_speed_m_s {
+            self.slow_for_s + dt_s
+        } else {
+            0.0
+        };
+        if self.slow_for_s >= c.settle_time_s && settled_estimate {
+            return Ok(None);
+        }
+        let curve = BrakingCurve {
+            rate_max: self.cfg.limits.v_max_m_s,
+            decel: c.braking_fraction * self.cfg.limits.accel_max_m_s2,
+            gain_per_s: c.braking_gain_per_s,
+        };
+        Ok(Some(
+            shaped_laws::approach_braking(y_hat, self.integral_d_m2_s, &curve, c.integral_gain_per_s2)
+                .v_m_s,
+        ))
+    }
+
+    /// Step 3's speed with eq. (32) and the paper's gains; `None` once converged.
+    fn approach_speed_paper(
+        &mut self,
+        fe: &crate::measurement::FeatureError,
+        dt_s: f64,
+    ) -> Option<f64> {
         let c = self.cfg.step3;
         let previous_law_d = self.law_d_m2;
         let d = low_pass(
@@ -467,31 +635,11 @@ impl Controller {
         {
             self.settled_s += dt_s;
             if self.settled_s >= c.settle_time_s {
-                self.phase = Phase::Done;
-                return Ok(Twist::ZERO);
+                return None;
             }
         } else {
             self.settled_s = 0.0;
         }
-        let law = laws::approach(d, self.integral_d_m2_s, c.g_t, c.g_i);
-        let omega = if !c.lateral_correction {
-            0.0
-        } else if self.d_hat_m >= c.lateral_min_distance_m {
-            self.estimate
-                .and_then(|e| {
-                    laws::approach_steering(
-                        &e,
-                        law.v_m_s,
-                        self.d_hat_m,
-                        self.cfg.focal_length_m,
-                        c.lateral_max_epipole_m,
-                    )
-                })
-                .unwrap_or(0.0)
-        } else {
-            m.heading_error_rad
-                .map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
-        };
-        Ok(Twist::new(law.v_m_s, omega))
+        Some(laws::approach(d, self.integral_d_m2_s, c.g_t, c.g_i).v_m_s)
     }
 }

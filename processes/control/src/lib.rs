@@ -8,6 +8,8 @@
 //!
 //! - [`laws`]: the control laws of each step, one function per equation, with every
 //!   departure from the paper documented where it is made.
+//! - [`shaped_laws`]: the tuned laws (the default): the same outputs on a braking
+//!   curve instead of an exponential.
 //! - [`epipole_kinematics`]: eqs. (19)-(22) and the predictor used between frames.
 //! - [`Controller`]: the state machine and its fail-safe holds.
 //!
@@ -29,6 +31,7 @@
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod approach_filter;
 pub mod config;
 pub mod controller;
 pub mod epipole_kinematics;
@@ -37,7 +40,9 @@ pub mod limits;
 pub mod measurement;
 pub mod phase;
 pub mod process_config;
+pub mod shaped_laws;
 pub mod twist;
+pub mod window_mean;
 
 pub use config::{
     ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config,

@@ -79,7 +79,7 @@ const MAX_ADJACENT_SPACING_RATIO: f64 = 1.6;
 /// than half the median spacing in a row. A tracked corner that slid by a square
 /// fails.
 pub fn grid_regular(corners: &[Point2<f64>], columns: usize) -> bool {
-    if columns < 2 || corners.len() < 2 || corners.len() % columns != 0 {
+    if columns < 2 || corners.len() < 2 || !corners.len().is_multiple_of(columns) {
         return true;
     }
     let rows = corners.len() / columns;
