@@ -1,5 +1,7 @@
-//! The noisy three-step sweep under controller variants, for comparing design choices
-//! on the same starts and seeds.
+//! The noisy sweep of the three-step scheme with the paper's gains under controller
+//! variants, for comparing design choices on the same starts and seeds (the figures
+//! quoted in `vs_control::config` for the paper-gains preset). The tuned laws have
+//! their own: `tune_laws`.
 //!
 //! `cargo run --release -p vs-sim --example sweep_variants -- [RUNS]`
 
@@ -35,7 +37,7 @@ fn main() {
         "| variant | successes | median time (s) | failures without FOV loss |\n|---|---|---|---|"
     );
     for (name, tweak) in VARIANTS {
-        let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scene");
+        let mut sc = Scenario::paper(Strategy::ThreeStepPaperGains).expect("default scene");
         sc.sim.feature_noise_px = 0.5;
         sc.sim.epipole_noise_px = 0.5;
         tweak(&mut sc);

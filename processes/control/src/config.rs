@@ -228,6 +228,12 @@ pub struct Step3Config {
     pub relative_tolerance: f64,
     /// ... with the robot at rest, `|v|` below this, m/s. Default 0.01 m/s.
     pub settle_speed_m_s: f64,
+    /// The tuned step 3 also waits for `|omega|` below this, rad/s: the heading hold
+    /// (gain `heading_hold_gain_per_s`) has brought the heading within about 0.3
+    /// degrees. Default 0.005 rad/s. Without it the robot stopped as soon as the
+    /// distance was known, and with epipoles from noisy image points it stopped
+    /// 1.1 degrees off from (1, 1, 0.3 pi) (`closed_loop_vision`).
+    pub settle_rate_rad_s: f64,
     /// ... held for this long, seconds. Paper preset: 1 s (30 vision frames). Tuned:
     /// 0.5 s (the distance filter's standard deviation does the averaging).
     pub settle_time_s: f64,
@@ -299,6 +305,7 @@ impl Default for Step3Config {
             g_i: 10.0,
             relative_tolerance: 5e-4,
             settle_speed_m_s: 0.01,
+            settle_rate_rad_s: 0.005,
             settle_time_s: 0.3,
             law_filter_time_constant_s: 0.1,
             integral_limit_m_s: 0.03,
@@ -444,7 +451,7 @@ impl ControlConfig {
 
     /// Checks every field; the error names the first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&'static str, f64); 19] = [
+        let positive: [(&'static str, f64); 20] = [
             ("focal_length_m", self.focal_length_m),
             ("step1.g_x", self.step1.g_x),
             ("step1.tolerance_m", self.step1.tolerance_m),
@@ -463,6 +470,7 @@ impl ControlConfig {
             ("step3.g_t", self.step3.g_t),
             ("step3.relative_tolerance", self.step3.relative_tolerance),
             ("step3.settle_speed_m_s", self.step3.settle_speed_m_s),
+            ("step3.settle_rate_rad_s", self.step3.settle_rate_rad_s),
             (
                 "step3.lateral_max_epipole_m",
                 self.step3.lateral_max_epipole_m,

@@ -514,15 +514,20 @@ impl Controller {
             return Ok(Twist::ZERO);
         };
         let c = self.cfg.step3;
+        // The distance the steering scales with: the tuned step 3's filter where it
+        // runs (measured from D), else d_hat, which keeps step 2's bias d_hat0 - d0.
+        let distance_m = self
+            .approach_filter
+            .map_or(self.d_hat_m, |f| f.distance_m().abs());
         let omega = if !c.lateral_correction {
             0.0
-        } else if self.d_hat_m >= c.lateral_min_distance_m {
+        } else if distance_m >= c.lateral_min_distance_m {
             self.estimate
                 .and_then(|e| {
                     laws::approach_steering(
                         &e,
                         v,
-                        self.d_hat_m,
+                        distance_m,
                         self.cfg.focal_length_m,
                         c.lateral_max_epipole_m,
                     )
@@ -536,10 +541,9 @@ impl Controller {
     }
 
     /// Step 3's speed with the tuned law ([`shaped_laws::approach_braking`]); `None`
-    /// once converged: the distance the features give, averaged over
-    /// `settle_time_s`, within `position_tolerance_m`, with every command in that
-    /// window slower than `settle_speed_m_s`. The average is the noise filter: at
-    /// 0.5 px a single frame's distance scatters by centimetres.
+    /// once converged: the filtered distance and its standard deviation within
+    /// `position_tolerance_m`, and every command for `settle_time_s` slower than
+    /// `settle_speed_m_s` and `settle_rate_rad_s` (the heading hold has settled too).
     fn approach_speed_depth_normalised(
         &mut self,
         fe: &crate::measurement::FeatureError,
@@ -578,7 +582,10 @@ impl Controller {
             let bound = c.integral_limit_m_s / c.integral_gain_per_s2;
             self.integral_d_m2_s = self.integral_d_m2_s.clamp(-bound, bound);
         }
-        self.slow_for_s = if last_v.abs() < c.settle_speed_m_s {
+        let last_omega = self.limiter.last().omega_rad_s;
+        self.slow_for_s = if last_v.abs() < c.settle_speed_m_s
+            && last_omega.abs() < c.settle_rate_rad_s
+        {
             self.slow_for_s + dt_s
         } else {
             0.0

@@ -75,10 +75,16 @@ fn main() -> Result<()> {
         Some("three-step") => {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep)
         }
+        Some("three-step-paper-gains") => {
+            file.control.law =
+                vs_control::ControlConfig::for_strategy(Strategy::ThreeStepPaperGains)
+        }
         Some("baseline") => {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline)
         }
-        Some(other) => anyhow::bail!("--strategy must be three-step or baseline, got {other:?}"),
+        Some(other) => anyhow::bail!(
+            "--strategy must be three-step, three-step-paper-gains or baseline, got {other:?}"
+        ),
     }
     file.validate()
         .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
