@@ -62,7 +62,10 @@ fn main() {
         .and_then(|p| p.parent())
         .expect("target/release")
         .join("vservo");
-    println!("config {} | hogs {hogs} | realtime {realtime}\n", config.display());
+    println!(
+        "config {} | hogs {hogs} | realtime {realtime}\n",
+        config.display()
+    );
     println!("| run | outcome | error (cm / deg) | wall (s) | camera | camera_to_vision | vision | vision_to_control | control | control_to_drive | end_to_end | control ticks (missed) | drive ticks (missed) | realtime |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for k in 0..runs {
@@ -74,7 +77,10 @@ fn main() {
             .arg(&json)
             .arg("--out")
             .arg(out.join(format!("run-{k}")))
-            .args(["--prefix", &format!("vs_rtruns_{}_{k}_", std::process::id())])
+            .args([
+                "--prefix",
+                &format!("vs_rtruns_{}_{k}_", std::process::id()),
+            ])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
             .status()

@@ -146,6 +146,8 @@ enum StrategyArg {
     ThreeStep,
     /// The three-step scheme with the paper's gains.
     ThreeStepPaperGains,
+    /// Steps 1 and 3 tuned, step 2 backing to the desired axis.
+    ThreeStepReverse,
     /// Ref. [6] as published.
     Baseline,
 }
@@ -155,6 +157,7 @@ impl From<StrategyArg> for Strategy {
         match s {
             StrategyArg::ThreeStep => Strategy::ThreeStep,
             StrategyArg::ThreeStepPaperGains => Strategy::ThreeStepPaperGains,
+            StrategyArg::ThreeStepReverse => Strategy::ThreeStepReverse,
             StrategyArg::Baseline => Strategy::Baseline,
         }
     }
@@ -225,7 +228,9 @@ fn main() -> Result<()> {
                 );
             }
             println!("iceoryx2 files {:?}", report.iceoryx2_files_min_max);
-            std::process::exit(i32::from(!(report.all_converged && report.ended == "completed")));
+            std::process::exit(i32::from(
+                !(report.all_converged && report.ended == "completed"),
+            ));
         }
         Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),

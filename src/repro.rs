@@ -94,9 +94,10 @@ struct Results<'a> {
 }
 
 /// The Table 1 strategies, in the order of the table.
-const TABLE1_STRATEGIES: [Strategy; 3] = [
+const TABLE1_STRATEGIES: [Strategy; 4] = [
     Strategy::ThreeStepPaperGains,
     Strategy::ThreeStep,
+    Strategy::ThreeStepReverse,
     Strategy::Baseline,
 ];
 
@@ -325,6 +326,36 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
     chart(
         &out.join("fig06_08_10_trajectories.png"),
         "Three-step trajectories from the Table 1 starts",
+        "x (m)",
+        "y (m)",
+        &series,
+        true,
+        false,
+    )?;
+    // The reversing step 2 from the same starts.
+    let mut series = Vec::new();
+    for step in 1..=3u8 {
+        let pts: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|r| r.summary.strategy == Strategy::ThreeStepReverse)
+            .flat_map(|r| {
+                r.trajectory
+                    .iter()
+                    .step_by(10)
+                    .filter(|s| s.phase.step() == step)
+                    .map(|s| (s.pose.x_m, s.pose.y_m))
+            })
+            .collect();
+        series.push(Series::dots(format!("step {step}"), pts, step_color(step)));
+    }
+    series.push(Series::dots(
+        "goal (DC)",
+        vec![(DESIRED_POSE.x_m, DESIRED_POSE.y_m)],
+        plotters::style::RGBColor(0, 0, 0),
+    ));
+    chart(
+        &out.join("reverse_trajectories.png"),
+        "three-step-reverse trajectories from the Table 1 starts",
         "x (m)",
         "y (m)",
         &series,

@@ -11,18 +11,19 @@ use vs_sim::{sweep, Scenario, SweepConfig};
 pub fn run(runs: usize, seed: u64, noise_px: f64, json: &Path) -> Result<()> {
     let scenarios = [
         Strategy::ThreeStep,
+        Strategy::ThreeStepReverse,
         Strategy::ThreeStepPaperGains,
         Strategy::Baseline,
     ]
-        .into_iter()
-        .map(|s| {
-            let mut sc = Scenario::paper(s)?;
-            sc.sim.feature_noise_px = noise_px;
-            sc.sim.epipole_noise_px = noise_px;
-            Ok(sc)
-        })
-        .collect::<Result<Vec<_>, vs_geometry::SceneError>>()
-        .context("build the default scene")?;
+    .into_iter()
+    .map(|s| {
+        let mut sc = Scenario::paper(s)?;
+        sc.sim.feature_noise_px = noise_px;
+        sc.sim.epipole_noise_px = noise_px;
+        Ok(sc)
+    })
+    .collect::<Result<Vec<_>, vs_geometry::SceneError>>()
+    .context("build the default scene")?;
     let cfg = SweepConfig {
         runs,
         seed,

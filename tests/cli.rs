@@ -23,7 +23,7 @@ fn repro_writes_results_tables_and_figures() {
     let results: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
     let table1 = results["table1"].as_array().unwrap();
-    assert_eq!(table1.len(), 6);
+    assert_eq!(table1.len(), 12);
     for row in table1 {
         for key in [
             "strategy",
@@ -38,12 +38,16 @@ fn repro_writes_results_tables_and_figures() {
         ] {
             assert!(row.get(key).is_some(), "table1 row lacks {key}: {row}");
         }
-        if row["strategy"] == "three-step" {
+        if row["strategy"] == "three-step" || row["strategy"] == "three-step-reverse" {
             assert_eq!(row["converged"], true);
             assert!(row["position_error_m"].as_f64().unwrap() <= 0.01);
             assert!(row["heading_error_rad"].as_f64().unwrap() <= 0.3f64.to_radians());
         }
     }
+    assert_eq!(
+        results["table2_initial_position_m"],
+        serde_json::json!([1.0, 1.0])
+    );
     let table2 = results["table2"].as_array().unwrap();
     let thetas: Vec<f64> = table2
         .iter()
@@ -119,7 +123,7 @@ fn sweep_reports_a_rate_per_strategy() {
     );
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let strategies = report["strategies"].as_array().unwrap();
-    assert_eq!(strategies.len(), 2);
+    assert_eq!(strategies.len(), 4);
     for s in strategies {
         assert_eq!(s["runs"], 6);
         assert!(s["success_rate"].as_f64().unwrap() >= 0.0);

@@ -151,9 +151,17 @@ fn a_crash_loop_stops_the_robot_and_the_run_naming_the_process_and_its_last_word
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert_eq!(s["outcome"], "crash-loop");
     let error = s["error"].as_str().unwrap();
-    assert!(error.starts_with("vision crashed 5 times within 10 s"), "{error}");
+    assert!(
+        error.starts_with("vision crashed 5 times within 10 s"),
+        "{error}"
+    );
     let log = std::fs::read_to_string(out.join("logs/vision.log")).unwrap();
-    let last = log.lines().rev().find(|l| !l.trim().is_empty()).unwrap().trim();
+    let last = log
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap()
+        .trim();
     assert!(error.ends_with(last), "{error} vs {last}");
     assert!(stderr.contains("Error: vision crashed 5 times"), "{stderr}");
     // The robot was stopped first: the drive's last state shows it at rest.
@@ -173,7 +181,10 @@ fn a_crash_loop_stops_the_robot_and_the_run_naming_the_process_and_its_last_word
 /// 40 of `/proc/PID/task/TID/stat`), and its allowed CPUs.
 fn scheduling(pid: u32) -> (Vec<(u32, i64)>, String) {
     let mut threads = vec![];
-    for e in std::fs::read_dir(format!("/proc/{pid}/task")).unwrap().flatten() {
+    for e in std::fs::read_dir(format!("/proc/{pid}/task"))
+        .unwrap()
+        .flatten()
+    {
         let stat = std::fs::read_to_string(e.path().join("stat")).unwrap();
         // After the command name in parentheses, field 3 onwards.
         let rest: Vec<&str> = stat.rsplit_once(") ").unwrap().1.split(' ').collect();
@@ -281,7 +292,10 @@ fn realtime_settings_are_applied_where_permitted_and_fall_back_where_not() {
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(0), "{stderr}");
-    assert!(stderr.contains("real-time settings not permitted"), "{stderr}");
+    assert!(
+        stderr.contains("real-time settings not permitted"),
+        "{stderr}"
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let realtime = s["realtime"].as_str().unwrap();

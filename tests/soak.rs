@@ -16,7 +16,16 @@ fn a_two_minute_soak_converges_every_cycle_with_constant_descriptors_and_files()
     let prefix = format!("vs_soak_{}_", std::process::id());
     let out = dir.path().join("soak");
     let status = Command::new(env!("CARGO_BIN_EXE_vservo"))
-        .args(["soak", "--minutes", "2", "--seed", "3", "--prefix", &prefix, "--out"])
+        .args([
+            "soak",
+            "--minutes",
+            "2",
+            "--seed",
+            "3",
+            "--prefix",
+            &prefix,
+            "--out",
+        ])
         .arg(&out)
         .arg("--config")
         .arg(repo().join("configs/sim.toml"))

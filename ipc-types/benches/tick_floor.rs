@@ -64,7 +64,13 @@ fn run(period: Duration, wake: Wake, seconds: f64) -> (TickCounts, f64, f64) {
         Wake::Interval => {
             let guard = waitset.attach_interval(period).unwrap();
             let origin = monotonic_ns();
-            measure(&waitset, |id| id.has_event_from(&guard), period, origin, seconds)
+            measure(
+                &waitset,
+                |id| id.has_event_from(&guard),
+                period,
+                origin,
+                seconds,
+            )
         }
         Wake::Timer => {
             let guard = waitset.attach_notification(&timer).unwrap();
@@ -107,14 +113,28 @@ fn main() {
         .find_map(|a| a.parse().ok())
         .unwrap_or(20.0);
     println!("{seconds} s per row; lateness of each wake-up after its tick's due time\n\n| loop | ticks | missed | missed share | late p50 (ms) | late p99 (ms) |\n|---|---|---|---|---|---|");
-    for (hz, period) in [(1000, Duration::from_millis(1)), (200, Duration::from_millis(5))] {
-        row(&format!("{hz} Hz, attach_interval (baseline)"), run(period, Wake::Interval, seconds));
-        row(&format!("{hz} Hz, timerfd"), run(period, Wake::Timer, seconds));
-        let rt = std::thread::spawn(move || fifo_on_last_cpu().then(|| run(period, Wake::Timer, seconds)))
-            .join()
-            .unwrap();
+    for (hz, period) in [
+        (1000, Duration::from_millis(1)),
+        (200, Duration::from_millis(5)),
+    ] {
+        row(
+            &format!("{hz} Hz, attach_interval (baseline)"),
+            run(period, Wake::Interval, seconds),
+        );
+        row(
+            &format!("{hz} Hz, timerfd"),
+            run(period, Wake::Timer, seconds),
+        );
+        let rt = std::thread::spawn(move || {
+            fifo_on_last_cpu().then(|| run(period, Wake::Timer, seconds))
+        })
+        .join()
+        .unwrap();
         match rt {
-            Some(c) => row(&format!("{hz} Hz, timerfd, SCHED_FIFO 85 on the last CPU"), c),
+            Some(c) => row(
+                &format!("{hz} Hz, timerfd, SCHED_FIFO 85 on the last CPU"),
+                c,
+            ),
             None => println!("| {hz} Hz, timerfd, SCHED_FIFO | not permitted here | | | | |"),
         }
     }

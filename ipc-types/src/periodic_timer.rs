@@ -49,12 +49,7 @@ impl PeriodicTimer {
         };
         // SAFETY: a valid timerfd and a valid itimerspec.
         let rc = unsafe {
-            libc::timerfd_settime(
-                raw,
-                libc::TFD_TIMER_ABSTIME,
-                &spec,
-                std::ptr::null_mut(),
-            )
+            libc::timerfd_settime(raw, libc::TFD_TIMER_ABSTIME, &spec, std::ptr::null_mut())
         };
         if rc != 0 {
             return Err(std::io::Error::last_os_error());

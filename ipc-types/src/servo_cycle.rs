@@ -29,8 +29,6 @@ impl ServoCycleRequest {
     /// not from the future) and carries `session_token`.
     pub fn is_current(&self, now_ns: u64, session_token: u64) -> bool {
         let issued = self.header.stamps.control_out_ns;
-        issued <= now_ns
-            && now_ns - issued <= 1_000_000_000
-            && self.session_token == session_token
+        issued <= now_ns && now_ns - issued <= 1_000_000_000 && self.session_token == session_token
     }
 }

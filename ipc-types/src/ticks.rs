@@ -83,7 +83,13 @@ mod tests {
             let now = (origin + k * T) as i64 + jitter;
             assert_eq!(c.on_tick(now as u64), 0, "tick {k}");
         }
-        assert_eq!(c.counts(), TickCounts { ticks: 1000, missed: 0 });
+        assert_eq!(
+            c.counts(),
+            TickCounts {
+                ticks: 1000,
+                missed: 0
+            }
+        );
     }
 
     #[test]
@@ -97,7 +103,13 @@ mod tests {
         assert_eq!(c.on_tick(2 * T + 6 * T / 10), 1);
         // Ticks 3 and 4 never run; tick 5 on time.
         assert_eq!(c.on_tick(5 * T + T / 10), 2);
-        assert_eq!(c.counts(), TickCounts { ticks: 6, missed: 3 });
+        assert_eq!(
+            c.counts(),
+            TickCounts {
+                ticks: 6,
+                missed: 3
+            }
+        );
         // A loop that runs 10% slow loses ticks, and they are counted.
         let mut now = 5 * T + T / 10;
         for _ in 0..100 {

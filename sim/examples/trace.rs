@@ -23,7 +23,10 @@ fn main() {
     if let Some(noise) = std::env::var("NOISE_PX").ok().and_then(|v| v.parse().ok()) {
         sc.sim.feature_noise_px = noise;
         sc.sim.epipole_noise_px = noise;
-        sc.sim.seed = std::env::var("SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
+        sc.sim.seed = std::env::var("SEED")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(5);
     }
     if let Ok(patch) = std::env::var("CONTROL_PATCH") {
         let mut cfg = serde_json::to_value(sc.control).expect("serialises");
@@ -38,8 +41,7 @@ fn main() {
         .ok()
         .and_then(|v| v.parse::<f64>().ok())
         .map_or(theta_over_pi * std::f64::consts::PI, f64::to_radians);
-    let run = simulate(&sc, Pose2::new(*x, *y, theta))
-    .expect("run");
+    let run = simulate(&sc, Pose2::new(*x, *y, theta)).expect("run");
     for (i, s) in run.trajectory.iter().enumerate() {
         if i % every == 0 || i + 1 == run.trajectory.len() {
             let e = s

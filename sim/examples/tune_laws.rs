@@ -26,7 +26,10 @@ fn main() {
     let mut variants = vec![("defaults".to_string(), Value::Object(Default::default()))];
     for a in args {
         let (name, json) = a.split_once('=').expect("NAME=JSON");
-        variants.push((name.into(), serde_json::from_str(json).expect("a JSON patch")));
+        variants.push((
+            name.into(),
+            serde_json::from_str(json).expect("a JSON patch"),
+        ));
     }
     println!("| variant | Table 1 times (s) | Table 1 errors (mm, deg) | sweep successes | median (s) | failures |\n|---|---|---|---|---|---|");
     for (name, patch) in variants {
@@ -37,14 +40,24 @@ fn main() {
         sc.control = control;
         if let Ok(spec) = std::env::var("SCENE") {
             // SCENE="SEED HALF_WIDTH_M": the default region narrowed or widened.
-            let v: Vec<f64> = spec.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+            let v: Vec<f64> = spec
+                .split_whitespace()
+                .filter_map(|x| x.parse().ok())
+                .collect();
             let mut region = vs_sim::PAPER_SCENE_REGION;
             region.min[0] = -v[1];
             region.max[0] = v[1];
             let mut views = vec![vs_geometry::DESIRED_POSE];
             views.extend_from_slice(&TABLE1_STARTS);
-            sc.scene = vs_geometry::Scene::random_visible(v[0] as u64, 10, &region, &sc.camera, &views, 5.0)
-                .expect("scene");
+            sc.scene = vs_geometry::Scene::random_visible(
+                v[0] as u64,
+                10,
+                &region,
+                &sc.camera,
+                &views,
+                5.0,
+            )
+            .expect("scene");
         }
         let mut exact = sc.clone();
         exact.sim.enforce_fov = false;
@@ -55,25 +68,48 @@ fn main() {
             .collect();
         let times = t1
             .iter()
-            .map(|r| if r.converged { format!("{:.2}", r.time_s) } else { "-".into() })
+            .map(|r| {
+                if r.converged {
+                    format!("{:.2}", r.time_s)
+                } else {
+                    "-".into()
+                }
+            })
             .collect::<Vec<_>>()
             .join(", ");
         let errors = t1
             .iter()
-            .map(|r| format!("{:.1}/{:.3}", 1e3 * r.position_error_m, r.heading_error_rad.to_degrees()))
+            .map(|r| {
+                format!(
+                    "{:.1}/{:.3}",
+                    1e3 * r.position_error_m,
+                    r.heading_error_rad.to_degrees()
+                )
+            })
             .collect::<Vec<_>>()
             .join(", ");
         sc.sim.feature_noise_px = 0.5;
         sc.sim.epipole_noise_px = 0.5;
-        let report = sweep(&SweepConfig { runs, ..SweepConfig::default() }, &[sc], &|_, _| {})
-            .expect("sweep");
+        let report = sweep(
+            &SweepConfig {
+                runs,
+                ..SweepConfig::default()
+            },
+            &[sc],
+            &|_, _| {},
+        )
+        .expect("sweep");
         let s = &report.strategies[0];
         let failures = s
             .failures
             .iter()
             .take(6)
             .map(|f| {
-                let i = report.starts.iter().position(|s| *s == f.initial).unwrap_or(usize::MAX);
+                let i = report
+                    .starts
+                    .iter()
+                    .position(|s| *s == f.initial)
+                    .unwrap_or(usize::MAX);
                 format!(
                     "#{} ({:.4},{:.4},{:.4}) {:?} at ({:.3},{:.3}) {:.1}cm {:.2}deg",
                     report.config.seed.wrapping_add(i as u64),

@@ -107,8 +107,23 @@ impl Estimator for GeometricEstimator {
             epipoles,
             heading_error_rad: Some(heading),
             features: feature_error(cam, frame.points_px, frame.desired_px, self.feature_norm),
+            feature_u_range_m: feature_u_range(cam, frame.points_px),
         })
     }
+}
+
+/// The smallest and largest horizontal metric coordinate of the features, metres;
+/// `None` without features.
+pub fn feature_u_range(
+    camera: &PinholeCamera,
+    points_px: &[nalgebra::Point2<f64>],
+) -> Option<[f64; 2]> {
+    points_px
+        .iter()
+        .map(|p| camera.px_to_metric(p)[0])
+        .fold(None, |acc: Option<[f64; 2]>, u| {
+            Some(acc.map_or([u, u], |[lo, hi]| [lo.min(u), hi.max(u)]))
+        })
 }
 
 /// Adds independent Gaussian noise of `sigma_px` to each coordinate.

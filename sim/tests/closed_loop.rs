@@ -189,8 +189,31 @@ fn the_tuned_three_step_reaches_the_goal_within_its_table_1_times() {
     for (start, limit_s) in TABLE1_STARTS.into_iter().zip([30.0, 15.0, 13.0]) {
         let r = simulate(&sc, start).unwrap().summary;
         assert!(r.converged && r.time_s <= limit_s, "{start:?}: {r:?}");
-        assert!(r.position_error_m <= 0.01 && r.heading_error_rad <= 0.3f64.to_radians(), "{r:?}");
+        assert!(
+            r.position_error_m <= 0.01 && r.heading_error_rad <= 0.3f64.to_radians(),
+            "{r:?}"
+        );
         assert!(r.min_fov_margin_deg > 0.0, "{r:?}");
+    }
+}
+
+/// The reversing step 2 against the paper's own times (Table 1: 11.9, 12.2 and 9.7 s)
+/// under the reproduction's limits, exact features, every feature in view, 1 cm and
+/// 0.3 degrees. Simulated time.
+#[test]
+fn the_reversing_strategy_beats_the_papers_table_1_times() {
+    let mut sc = paper_mode(Strategy::ThreeStepReverse);
+    sc.sim.record = false;
+    sc.sim.enforce_fov = true;
+    for (start, limit_s) in TABLE1_STARTS.into_iter().zip([11.9, 12.2, 9.7]) {
+        let r = simulate(&sc, start).unwrap().summary;
+        assert!(r.converged && r.time_s <= limit_s, "{start:?}: {r:?}");
+        assert!(
+            r.position_error_m <= 0.01 && r.heading_error_rad <= 0.3f64.to_radians(),
+            "{r:?}"
+        );
+        assert!(r.min_fov_margin_deg > 0.0, "{r:?}");
+        assert!(r.sic_distance_m.is_none_or(|d| d < 1.5), "{r:?}");
     }
 }
 

@@ -224,7 +224,16 @@ mod tests {
     fn the_shipped_sim_config_is_valid() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml");
         let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
-        assert_eq!(f.control.law, vs_control::ControlConfig::default(), "the tuned laws");
+        let law = f.control.law;
+        assert_eq!(law.strategy, vs_control::Strategy::ThreeStep);
+        assert!(
+            law.step3.depth_normalised && law.step3.lateral_correction,
+            "the tuned laws"
+        );
+        assert_eq!(
+            law.step1.braking_gain_per_s, 4.0,
+            "the rotation gain for its vision"
+        );
     }
 
     #[test]

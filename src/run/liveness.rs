@@ -47,7 +47,11 @@ impl Heartbeats {
             .map_err(|e| anyhow!("receive heartbeat: {e:?}"))?
         {
             let Some(role) = b.role.get() else {
-                tracing::warn!(code = b.role.raw(), pid = b.pid, "a heartbeat from no known process");
+                tracing::warn!(
+                    code = b.role.raw(),
+                    pid = b.pid,
+                    "a heartbeat from no known process"
+                );
                 continue;
             };
             let name = role.name();

@@ -95,8 +95,7 @@ impl RealtimeSettings {
         };
         // SAFETY: plain system calls on the calling process with valid pointers.
         unsafe {
-            if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &self.cpus) != 0
-            {
+            if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &self.cpus) != 0 {
                 return Err(RealtimeError::Refused {
                     what: "CPU affinity",
                     reason: std::io::Error::last_os_error().to_string(),
@@ -122,15 +121,19 @@ impl RealtimeSettings {
             };
             // SAFETY: this thread's own scheduling, valid pointers.
             unsafe {
-                if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &settings.cpus)
-                    != 0
+                if libc::sched_setaffinity(
+                    0,
+                    std::mem::size_of::<libc::cpu_set_t>(),
+                    &settings.cpus,
+                ) != 0
                 {
                     return Err(RealtimeError::Refused {
                         what: "CPU affinity",
                         reason: std::io::Error::last_os_error().to_string(),
                     });
                 }
-                let rc = libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param);
+                let rc =
+                    libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param);
                 if rc != 0 {
                     return Err(RealtimeError::Refused {
                         what: "SCHED_FIFO",
@@ -178,7 +181,13 @@ mod tests {
     fn a_cpu_the_machine_lacks_is_refused_with_its_number() {
         let n = cpus_online();
         let e = RealtimeSettings::new(10, &[n + 3]).unwrap_err();
-        assert_eq!(e, RealtimeError::NoSuchCpu { cpu: n + 3, last: n - 1 });
+        assert_eq!(
+            e,
+            RealtimeError::NoSuchCpu {
+                cpu: n + 3,
+                last: n - 1
+            }
+        );
         assert_eq!(RealtimeSettings::new(10, &[]).unwrap().cpus(), vec![n - 1]);
     }
 }

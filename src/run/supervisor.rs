@@ -64,10 +64,10 @@ fn realtime_settings(
         return Ok((None, [None, None]));
     }
     let cpus: Vec<usize> = sup.realtime_cpu.into_iter().collect();
-    let control = RealtimeSettings::new(sup.control_priority, &cpus)
-        .context("supervisor.realtime_cpu")?;
-    let drive = RealtimeSettings::new(sup.drive_priority, &cpus)
-        .context("supervisor.realtime_cpu")?;
+    let control =
+        RealtimeSettings::new(sup.control_priority, &cpus).context("supervisor.realtime_cpu")?;
+    let drive =
+        RealtimeSettings::new(sup.drive_priority, &cpus).context("supervisor.realtime_cpu")?;
     match control.probe().and_then(|()| drive.probe()) {
         Ok(()) => {
             tracing::info!(control = ?control, drive = ?drive, "real-time settings for control and the drive");
@@ -373,7 +373,12 @@ impl Supervisor {
         }
         for c in self.children.iter_mut() {
             if let Some(silent) = c.silent_for(now) {
-                tracing::error!(name = c.spec.name, pid = c.pid(), silent_ms = silent.as_millis() as u64, "hung: no heartbeat; killing it (SIGKILL) to restart it");
+                tracing::error!(
+                    name = c.spec.name,
+                    pid = c.pid(),
+                    silent_ms = silent.as_millis() as u64,
+                    "hung: no heartbeat; killing it (SIGKILL) to restart it"
+                );
                 c.kill_hung();
             }
         }

@@ -92,7 +92,9 @@ pub fn soak(opts: &SoakOptions) -> Result<SoakReport> {
     };
     let plan = Plan::prepare(&run_opts)?;
     if plan.file.drive.backend != vs_drive::DriveBackend::Sim {
-        anyhow::bail!("a soak places the robot at new starts: it needs `[drive] backend = \"sim\"`");
+        anyhow::bail!(
+            "a soak places the robot at new starts: it needs `[drive] backend = \"sim\"`"
+        );
     }
     let prefix = plan.prefix.clone();
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
@@ -101,9 +103,9 @@ pub fn soak(opts: &SoakOptions) -> Result<SoakReport> {
         .publisher_builder()
         .create()
         .map_err(|e| anyhow!("publish servo cycles: {e:?}"))?;
-    let result = sup.start().and_then(|()| {
-        run_cycles(&mut sup, &requests, &mut rng, opts, &prefix)
-    });
+    let result = sup
+        .start()
+        .and_then(|()| run_cycles(&mut sup, &requests, &mut rng, opts, &prefix));
     sup.stop();
     let restarts = sup
         .children
@@ -144,7 +146,11 @@ type CycleLoop = (String, Vec<Cycle>, Vec<resources::Sample>);
 /// gives up (a crash loop).
 fn run_cycles(
     sup: &mut Supervisor,
-    requests: &iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, ServoCycleRequest, ()>,
+    requests: &iceoryx2::port::publisher::Publisher<
+        iceoryx2::prelude::ipc::Service,
+        ServoCycleRequest,
+        (),
+    >,
     rng: &mut ChaCha8Rng,
     opts: &SoakOptions,
     prefix: &str,
@@ -182,7 +188,11 @@ fn run_cycles(
             let pose = sup.monitor.pose();
             let c = Cycle {
                 cycle,
-                start: [cycle_start.1.x_m, cycle_start.1.y_m, cycle_start.1.theta_rad],
+                start: [
+                    cycle_start.1.x_m,
+                    cycle_start.1.y_m,
+                    cycle_start.1.theta_rad,
+                ],
                 converged: sup.monitor.converged(),
                 time_s: elapsed.as_secs_f64(),
                 position_error_m: pose.map(|p| p.distance_to_origin_m()),
@@ -190,7 +200,11 @@ fn run_cycles(
             };
             eprintln!(
                 "cycle {cycle} {} in {:.1} s: {:.2} cm, {:.3} deg",
-                if c.converged { "converged" } else { "DID NOT CONVERGE" },
+                if c.converged {
+                    "converged"
+                } else {
+                    "DID NOT CONVERGE"
+                },
                 c.time_s,
                 c.position_error_m.unwrap_or(f64::NAN) * 100.0,
                 c.heading_error_deg.unwrap_or(f64::NAN)

@@ -85,7 +85,10 @@ pub fn reference_time_s(duration_s: f64) -> f64 {
 }
 
 /// Growth of every process from the sample nearest `reference_t_s` to the last.
-pub fn growth(samples: &[Sample], reference_t_s: f64) -> (BTreeMap<&'static str, Growth>, [usize; 2]) {
+pub fn growth(
+    samples: &[Sample],
+    reference_t_s: f64,
+) -> (BTreeMap<&'static str, Growth>, [usize; 2]) {
     let from = samples
         .iter()
         .position(|s| s.t_s >= reference_t_s)
@@ -99,7 +102,10 @@ pub fn growth(samples: &[Sample], reference_t_s: f64) -> (BTreeMap<&'static str,
         let Some(reference) = first.processes.get(name) else {
             continue;
         };
-        let fds = tail.iter().filter_map(|s| s.processes.get(name)).map(|p| p.open_fds);
+        let fds = tail
+            .iter()
+            .filter_map(|s| s.processes.get(name))
+            .map(|p| p.open_fds);
         let pids: std::collections::BTreeSet<u32> = samples
             .iter()
             .filter_map(|s| s.processes.get(name))
@@ -195,7 +201,11 @@ mod tests {
 
     #[test]
     fn growth_runs_from_the_reference_sample_to_the_last() {
-        let samples = [at(0.0, 500, 9, 30), at(60.0, 1000, 10, 31), at(120.0, 1010, 11, 31)];
+        let samples = [
+            at(0.0, 500, 9, 30),
+            at(60.0, 1000, 10, 31),
+            at(120.0, 1010, 11, 31),
+        ];
         let (g, files) = growth(&samples, 60.0);
         let v = &g["vision"];
         assert_eq!((v.rss_reference_kb, v.rss_end_kb), (1000, 1010));

@@ -92,7 +92,11 @@ mod tests {
         let s = sample(0.0, &[("me", me)], "no-such-prefix-in-any-file");
         let p = s.processes["me"];
         assert!(p.rss_kb > 100, "{p:?}");
-        assert_eq!(p.rss_kb, p.rss_anon_kb + p.rss_shmem_kb + p.rss_file_kb, "{p:?}");
+        assert_eq!(
+            p.rss_kb,
+            p.rss_anon_kb + p.rss_shmem_kb + p.rss_file_kb,
+            "{p:?}"
+        );
         assert!(p.open_fds >= 3, "{p:?}");
         assert_eq!(s.iceoryx2_files, 0);
         assert!(sample(0.0, &[("gone", u32::MAX)], "x").processes.is_empty());

@@ -22,8 +22,7 @@ use vs_ipc_types::services::{
     open_drive_state, open_epipole_measurements, open_frame_events, open_image_frames, process_node,
 };
 use vs_ipc_types::{
-    monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, PixelFormat, ProcessRole,
-    TickCounts,
+    monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, PixelFormat, ProcessRole, TickCounts,
 };
 use vs_vision::calibration::CameraCalibration;
 

@@ -212,9 +212,8 @@ impl Renderer {
         out.fill(BACKGROUND_GRAY as u8);
         let (u0, u1, v0, v1) = self.board_rect(pose);
         // What depends on the column only is computed once per column.
-        let columns: Vec<Option<Column>> = (u0..u1)
-            .map(|u| self.column(pose, self.ray_x[u]))
-            .collect();
+        let columns: Vec<Option<Column>> =
+            (u0..u1).map(|u| self.column(pose, self.ray_x[u])).collect();
         for v in v0..v1 {
             let ry = self.ray_y[v];
             let row = &mut out[channels * w * v..channels * w * (v + 1)];
@@ -268,7 +267,7 @@ mod tests {
         );
     }
 
-/// The shading before the per-column split, pixel by pixel from scratch: the
+    /// The shading before the per-column split, pixel by pixel from scratch: the
     /// reference the split must reproduce bit for bit.
     fn shade_reference(r: &Renderer, pose: &Pose2, rx: f64, ry: f64) -> f64 {
         let (s, c) = pose.theta_rad.sin_cos();

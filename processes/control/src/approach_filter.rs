@@ -39,6 +39,8 @@ pub struct ApproachFilter {
     p: [[f64; 2]; 2],
     /// Running mean of the squared innovation: the measured noise.
     innovation_sq: f64,
+    /// Frames taken so far.
+    frames: u32,
     noise: ApproachNoise,
 }
 
@@ -103,6 +105,26 @@ impl ApproachFilter {
             w_per_m: w,
             p: [[noise.ratio_std.powi(2), 0.0], [0.0, sw * sw]],
             innovation_sq: noise.ratio_std.powi(2),
+            frames: 0,
+            noise,
+        })
+    }
+
+    /// A filter that starts from a known distance `y_m` (signed: negative behind the
+    /// goal) and inverse depth `w_per_m`, each with the relative standard deviation
+    /// `noise.initial_distance_rel_std`. `None` if either is not usable.
+    pub fn start_at(y_m: f64, w_per_m: f64, noise: ApproachNoise) -> Option<Self> {
+        if !(y_m.is_finite() && w_per_m > 0.0 && w_per_m.is_finite()) {
+            return None;
+        }
+        let sw = noise.initial_distance_rel_std * w_per_m;
+        let sc = (noise.initial_distance_rel_std * w_per_m * y_m).hypot(noise.ratio_std);
+        Some(Self {
+            c: w_per_m * y_m,
+            w_per_m,
+            p: [[sc * sc, 0.0], [0.0, sw * sw]],
+            innovation_sq: noise.ratio_std.powi(2),
+            frames: 0,
             noise,
         })
     }
@@ -112,10 +134,16 @@ impl ApproachFilter {
         self.c / self.w_per_m
     }
 
-    /// The standard deviation of the distance estimate, metres (first order).
+    /// The standard deviation of the distance estimate, metres (first order), taken
+    /// with the inverse depth two of its deviations low (at most half the estimate):
+    /// near the goal `c ~ 0`, and the first-order term in `w`'s error vanishes, while
+    /// an overestimated `w` still shrinks `sigma_c / w`. Measured: started near the goal
+    /// with `w` from a noisy fit, the filter declared 5 mm where the robot stood 8 cm
+    /// off.
     pub fn distance_std_m(&self) -> f64 {
+        let w_low = (self.w_per_m - self.p[1][1].max(0.0).sqrt()).max(0.5 * self.w_per_m);
         // y = c / w: gradient (1 / w, -c / w^2).
-        let g = [1.0 / self.w_per_m, -self.c / (self.w_per_m * self.w_per_m)];
+        let g = [1.0 / w_low, -self.c / (w_low * w_low)];
         let var = g[0] * (self.p[0][0] * g[0] + self.p[0][1] * g[1])
             + g[1] * (self.p[1][0] * g[0] + self.p[1][1] * g[1]);
         var.max(0.0).sqrt()
@@ -140,7 +168,10 @@ impl ApproachFilter {
                 p00 + (n.speed_error * v_m_s * self.w_per_m).powi(2) * dt_s,
                 p01,
             ],
-            [p01, p[1][1] + (n.depth_walk_per_m * self.w_per_m).powi(2) * step.abs()],
+            [
+                p01,
+                p[1][1] + (n.depth_walk_per_m * self.w_per_m).powi(2) * step.abs(),
+            ],
         ];
     }
 
@@ -158,7 +189,12 @@ impl ApproachFilter {
             self.noise.min_ratio_std.powi(2),
             MAX_NOISE_RATIO * self.noise.ratio_std.powi(2),
         );
-        self.innovation_sq += (innovation * innovation - self.innovation_sq) / NOISE_FRAMES;
+        // A plain mean over the first frames, then the running mean: the configured
+        // value is only the guess for the first frame (exact features are trusted
+        // within a few frames, not after the running mean has forgotten the guess).
+        self.frames = self.frames.saturating_add(1);
+        let weight = (1.0 / f64::from(self.frames)).max(1.0 / NOISE_FRAMES);
+        self.innovation_sq += (innovation * innovation - self.innovation_sq) * weight;
         let s = explained + r;
         let k = [ph[0] / s, ph[1] / s];
         self.c += k[0] * innovation;
@@ -186,9 +222,9 @@ mod tests {
     use rand_distr::{Distribution, Normal};
 
     /// Backing 4 m to the goal with a scene 17 m out, 0.005 of ratio noise per frame,
-    /// and a start estimate 40% too far, then two seconds at rest: over 20 noise seeds the
-    /// estimate ends within 3.5 of its own standard deviations of the truth, that
-    /// deviation is below a centimetre, and the depth is learnt within 10%.
+    /// and a start estimate 40% too far, then four seconds at rest: over 20 noise seeds the
+    /// estimate ends within 3.5 of its own (conservative) standard deviations of the
+    /// truth, that deviation is below 1.5 cm, and the depth is learnt within 10%.
     #[test]
     fn the_filter_averages_the_approach_and_learns_the_depth() {
         let z = 17.0;
@@ -197,8 +233,12 @@ mod tests {
         for seed in 0..20 {
             let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
             let mut y: f64 = 4.0;
-            let mut f = ApproachFilter::start(1.4 * y, y / z + noise.sample(&mut rng), ApproachNoise::default())
-                .unwrap();
+            let mut f = ApproachFilter::start(
+                1.4 * y,
+                y / z + noise.sample(&mut rng),
+                ApproachNoise::default(),
+            )
+            .unwrap();
             let dt = 1.0 / 30.0;
             while y > 0.0 {
                 let v = -(0.8f64.min(1.5 * y.max(0.05)));
@@ -206,16 +246,23 @@ mod tests {
                 f.predict(v, dt);
                 f.update(y / z + noise.sample(&mut rng));
             }
-            for _ in 0..60 {
+            for _ in 0..120 {
                 f.predict(0.0, dt);
                 f.update(y / z + noise.sample(&mut rng));
             }
             let (err, std) = (f.distance_m() - y, f.distance_std_m());
-            assert!(std < 0.01, "seed {seed}: std {std}");
-            assert!((f.depth_m() - z).abs() < 0.1 * z, "seed {seed}: depth {}", f.depth_m());
+            assert!(std < 0.015, "seed {seed}: std {std}");
+            assert!(
+                (f.depth_m() - z).abs() < 0.1 * z,
+                "seed {seed}: depth {}",
+                f.depth_m()
+            );
             within += usize::from(err.abs() < 3.5 * std);
         }
-        assert!(within >= 19, "{within} of 20 within 3.5 standard deviations");
+        assert!(
+            within >= 19,
+            "{within} of 20 within 3.5 standard deviations"
+        );
     }
 
     #[test]

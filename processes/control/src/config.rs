@@ -20,6 +20,9 @@ pub enum Strategy {
     /// The same scheme with the paper's own gains ([`ControlConfig::paper_gains`]):
     /// the reproduction's reference.
     ThreeStepPaperGains,
+    /// Steps 1 and 3 tuned, step 2 replaced by a turn, a straight backing to the
+    /// desired optical axis and a turn back ([`crate::reverse`]). Not in the paper.
+    ThreeStepReverse,
     /// Ref. [6] (Mariottini, Oriolo, Prattichizzo, IEEE T-RO 2007) as the paper
     /// describes it: no orientation step, the epipole-zeroing law from the initial
     /// configuration, then a proportional feature law (`g_i = 0`).
@@ -31,6 +34,7 @@ impl std::fmt::Display for Strategy {
         f.write_str(match self {
             Strategy::ThreeStep => "three-step",
             Strategy::ThreeStepPaperGains => "three-step-paper-gains",
+            Strategy::ThreeStepReverse => "three-step-reverse",
             Strategy::Baseline => "baseline",
         })
     }
@@ -376,6 +380,8 @@ pub struct ControlConfig {
     pub step3: Step3Config,
     /// Robot limits.
     pub limits: LimitsConfig,
+    /// The reversing step 2 of `three-step-reverse`.
+    pub reverse: crate::reverse::ReverseConfig,
     /// A measurement older than this stops the robot, seconds. Default 0.2 s (six
     /// vision frames).
     pub measurement_timeout_s: f64,
@@ -400,6 +406,7 @@ impl Default for ControlConfig {
             step2: Step2Config::default(),
             step3: Step3Config::default(),
             limits: LimitsConfig::default(),
+            reverse: crate::reverse::ReverseConfig::default(),
             measurement_timeout_s: 0.2,
             predict_epipoles: true,
             measurement_gain: 1.0,
@@ -415,6 +422,10 @@ impl ControlConfig {
         match strategy {
             Strategy::ThreeStep => Self::default(),
             Strategy::ThreeStepPaperGains => Self::paper_gains(),
+            Strategy::ThreeStepReverse => Self {
+                strategy,
+                ..Self::default()
+            },
             Strategy::Baseline => {
                 let mut c = Self {
                     strategy,
@@ -491,14 +502,26 @@ impl ControlConfig {
             ("step1.braking_fraction", self.step1.braking_fraction),
             ("step1.braking_gain_per_s", self.step1.braking_gain_per_s),
             ("step1.exit_window_s", self.step1.exit_window_s),
-            ("step2.align_braking_fraction", self.step2.align_braking_fraction),
-            ("step2.align_braking_gain_per_s", self.step2.align_braking_gain_per_s),
+            (
+                "step2.align_braking_fraction",
+                self.step2.align_braking_fraction,
+            ),
+            (
+                "step2.align_braking_gain_per_s",
+                self.step2.align_braking_gain_per_s,
+            ),
             ("step2.exit_window_s", self.step2.exit_window_s),
             ("step2.align_exit_window_s", self.step2.align_exit_window_s),
             ("step3.braking_fraction", self.step3.braking_fraction),
             ("step3.braking_gain_per_s", self.step3.braking_gain_per_s),
-            ("step3.integral_gain_per_s2", self.step3.integral_gain_per_s2),
-            ("step3.position_tolerance_m", self.step3.position_tolerance_m),
+            (
+                "step3.integral_gain_per_s2",
+                self.step3.integral_gain_per_s2,
+            ),
+            (
+                "step3.position_tolerance_m",
+                self.step3.position_tolerance_m,
+            ),
             (
                 "step3.lateral_min_distance_m",
                 self.step3.lateral_min_distance_m,

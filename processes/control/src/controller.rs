@@ -17,6 +17,7 @@ use crate::laws::{self, ZeroEpipoleGains};
 use crate::limits::VelocityLimiter;
 use crate::measurement::Measurement;
 use crate::phase::{HoldReason, Phase};
+use crate::reverse::{self, CrossingFit, ReversePlan};
 use crate::shaped_laws::{self, BrakingCurve};
 use crate::twist::Twist;
 use crate::window_mean::WindowMean;
@@ -76,8 +77,17 @@ pub struct Controller {
     fresh_features: bool,
     /// Tuned step 3: how long every command has been slower than `settle_speed_m_s`.
     slow_for_s: f64,
+    /// `three-step-reverse`: the backing heading, the fit of where the line meets the
+    /// axis, the travel so far (m), and whether a frame arrived since the fit took one.
+    reverse_plan: Option<ReversePlan>,
+    crossing: Option<CrossingFit>,
+    reverse_travel_m: f64,
+    fresh_for_fit: bool,
+    reverse_exit: WindowMean,
+    /// The depth ratio at the start of the reversing step (heading `pi/2`, so it is
+    /// `y_0 w`): with the fitted `y_0` it gives step 3's filter the scene's depth.
+    reverse_start_ratio: Option<f64>,
 }
-
 
 /// First-order low-pass with time constant `tau_s` (0: no filtering); starts at the
 /// first sample.
@@ -144,6 +154,12 @@ impl Controller {
             align_exit: WindowMean::new(cfg.step2.align_exit_window_s),
             approach_filter: None,
             fresh_features: false,
+            reverse_plan: None,
+            crossing: None,
+            reverse_travel_m: 0.0,
+            fresh_for_fit: false,
+            reverse_exit: WindowMean::new(cfg.step2.align_exit_window_s),
+            reverse_start_ratio: None,
             slow_for_s: 0.0,
         })
     }
@@ -191,6 +207,7 @@ impl Controller {
         };
         self.latest = Some(m);
         self.fresh_features = true;
+        self.fresh_for_fit = true;
         self.age_s = 0.0;
     }
 
@@ -308,10 +325,39 @@ impl Controller {
         })
     }
 
-    fn enter_step2(&mut self, e: &Epipoles) {
+    fn enter_step2(
+        &mut self,
+        e: &Epipoles,
+        u_range: Option<[f64; 2]>,
+        features: Option<crate::measurement::FeatureError>,
+    ) {
         self.zero_e_du_filtered_m = None;
         self.zero_exit.clear();
         self.align_exit.clear();
+        if self.cfg.strategy == Strategy::ThreeStepReverse {
+            let f = self.cfg.focal_length_m;
+            if let Some(plan) = ReversePlan::new(e.e_du_m, u_range, f, &self.cfg.reverse) {
+                // Prior on y_0: d_hat along the bearing e_du gives.
+                let phi = (f / e.e_du_m.abs()).atan();
+                let psi = std::f64::consts::FRAC_PI_2 + plan.heading_error_rad;
+                let mut fit = CrossingFit::new(
+                    psi,
+                    self.d_hat_m * phi.sin(),
+                    self.cfg.step3.distance_filter.initial_distance_rel_std,
+                    self.cfg.reverse.e_du_noise_m / f,
+                );
+                fit.add(e.e_du_m, 0.0, f);
+                self.reverse_plan = Some(plan);
+                self.crossing = Some(fit);
+                self.reverse_travel_m = 0.0;
+                self.reverse_exit.clear();
+                self.reverse_start_ratio = features
+                    .map(|fe| shaped_laws::depth_ratio(&fe))
+                    .filter(|r| r.is_finite() && *r > 0.0);
+                self.phase = Phase::ReverseTurn;
+                return;
+            }
+        }
         let c = &self.cfg.step2;
         self.phase = if e.e_du_m.abs() < c.e_du_tolerance_m {
             Phase::AlignRotation
@@ -353,12 +399,12 @@ impl Controller {
         for _ in 0..MAX_HANDOVERS_PER_TICK {
             match self.phase {
                 Phase::Start => match self.cfg.strategy {
-                    Strategy::ThreeStep | Strategy::ThreeStepPaperGains => {
-                        self.phase = Phase::OrientEpipolar
-                    }
+                    Strategy::ThreeStep
+                    | Strategy::ThreeStepPaperGains
+                    | Strategy::ThreeStepReverse => self.phase = Phase::OrientEpipolar,
                     Strategy::Baseline => {
                         let e = self.usable_epipoles().ok_or(HoldReason::MissingEpipoles)?;
-                        self.enter_step2(&e);
+                        self.enter_step2(&e, m.feature_u_range_m, m.features);
                     }
                 },
                 Phase::OrientEpipolar => match self.usable_epipoles() {
@@ -375,7 +421,7 @@ impl Controller {
                             self.cfg.step2.exit_filter_time_constant_s,
                         );
                         if diff.is_some_and(|d| d.abs() < self.cfg.step1.tolerance_m) {
-                            self.enter_step2(&e);
+                            self.enter_step2(&e, m.feature_u_range_m, m.features);
                         } else if let Some(curve) = self.rotation_curve(
                             self.cfg.step1.braking_fraction,
                             self.cfg.step1.braking_gain_per_s,
@@ -400,7 +446,7 @@ impl Controller {
                 }
                 Phase::Advance => {
                     if let Some(e) = self.usable_epipoles() {
-                        self.enter_step2(&e);
+                        self.enter_step2(&e, m.feature_u_range_m, m.features);
                         continue;
                     }
                     let h = m.heading_error_rad.ok_or(HoldReason::MissingRotation)?;
@@ -483,11 +529,118 @@ impl Controller {
                     }
                     return Ok(laws::align_rotation(&e, self.cfg.step2.g_1, f));
                 }
+                Phase::ReverseTurn | Phase::ReverseBack | Phase::ReverseAlign => {
+                    match self.reverse_step(m, dt_s)? {
+                        Some(cmd) => return Ok(cmd),
+                        None => continue,
+                    }
+                }
                 Phase::Approach => return self.approach(m, dt_s),
                 Phase::Done => return Ok(Twist::ZERO),
             }
         }
         Err(HoldReason::PhaseLoop)
+    }
+
+    /// The reversing step 2 ([`crate::reverse`]): the command, or `None` after a
+    /// handover (the caller runs the next phase in the same tick).
+    fn reverse_step(&mut self, m: &Measurement, dt_s: f64) -> Result<Option<Twist>, HoldReason> {
+        let f = self.cfg.focal_length_m;
+        let rc = self.cfg.reverse;
+        let plan = self.reverse_plan.ok_or(HoldReason::PhaseLoop)?;
+        // The heading: the homography's (Remark 1: defined where the epipoles are not,
+        // as when the line passes y = 0 beside the goal), else the epipoles'.
+        let h = m
+            .heading_error_rad
+            .or_else(|| m.epipoles.map(|e| shaped_laws::heading_error_rad(&e, f)))
+            .ok_or(HoldReason::MissingRotation)?;
+        let fresh = std::mem::take(&mut self.fresh_for_fit);
+        if let (true, Some(fit), Some(e)) = (fresh, self.crossing.as_mut(), m.epipoles) {
+            if e.e_du_m.abs() < self.cfg.step1.max_epipole_m && self.phase != Phase::ReverseAlign {
+                // During the turn e_du does not change (it is the desired view's).
+                let travel = if self.phase == Phase::ReverseTurn {
+                    0.0
+                } else {
+                    self.reverse_travel_m
+                };
+                fit.add(e.e_du_m, travel, f);
+            }
+        }
+        let rotation = |fraction: f64, gain: f64| BrakingCurve {
+            rate_max: self.cfg.limits.omega_max_rad_s,
+            decel: fraction * self.cfg.limits.angular_accel_max_rad_s2,
+            gain_per_s: gain,
+        };
+        match self.phase {
+            Phase::ReverseTurn => {
+                let err = h - plan.heading_error_rad;
+                let mean = self.reverse_exit.push(err, dt_s);
+                if mean.is_some_and(|x| x.abs() < rc.heading_tolerance_rad) {
+                    self.phase = Phase::ReverseBack;
+                    self.reverse_travel_m = 0.0;
+                    return Ok(None);
+                }
+                let c = rotation(
+                    self.cfg.step1.braking_fraction,
+                    self.cfg.step1.braking_gain_per_s,
+                );
+                Ok(Some(Twist::new(0.0, -c.rate(err))))
+            }
+            Phase::ReverseBack => {
+                let last_v = self.limiter.last().v_m_s;
+                self.reverse_travel_m += -last_v * dt_s;
+                let (s_star, _) = self
+                    .crossing
+                    .as_ref()
+                    .map(CrossingFit::crossing)
+                    .ok_or(HoldReason::PhaseLoop)?;
+                let left = s_star - self.reverse_travel_m;
+                if left < rc.travel_tolerance_m && last_v.abs() < self.cfg.step3.settle_speed_m_s {
+                    self.phase = Phase::ReverseAlign;
+                    self.reverse_exit.clear();
+                    return Ok(None);
+                }
+                let curve = BrakingCurve {
+                    rate_max: self.cfg.limits.v_max_m_s,
+                    decel: rc.braking_fraction * self.cfg.limits.accel_max_m_s2,
+                    gain_per_s: rc.braking_gain_per_s,
+                };
+                Ok(Some(reverse::backing(left, h, &plan, &curve, &rc)))
+            }
+            _ => {
+                let mean = self.reverse_exit.push(h, dt_s);
+                if mean.is_some_and(|x| x.abs() < rc.heading_tolerance_rad) {
+                    let (_, y_star) = self
+                        .crossing
+                        .as_ref()
+                        .map(CrossingFit::crossing)
+                        .ok_or(HoldReason::PhaseLoop)?;
+                    // Step 3's filter starts from the distance the fit gives, and the
+                    // scene depth from the ratio measured where the fit started.
+                    self.d_hat_m = y_star.abs().max(self.cfg.step2.d_hat_min_m);
+                    self.enter_step3();
+                    let (_, y0) = self
+                        .crossing
+                        .as_ref()
+                        .map(CrossingFit::start_m)
+                        .ok_or(HoldReason::PhaseLoop)?;
+                    if let Some(r0) = self.reverse_start_ratio.filter(|_| y0 > 0.0) {
+                        self.approach_filter = ApproachFilter::start_at(
+                            y_star,
+                            r0 / y0,
+                            self.cfg.step3.distance_filter,
+                        );
+                        self.fresh_features = true;
+                    }
+                    return Ok(None);
+                }
+                let c = rotation(
+                    self.cfg.step2.align_braking_fraction,
+                    self.cfg.step2.align_braking_gain_per_s,
+                );
+                Ok(Some(Twist::new(0.0, -c.rate(h))))
+            }
+        }
     }
 
     /// Step 3 with anti-windup: the integral restarts when `D` changes sign (the goal
@@ -570,8 +723,8 @@ impl Controller {
         };
         self.fresh_features = false;
         let y_hat = filter.distance_m();
-        let settled_estimate =
-            y_hat.abs() < c.position_tolerance_m && filter.distance_std_m() < c.position_tolerance_m;
+        let settled_estimate = y_hat.abs() < c.position_tolerance_m
+            && filter.distance_std_m() < c.position_tolerance_m;
         if (self.integral_d_m2_s > 0.0) != (y_hat > 0.0) {
             self.integral_d_m2_s = 0.0;
         }
@@ -583,13 +736,12 @@ impl Controller {
             self.integral_d_m2_s = self.integral_d_m2_s.clamp(-bound, bound);
         }
         let last_omega = self.limiter.last().omega_rad_s;
-        self.slow_for_s = if last_v.abs() < c.settle_speed_m_s
-            && last_omega.abs() < c.settle_rate_rad_s
-        {
-            self.slow_for_s + dt_s
-        } else {
-            0.0
-        };
+        self.slow_for_s =
+            if last_v.abs() < c.settle_speed_m_s && last_omega.abs() < c.settle_rate_rad_s {
+                self.slow_for_s + dt_s
+            } else {
+                0.0
+            };
         if self.slow_for_s >= c.settle_time_s && settled_estimate {
             return Ok(None);
         }
@@ -599,8 +751,13 @@ impl Controller {
             gain_per_s: c.braking_gain_per_s,
         };
         Ok(Some(
-            shaped_laws::approach_braking(y_hat, self.integral_d_m2_s, &curve, c.integral_gain_per_s2)
-                .v_m_s,
+            shaped_laws::approach_braking(
+                y_hat,
+                self.integral_d_m2_s,
+                &curve,
+                c.integral_gain_per_s2,
+            )
+            .v_m_s,
         ))
     }
 

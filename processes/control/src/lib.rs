@@ -40,6 +40,7 @@ pub mod limits;
 pub mod measurement;
 pub mod phase;
 pub mod process_config;
+pub mod reverse;
 pub mod shaped_laws;
 pub mod twist;
 pub mod window_mean;

@@ -24,10 +24,10 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
+use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use vs_control::{measurement_age_s, ControlFile, Controller, HoldReason, Measurement, Strategy};
 use vs_deployment::{announce_ready, init_logging, Validate};
-use iceoryx2::prelude::*;
 use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
 use vs_ipc_types::services::{
     open_command_events, open_drive_state, open_epipole_measurements, open_measurement_events,
@@ -75,6 +75,9 @@ fn main() -> Result<()> {
         Some("three-step") => {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep)
         }
+        Some("three-step-reverse") => {
+            file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStepReverse)
+        }
         Some("three-step-paper-gains") => {
             file.control.law =
                 vs_control::ControlConfig::for_strategy(Strategy::ThreeStepPaperGains)
@@ -83,7 +86,7 @@ fn main() -> Result<()> {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline)
         }
         Some(other) => anyhow::bail!(
-            "--strategy must be three-step, three-step-paper-gains or baseline, got {other:?}"
+            "--strategy must be three-step, three-step-reverse, three-step-paper-gains or baseline, got {other:?}"
         ),
     }
     file.validate()
@@ -180,9 +183,14 @@ fn main() -> Result<()> {
                     controller = Controller::new(cfg.law).context("control config")?;
                     header = MessageHeader::new(0);
                     previous_command_ns = None;
-                    tracing::info!(cycle = r.cycle, "new servoing cycle: the controller starts over");
+                    tracing::info!(
+                        cycle = r.cycle,
+                        "new servoing cycle: the controller starts over"
+                    );
                 } else {
-                    tracing::warn!("ignored a servo-cycle request that is not this run's or not from now");
+                    tracing::warn!(
+                        "ignored a servo-cycle request that is not this run's or not from now"
+                    );
                 }
             }
             // Consume the notifications, then every queued measurement.

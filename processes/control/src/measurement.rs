@@ -79,6 +79,11 @@ pub struct Measurement {
     pub heading_error_rad: Option<f64>,
     /// The step-3 feature error.
     pub features: Option<FeatureError>,
+    /// The smallest and largest horizontal coordinate of the current features on the
+    /// metric image plane, metres: how far the reversing step 2 may turn before one
+    /// leaves the view ([`crate::reverse::ReversePlan`]). `None`: not measured.
+    #[serde(default)]
+    pub feature_u_range_m: Option<[f64; 2]>,
 }
 
 /// The age, s, at `now_ns` of a measurement captured at `capture_ns` (both ns of
@@ -119,6 +124,9 @@ impl Measurement {
                 d_m2: m.d_m2,
                 desired_norm_sq_m2: m.desired_norm_sq_m2,
             }),
+            // The wire message carries pixels, not metric coordinates: the reversing
+            // strategy then bounds its turn by the view alone.
+            feature_u_range_m: None,
         })
     }
 }

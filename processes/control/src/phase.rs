@@ -21,6 +21,13 @@ pub enum Phase {
     ZeroEpipoles,
     /// Step 2, Remark 3(ii): `e_du` is zero; pure rotation zeroes `e_au`.
     AlignRotation,
+    /// Step 2 of `three-step-reverse`: turn to the backing heading
+    /// ([`crate::reverse`]).
+    ReverseTurn,
+    /// ... back straight to the desired optical axis.
+    ReverseBack,
+    /// ... turn back to the desired orientation.
+    ReverseAlign,
     /// Step 3, eq. (32): translate to the goal.
     Approach,
     /// Converged: zero command.
@@ -33,7 +40,12 @@ impl Phase {
         match self {
             Phase::Start => 0,
             Phase::OrientEpipolar | Phase::OrientHomography | Phase::Advance => 1,
-            Phase::Preliminary | Phase::ZeroEpipoles | Phase::AlignRotation => 2,
+            Phase::Preliminary
+            | Phase::ZeroEpipoles
+            | Phase::AlignRotation
+            | Phase::ReverseTurn
+            | Phase::ReverseBack
+            | Phase::ReverseAlign => 2,
             Phase::Approach => 3,
             Phase::Done => 4,
         }

@@ -137,7 +137,11 @@ mod tests {
             gain_per_s: 10.0,
         };
         let switch = 2.0 * c.decel / (c.gain_per_s * c.gain_per_s);
-        assert_relative_eq!(c.rate(switch * (1.0 - 1e-9)), c.rate(switch), max_relative = 1e-6);
+        assert_relative_eq!(
+            c.rate(switch * (1.0 - 1e-9)),
+            c.rate(switch),
+            max_relative = 1e-6
+        );
         assert_eq!(c.rate(-0.3), -c.rate(0.3));
         assert_eq!(c.rate(100.0), 2.0);
         assert_eq!(c.rate(0.0), 0.0);
@@ -146,7 +150,12 @@ mod tests {
 
     #[test]
     fn the_epipoles_give_the_heading_error_wherever_they_are_finite() {
-        for (x, y, theta_deg) in [(2.0, 1.0, 54.0), (1.0, 1.0, 120.0), (-2.0, 4.0, 80.0), (0.5, -3.0, 95.0)] {
+        for (x, y, theta_deg) in [
+            (2.0, 1.0, 54.0),
+            (1.0, 1.0, 120.0),
+            (-2.0, 4.0, 80.0),
+            (0.5, -3.0, 95.0),
+        ] {
             let pose = Pose2::new(x, y, f64::to_radians(theta_deg));
             let e = epipoles::closed_form(&pose, F).unwrap();
             assert_relative_eq!(
@@ -165,8 +174,9 @@ mod tests {
         let desired: Vec<[f64; 2]> = vec![[0.01, 0.0], [-0.02, 0.005], [0.0, -0.01]];
         let s = z / (z - y);
         let current: Vec<[f64; 2]> = desired.iter().map(|p| [p[0] * s, p[1] * s]).collect();
-        let fe = FeatureError::from_points(&current, &desired, crate::measurement::FeatureNorm::Centred)
-            .unwrap();
+        let fe =
+            FeatureError::from_points(&current, &desired, crate::measurement::FeatureNorm::Centred)
+                .unwrap();
         assert_relative_eq!(depth_ratio(&fe), y / z, epsilon = 1e-12);
         let collapsed = FeatureError {
             d_m2: -1.0,
@@ -188,7 +198,16 @@ mod tests {
         let tuned = step_one_braking(&e, &c, F);
         assert!(tuned.omega_rad_s * paper.omega_rad_s > 0.0 && tuned.v_m_s == 0.0);
         let paper3 = crate::laws::approach(1e-4, 0.0, 1000.0, 10.0);
-        let tuned3 = approach_braking(0.5, 0.0, &BrakingCurve { rate_max: 1.0, decel: 0.5, gain_per_s: 3.0 }, 0.5);
+        let tuned3 = approach_braking(
+            0.5,
+            0.0,
+            &BrakingCurve {
+                rate_max: 1.0,
+                decel: 0.5,
+                gain_per_s: 3.0,
+            },
+            0.5,
+        );
         assert!(tuned3.v_m_s * paper3.v_m_s > 0.0);
     }
 }

@@ -124,8 +124,7 @@ fn main() -> Result<()> {
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("subscribe to servo cycles: {e:?}"))?;
-    let mut heartbeat =
-        HeartbeatSender::new(&node, ProcessRole::Drive).map_err(|e| anyhow!(e))?;
+    let mut heartbeat = HeartbeatSender::new(&node, ProcessRole::Drive).map_err(|e| anyhow!(e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("create waitset: {e:?}"))?;
@@ -155,21 +154,22 @@ fn main() -> Result<()> {
     let mut failure: Option<anyhow::Error> = None;
     // The stamps of the first command applied from the newest frame.
     let mut frame_stamps = StageStamps::default();
-    let state = |drive: &Backend, header: MessageHeader, frame_stamps, refused: Refused| DriveState {
-        header,
-        frame_stamps,
-        true_pose: pose_msg(&drive.true_pose()),
-        odometry: pose_msg(&drive.odometry()),
-        commanded_v_m_s: drive.command().v_m_s,
-        commanded_omega_rad_s: drive.command().omega_rad_s,
-        applied_v_m_s: drive.applied().v_m_s,
-        applied_omega_rad_s: drive.applied().omega_rad_s,
-        fault: drive.fault().into(),
-        published_ns: monotonic_ns(),
-        stale_commands_refused: refused.stale,
-        foreign_commands_refused: refused.foreign,
-        malformed_commands_refused: refused.malformed,
-    };
+    let state =
+        |drive: &Backend, header: MessageHeader, frame_stamps, refused: Refused| DriveState {
+            header,
+            frame_stamps,
+            true_pose: pose_msg(&drive.true_pose()),
+            odometry: pose_msg(&drive.odometry()),
+            commanded_v_m_s: drive.command().v_m_s,
+            commanded_omega_rad_s: drive.command().omega_rad_s,
+            applied_v_m_s: drive.applied().v_m_s,
+            applied_omega_rad_s: drive.applied().omega_rad_s,
+            fault: drive.fault().into(),
+            published_ns: monotonic_ns(),
+            stale_commands_refused: refused.stale,
+            foreign_commands_refused: refused.foreign,
+            malformed_commands_refused: refused.malformed,
+        };
     // Publish the initial pose at once, so the simulated camera can render.
     publisher
         .send_copy(state(&drive, header, frame_stamps, refused))
@@ -266,7 +266,11 @@ fn main() -> Result<()> {
                         let p = r.initial_pose;
                         let pose = vs_geometry::Pose2::new(p.x_m, p.y_m, p.theta_rad);
                         match drive.start_cycle(pose) {
-                            Ok(()) => tracing::info!(cycle = r.cycle, ?pose, "new servoing cycle: placed at rest"),
+                            Ok(()) => tracing::info!(
+                                cycle = r.cycle,
+                                ?pose,
+                                "new servoing cycle: placed at rest"
+                            ),
                             Err(why) => tracing::warn!(why, "servo-cycle request refused"),
                         }
                     }

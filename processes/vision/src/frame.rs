@@ -565,7 +565,9 @@ mod tests {
     fn a_corner_that_slid_by_a_square_makes_the_grid_irregular() {
         // 7x5 corners, 8.6 px apart, like the default board from 14 m.
         let grid: Vec<Point2<f64>> = (0..5)
-            .flat_map(|r| (0..7).map(move |c| Point2::new(263.0 + 8.6 * c as f64, 221.0 + 8.6 * r as f64)))
+            .flat_map(|r| {
+                (0..7).map(move |c| Point2::new(263.0 + 8.6 * c as f64, 221.0 + 8.6 * r as f64))
+            })
             .collect();
         assert!(grid_regular(&grid, 7));
         // Corner 0 two rows down, onto corner 14 (the parity is the same there).

@@ -97,8 +97,7 @@ fn main() -> Result<()> {
             .map_err(|e| anyhow!("notify measurement: {e:?}"))?;
         Ok(())
     };
-    let mut heartbeat =
-        HeartbeatSender::new(&node, ProcessRole::Vision).map_err(|e| anyhow!(e))?;
+    let mut heartbeat = HeartbeatSender::new(&node, ProcessRole::Vision).map_err(|e| anyhow!(e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("create waitset: {e:?}"))?;

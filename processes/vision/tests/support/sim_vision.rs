@@ -58,6 +58,7 @@ impl Estimator for EstimatedVision {
                 epipoles: None,
                 heading_error_rad: None,
                 features,
+                feature_u_range_m: None,
             });
         };
         *self.models.entry(out.model).or_default() += 1;
@@ -87,6 +88,7 @@ impl Estimator for EstimatedVision {
             epipoles: estimated,
             heading_error_rad: Some(out.heading_error_rad),
             features,
+            feature_u_range_m: None,
         })
     }
 }
