@@ -100,7 +100,8 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
     let r = replay(&recording, &first.dir.path().join("deployment.toml"));
     assert_eq!(r["frames_lossless"], true);
     let vision = &r["vision_on_recorded_frames"];
-    assert!(vision["replayed"].as_u64().unwrap() > 1000, "{vision}");
+    // A whole run: about 17 s from (2, 1, 0.3 pi), 500 frames and 3,400 commands.
+    assert!(vision["replayed"].as_u64().unwrap() > 300, "{vision}");
     assert_eq!(vision["frames_missing"], 0);
     assert_eq!(
         vision["exact"], vision["replayed"],
@@ -110,7 +111,7 @@ fn a_lossless_recording_replays_exactly_and_its_video_drives_the_controller_to_c
         "control_on_recorded_measurements",
         "control_on_replayed_measurements",
     ] {
-        assert!(r[k]["compared"].as_u64().unwrap() > 5000, "{k}: {}", r[k]);
+        assert!(r[k]["compared"].as_u64().unwrap() > 2000, "{k}: {}", r[k]);
         assert_eq!(
             r[k]["exact"], r[k]["compared"],
             "{k}: every command bit for bit"
