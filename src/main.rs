@@ -13,6 +13,7 @@ mod recording;
 mod replay;
 mod report;
 mod repro;
+mod rest_time;
 mod run;
 mod soak;
 mod sweep_cmd;

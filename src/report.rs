@@ -170,6 +170,14 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let _ = writeln!(md, "# Run report: {}\n", mcap_path.display());
     let _ = writeln!(md, "- duration {duration:.1} s; {} frames, {} measurements ({} valid), {} commands, {} drive states", rec.frame_count, rec.measurements.len(), valid.len(), rec.commands.len(), rec.states.len());
     let _ = writeln!(md, "- final pose ({:.3} m, {:.3} m, {:.2} deg): {:.1} cm from the goal, heading error {:.3} deg", last.x_m, last.y_m, last.theta_rad.to_degrees(), last.x_m.hypot(last.y_m) * 100.0, (last.theta_rad.to_degrees() - 90.0).abs());
+    match crate::rest_time::rest_to_convergence(&rec) {
+        Some((rest_s, converged_s)) => {
+            let _ = writeln!(md, "- at rest within {:.0} cm and {:.0} deg of the goal, convergence declared {:.2} s later", 100.0 * crate::rest_time::REST_POSITION_TOLERANCE_M, crate::rest_time::REST_HEADING_TOLERANCE_DEG, converged_s - rest_s);
+        }
+        None => {
+            let _ = writeln!(md, "- convergence not declared with the robot at rest within {:.0} cm and {:.0} deg of the goal", 100.0 * crate::rest_time::REST_POSITION_TOLERANCE_M, crate::rest_time::REST_HEADING_TOLERANCE_DEG);
+        }
+    }
     let _ = writeln!(
         md,
         "\n| stage | frames | p50 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|"

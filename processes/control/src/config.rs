@@ -297,6 +297,11 @@ pub struct Step3Config {
     /// estimate at zero, so the error is the estimate's, below 2 cm with 99.8%
     /// confidence (3.1 standard deviations).
     pub position_tolerance_m: f64,
+    /// Steer (and hold the heading) on the median of the last three measurements
+    /// rather than on the newest. Tuned: on: in the pipeline, single frames with the
+    /// epipoles or the heading 1.5 degrees off turned the robot by 0.7 degrees at
+    /// 1 m/s, which the rest of the approach carried 2.9 cm sideways. Paper: off.
+    pub median_of_three: bool,
     /// The noise model of the tuned step 3's distance filter
     /// ([`crate::approach_filter::ApproachFilter`]).
     pub distance_filter: crate::approach_filter::ApproachNoise,
@@ -324,6 +329,7 @@ impl Default for Step3Config {
             braking_gain_per_s: 6.0,
             integral_gain_per_s2: 0.5,
             position_tolerance_m: 0.005,
+            median_of_three: true,
             distance_filter: crate::approach_filter::ApproachNoise::default(),
         }
     }
@@ -422,10 +428,17 @@ impl ControlConfig {
         match strategy {
             Strategy::ThreeStep => Self::default(),
             Strategy::ThreeStepPaperGains => Self::paper_gains(),
-            Strategy::ThreeStepReverse => Self {
-                strategy,
-                ..Self::default()
-            },
+            Strategy::ThreeStepReverse => {
+                let mut c = Self {
+                    strategy,
+                    ..Self::default()
+                };
+                // Its target is 99% of the noisy sweep where the three-step's is 99.5%:
+                // at 6.5 mm, 993/1000 and a median of 14.5 s; at the three-step's 5 mm,
+                // 997/1000 and 18.7 s (`vservo sweep`, `tune_laws`).
+                c.step3.position_tolerance_m = 0.0065;
+                c
+            }
             Strategy::Baseline => {
                 let mut c = Self {
                     strategy,
@@ -457,6 +470,7 @@ impl ControlConfig {
         c.step3.depth_normalised = false;
         c.step3.lateral_correction = false;
         c.step3.settle_time_s = 1.0;
+        c.step3.median_of_three = false;
         c
     }
 

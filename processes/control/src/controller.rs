@@ -84,6 +84,10 @@ pub struct Controller {
     reverse_travel_m: f64,
     fresh_for_fit: bool,
     reverse_exit: WindowMean,
+    /// The last three measurements' epipoles and headings, newest last: step 3 steers
+    /// on their median (`step3.median_of_three`).
+    recent_epipoles: [Option<Epipoles>; 3],
+    recent_headings: [Option<f64>; 3],
     /// The depth ratio at the start of the reversing step (heading `pi/2`, so it is
     /// `y_0 w`): with the fitted `y_0` it gives step 3's filter the scene's depth.
     reverse_start_ratio: Option<f64>,
@@ -116,6 +120,32 @@ fn exit_value(
     } else {
         Some(low_pass(low_passed, x, dt_s, low_pass_time_constant_s))
     }
+}
+
+/// The median of three values; `None` unless all three are present.
+fn median3(v: &[Option<f64>; 3]) -> Option<f64> {
+    let [Some(a), Some(b), Some(c)] = *v else {
+        return None;
+    };
+    Some(a.max(b).min(a.min(b).max(c)))
+}
+
+/// Each epipole's median over three measurements with the same cheirality; `None`
+/// otherwise.
+fn median_epipoles(v: &[Option<Epipoles>; 3]) -> Option<Epipoles> {
+    let [Some(a), Some(b), Some(c)] = *v else {
+        return None;
+    };
+    if a.desired_centre_behind != b.desired_centre_behind
+        || b.desired_centre_behind != c.desired_centre_behind
+    {
+        return None;
+    }
+    Some(Epipoles {
+        e_au_m: median3(&[Some(a.e_au_m), Some(b.e_au_m), Some(c.e_au_m)])?,
+        e_du_m: median3(&[Some(a.e_du_m), Some(b.e_du_m), Some(c.e_du_m)])?,
+        desired_centre_behind: c.desired_centre_behind,
+    })
 }
 
 /// Maximum phase changes in one tick; each handover is immediate, so a measurement
@@ -160,6 +190,8 @@ impl Controller {
             fresh_for_fit: false,
             reverse_exit: WindowMean::new(cfg.step2.align_exit_window_s),
             reverse_start_ratio: None,
+            recent_epipoles: [None; 3],
+            recent_headings: [None; 3],
             slow_for_s: 0.0,
         })
     }
@@ -205,6 +237,10 @@ impl Controller {
             }
             (_, meas) => meas,
         };
+        self.recent_epipoles.rotate_left(1);
+        self.recent_epipoles[2] = m.epipoles;
+        self.recent_headings.rotate_left(1);
+        self.recent_headings[2] = m.heading_error_rad;
         self.latest = Some(m);
         self.fresh_features = true;
         self.fresh_for_fit = true;
@@ -216,6 +252,8 @@ impl Controller {
     pub fn on_invalid_measurement(&mut self) {
         self.latest = None;
         self.estimate = None;
+        self.recent_epipoles = [None; 3];
+        self.recent_headings = [None; 3];
     }
 
     /// One control period of `dt_s` seconds. The newest measurement's age is counted
@@ -672,10 +710,18 @@ impl Controller {
         let distance_m = self
             .approach_filter
             .map_or(self.d_hat_m, |f| f.distance_m().abs());
+        let (steer_epipoles, hold_heading) = if c.median_of_three {
+            (
+                median_epipoles(&self.recent_epipoles),
+                median3(&self.recent_headings),
+            )
+        } else {
+            (self.estimate, m.heading_error_rad)
+        };
         let omega = if !c.lateral_correction {
             0.0
         } else if distance_m >= c.lateral_min_distance_m {
-            self.estimate
+            steer_epipoles
                 .and_then(|e| {
                     laws::approach_steering(
                         &e,
@@ -687,8 +733,7 @@ impl Controller {
                 })
                 .unwrap_or(0.0)
         } else {
-            m.heading_error_rad
-                .map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
+            hold_heading.map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
         };
         Ok(Twist::new(v, omega))
     }
