@@ -237,6 +237,20 @@ mod tests {
     }
 
     #[test]
+    fn the_reversing_strategy_is_refused_in_the_pipeline_with_its_key() {
+        let err = vs_deployment::parse::<DeploymentFile>(
+            "[control.law]\nstrategy = \"three-step-reverse\"\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("control.law.strategy") && err.contains("simulator only"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn the_shipped_hardware_in_the_loop_config_is_valid() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/hil-serial.toml");
         let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();

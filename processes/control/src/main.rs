@@ -75,9 +75,6 @@ fn main() -> Result<()> {
         Some("three-step") => {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStep)
         }
-        Some("three-step-reverse") => {
-            file.control.law = vs_control::ControlConfig::for_strategy(Strategy::ThreeStepReverse)
-        }
         Some("three-step-paper-gains") => {
             file.control.law =
                 vs_control::ControlConfig::for_strategy(Strategy::ThreeStepPaperGains)
@@ -86,7 +83,7 @@ fn main() -> Result<()> {
             file.control.law = vs_control::ControlConfig::for_strategy(Strategy::Baseline)
         }
         Some(other) => anyhow::bail!(
-            "--strategy must be three-step, three-step-reverse, three-step-paper-gains or baseline, got {other:?}"
+            "--strategy must be three-step, three-step-paper-gains or baseline, got {other:?}"
         ),
     }
     file.validate()

@@ -74,6 +74,15 @@ impl ControlProcessConfig {
         self.law
             .validate()
             .map_err(|e| InvalidKey::new(format!("control.law.{}", e.key), e.reason))?;
+        if self.law.strategy == crate::Strategy::ThreeStepReverse {
+            // Refused rather than run: from (2, 1, 0.3 pi) the pipeline sat in the
+            // reversing step 2, turned and not backing, in 2 runs of 2 (vision does
+            // not send the features' extent, and the cause is not established).
+            return Err(InvalidKey::new(
+                "control.law.strategy",
+                "three-step-reverse runs in the simulator only (vservo simulate, sweep, repro); the pipeline does not support it yet",
+            ));
+        }
         if (self.law.focal_length_m - scene.camera.focal_length_m).abs() > 1e-12 {
             return Err(InvalidKey::new(
                 "control.law.focal_length_m",
