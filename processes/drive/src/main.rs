@@ -311,6 +311,12 @@ fn main() -> Result<()> {
                     }
                 }
             }
+            // The time the gate judges the command's age at: taken again here, not at
+            // the wake-up, so that a freeze between the two (SIGSTOP, a stall) cannot
+            // let a command that was fresh at the wake-up reach the board afterwards
+            // (seen once in six runs of the freeze test in `tests/safety.rs`: one
+            // non-zero wheel command after a 1 s freeze).
+            let now = monotonic_ns();
             // The elapsed time, not the nominal period: a late wake-up must not slow the
             // simulated base. Bounded, so a stalled process does not teleport it.
             let dt_s = ((now - last_step_ns) as f64 * 1e-9).min(5.0 * period.as_secs_f64());
