@@ -299,20 +299,7 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         .filter(|r| r.summary.strategy == Strategy::ThreeStepPaperGains)
         .collect();
     // Figs 6, 8, 10: trajectories, coloured by step.
-    let mut series = Vec::new();
-    for step in 1..=3u8 {
-        let pts: Vec<(f64, f64)> = three
-            .iter()
-            .flat_map(|r| {
-                r.trajectory
-                    .iter()
-                    .step_by(10)
-                    .filter(|s| s.phase.step() == step)
-                    .map(|s| (s.pose.x_m, s.pose.y_m))
-            })
-            .collect();
-        series.push(Series::dots(format!("step {step}"), pts, step_color(step)));
-    }
+    let mut series = step_dots(three.iter().copied());
     series.push(Series::dots(
         "starts",
         TABLE1_STARTS.iter().map(|p| (p.x_m, p.y_m)).collect(),
@@ -333,21 +320,10 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         false,
     )?;
     // The reversing step 2 from the same starts.
-    let mut series = Vec::new();
-    for step in 1..=3u8 {
-        let pts: Vec<(f64, f64)> = runs
-            .iter()
-            .filter(|r| r.summary.strategy == Strategy::ThreeStepReverse)
-            .flat_map(|r| {
-                r.trajectory
-                    .iter()
-                    .step_by(10)
-                    .filter(|s| s.phase.step() == step)
-                    .map(|s| (s.pose.x_m, s.pose.y_m))
-            })
-            .collect();
-        series.push(Series::dots(format!("step {step}"), pts, step_color(step)));
-    }
+    let mut series = step_dots(
+        runs.iter()
+            .filter(|r| r.summary.strategy == Strategy::ThreeStepReverse),
+    );
     series.push(Series::dots(
         "goal (DC)",
         vec![(DESIRED_POSE.x_m, DESIRED_POSE.y_m)],
@@ -555,6 +531,25 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         true,
     )?;
     Ok(())
+}
+
+/// The runs' positions as dots, one series per step (every tenth sample).
+fn step_dots<'a>(runs: impl Iterator<Item = &'a RunResult> + Clone) -> Vec<Series> {
+    (1..=3u8)
+        .map(|step| {
+            let pts: Vec<(f64, f64)> = runs
+                .clone()
+                .flat_map(|r| {
+                    r.trajectory
+                        .iter()
+                        .step_by(10)
+                        .filter(|s| s.phase.step() == step)
+                        .map(|s| (s.pose.x_m, s.pose.y_m))
+                })
+                .collect();
+            Series::dots(format!("step {step}"), pts, step_color(step))
+        })
+        .collect()
 }
 
 fn start_label(r: &RunResult) -> String {

@@ -183,10 +183,16 @@ fn halving_the_integration_step_changes_the_final_error_by_less_than_a_millimetr
 /// feature in view. Simulated time, deterministic: not a wall-clock measurement.
 #[test]
 fn the_tuned_three_step_reaches_the_goal_within_its_table_1_times() {
-    let mut sc = paper_mode(Strategy::ThreeStep);
+    assert_table_1_times(Strategy::ThreeStep, [30.0, 15.0, 13.0]);
+}
+
+/// Every Table 1 start converges within `limits_s`, 1 cm and 0.3 degrees, with every
+/// feature in view.
+fn assert_table_1_times(strategy: Strategy, limits_s: [f64; 3]) {
+    let mut sc = paper_mode(strategy);
     sc.sim.record = false;
     sc.sim.enforce_fov = true;
-    for (start, limit_s) in TABLE1_STARTS.into_iter().zip([30.0, 15.0, 13.0]) {
+    for (start, limit_s) in TABLE1_STARTS.into_iter().zip(limits_s) {
         let r = simulate(&sc, start).unwrap().summary;
         assert!(r.converged && r.time_s <= limit_s, "{start:?}: {r:?}");
         assert!(
@@ -194,6 +200,9 @@ fn the_tuned_three_step_reaches_the_goal_within_its_table_1_times() {
             "{r:?}"
         );
         assert!(r.min_fov_margin_deg > 0.0, "{r:?}");
+        if strategy == Strategy::ThreeStepReverse {
+            assert!(r.sic_distance_m.is_none_or(|d| d < 1.5), "{r:?}");
+        }
     }
 }
 
@@ -202,19 +211,7 @@ fn the_tuned_three_step_reaches_the_goal_within_its_table_1_times() {
 /// 0.3 degrees. Simulated time.
 #[test]
 fn the_reversing_strategy_beats_the_papers_table_1_times() {
-    let mut sc = paper_mode(Strategy::ThreeStepReverse);
-    sc.sim.record = false;
-    sc.sim.enforce_fov = true;
-    for (start, limit_s) in TABLE1_STARTS.into_iter().zip([11.9, 12.2, 9.7]) {
-        let r = simulate(&sc, start).unwrap().summary;
-        assert!(r.converged && r.time_s <= limit_s, "{start:?}: {r:?}");
-        assert!(
-            r.position_error_m <= 0.01 && r.heading_error_rad <= 0.3f64.to_radians(),
-            "{r:?}"
-        );
-        assert!(r.min_fov_margin_deg > 0.0, "{r:?}");
-        assert!(r.sic_distance_m.is_none_or(|d| d < 1.5), "{r:?}");
-    }
+    assert_table_1_times(Strategy::ThreeStepReverse, [11.9, 12.2, 9.7]);
 }
 
 /// Table 2's start is `(1, 1, theta)` (every start in the paper's simulation section
