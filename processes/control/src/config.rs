@@ -435,7 +435,7 @@ impl ControlConfig {
                 };
                 // Its target is 99% of the noisy sweep where the three-step's is 99.5%:
                 // at 6.5 mm, 993/1000 and a median of 14.5 s; at the three-step's 5 mm,
-                // 997/1000 and 18.7 s (`vservo sweep`, `tune_laws`).
+                // 997/1000 and 18.6 s (`vservo sweep`, `tune_laws`).
                 c.step3.position_tolerance_m = 0.0065;
                 c
             }
