@@ -9,10 +9,12 @@ use crate::chessboard::{
     canonical_order, find_corners, subpix_half_window, undistort, BoardError, BoardSize,
 };
 use crate::corner_parity::{diagonal_contrast, parity_matches};
+use crate::direct_alignment::{map_points, AlignmentTemplate, GrayImage};
+use crate::homography::PlanarMotion;
 use crate::homography::{dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
 use crate::saddle_grid::{find_saddle_grid, SaddleGrid};
-use crate::two_view::homography_pose;
+use crate::two_view::{homography_pose, HomographyPose};
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
 use opencv::prelude::*;
@@ -179,6 +181,10 @@ pub struct FrameConfig {
     /// where its saddle points form no grid. Default on; off, OpenCV's detector alone
     /// (the benchmark's comparison).
     pub saddle_detection: bool,
+    /// Refine each frame's corners by aligning the image with the desired one
+    /// ([`crate::direct_alignment`]): the desired corners mapped through the refined
+    /// homography. Needs a camera without lens distortion. Default off.
+    pub direct_alignment: bool,
 }
 
 impl Default for FrameConfig {
@@ -189,6 +195,7 @@ impl Default for FrameConfig {
             tracking_rms_px: 1.0,
             planar_motion: false,
             saddle_detection: true,
+            direct_alignment: false,
         }
     }
 }
@@ -206,6 +213,9 @@ pub struct FrameProcessor {
     /// The corners of the frame before the previous one (for a constant-velocity
     /// prediction of the next corners).
     before_previous_raw: Option<Vec<Point2<f64>>>,
+    /// The desired image's board for [`FrameConfig::direct_alignment`], with its
+    /// corners in image pixels.
+    alignment: Option<(AlignmentTemplate, Vec<Point2<f64>>)>,
 }
 
 fn criteria() -> opencv::Result<TermCriteria> {
@@ -214,6 +224,61 @@ fn criteria() -> opencv::Result<TermCriteria> {
         30,
         0.01,
     )
+}
+
+/// A frame whose homography has no physically valid decomposition is measured as a
+/// pure rotation if that explains its corners within this RMS, pixels.
+const AT_GOAL_ROTATION_RMS_PX: f64 = 0.5;
+
+/// Both images are blurred by this before they are aligned, pixels: bilinear
+/// interpolation of the rendered board's one-pixel edges biased the scale (`D`'s zero
+/// 0.9-1.5 cm off 5-30 cm from the goal; 0.24-0.51 cm at 1 px of blur, 0.24-0.41 cm
+/// at 1.5 px: `cargo run --release -p vs-camera --example d_bias_along_axis`).
+const ALIGNMENT_BLUR_SIGMA_PX: f64 = 1.5;
+
+/// `image` blurred by [`ALIGNMENT_BLUR_SIGMA_PX`], continuous.
+fn blurred(image: &impl opencv::core::ToInputArray) -> opencv::Result<Mat> {
+    let mut out = Mat::default();
+    imgproc::gaussian_blur(
+        image,
+        &mut out,
+        Size::new(0, 0),
+        ALIGNMENT_BLUR_SIGMA_PX,
+        ALIGNMENT_BLUR_SIGMA_PX,
+        opencv::core::BORDER_REPLICATE,
+    )?;
+    Ok(out)
+}
+
+/// The template of the desired board: its squares out to half a square beyond the
+/// outer corners (all its inner edges, none of its border).
+fn alignment_template(
+    gray: &Mat,
+    raw: &[Point2<f64>],
+    board: BoardSize,
+) -> Result<AlignmentTemplate, NoMeasurement> {
+    let (cols, rows) = (board.columns as usize, board.rows as usize);
+    let model: Vec<Point2<f64>> = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| Point2::new(c as f64, r as f64)))
+        .collect();
+    let to_image = dlt(&model, raw)
+        .ok_or_else(|| NoMeasurement::Degenerate("desired board homography".into()))?;
+    let (c1, r1) = (cols as f64 - 0.5, rows as f64 - 0.5);
+    let quad = [(-0.5, -0.5), (c1, -0.5), (c1, r1), (-0.5, r1)].map(|(x, y)| {
+        let p = to_image * nalgebra::Vector3::new(x, y, 1.0);
+        Point2::new(p.x / p.z, p.y / p.z)
+    });
+    let smooth = blurred(gray).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    let bytes = smooth
+        .data_bytes()
+        .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    let image = GrayImage {
+        pixels: bytes,
+        width: smooth.cols() as usize,
+        height: smooth.rows() as usize,
+    };
+    AlignmentTemplate::new(image, quad)
+        .ok_or_else(|| NoMeasurement::Degenerate("desired board has no edges to align".into()))
 }
 
 fn to_gray(image: &Mat) -> Result<Mat, NoMeasurement> {
@@ -270,6 +335,17 @@ impl FrameProcessor {
             .ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
         let gray = to_gray(desired_image)?;
         let desired_parity = diagonal_contrast(&gray, &raw, board.columns as usize);
+        let alignment = if cfg.direct_alignment {
+            if cal.distortion.iter().any(|&d| d != 0.0) {
+                return Err(NoMeasurement::BadFrame(
+                    "direct alignment needs a camera without lens distortion".into(),
+                ));
+            }
+            let template = alignment_template(&gray, &raw, board)?;
+            Some((template, raw.clone()))
+        } else {
+            None
+        };
         Ok(Self {
             cal,
             board,
@@ -279,7 +355,62 @@ impl FrameProcessor {
             desired_parity,
             previous_raw: None,
             before_previous_raw: None,
+            alignment,
         })
+    }
+
+    /// With [`FrameConfig::direct_alignment`], the desired corners mapped through the
+    /// homography aligned on `gray` from the one `raw` gives; else `raw`. An alignment
+    /// that fails, or moves a corner by more than a pixel, leaves `raw`.
+    fn aligned(&self, gray: &Mat, raw: Vec<Point2<f64>>) -> Vec<Point2<f64>> {
+        let Some((template, desired_raw)) = &self.alignment else {
+            return raw;
+        };
+        let refined = dlt(desired_raw, &raw).and_then(|h0| {
+            // Blur only the board's neighbourhood: its corners' box, plus the half
+            // square the template reaches beyond them, and the blur's support.
+            let square_px = raw
+                .windows(2)
+                .map(|w| (w[1] - w[0]).norm())
+                .fold(0.0, f64::max)
+                .min(f64::from(gray.cols()));
+            let margin = 4.0 * ALIGNMENT_BLUR_SIGMA_PX + 0.6 * square_px + 2.0;
+            let (lo, hi) = raw.iter().fold(
+                (
+                    Point2::new(f64::MAX, f64::MAX),
+                    Point2::new(f64::MIN, f64::MIN),
+                ),
+                |(lo, hi), p| {
+                    (
+                        Point2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                        Point2::new(hi.x.max(p.x), hi.y.max(p.y)),
+                    )
+                },
+            );
+            let x0 = (lo.x - margin).floor().max(0.0) as i32;
+            let y0 = (lo.y - margin).floor().max(0.0) as i32;
+            let x1 = ((hi.x + margin).ceil() as i32).min(gray.cols());
+            let y1 = ((hi.y + margin).ceil() as i32).min(gray.rows());
+            if x1 - x0 < 8 || y1 - y0 < 8 {
+                return None;
+            }
+            let roi = Mat::roi(gray, opencv::core::Rect::new(x0, y0, x1 - x0, y1 - y0)).ok()?;
+            let blurred = blurred(&roi).ok()?;
+            let bytes = blurred.data_bytes().ok()?;
+            let image = GrayImage {
+                pixels: bytes,
+                width: blurred.cols() as usize,
+                height: blurred.rows() as usize,
+            };
+            let (ox, oy) = (f64::from(x0), f64::from(y0));
+            let to_roi = Matrix3::new(1.0, 0.0, -ox, 0.0, 1.0, -oy, 0.0, 0.0, 1.0);
+            let from_roi = Matrix3::new(1.0, 0.0, ox, 0.0, 1.0, oy, 0.0, 0.0, 1.0);
+            let (h, _) = template.align(image, &(to_roi * h0))?;
+            map_points(&(from_roi * h), desired_raw)
+        });
+        refined
+            .filter(|mapped| mapped.iter().zip(&raw).all(|(a, b)| (a - b).norm() < 1.0))
+            .unwrap_or(raw)
     }
 
     /// Detects the board on the downscaled image, and refines the corners at full
@@ -405,6 +536,7 @@ impl FrameProcessor {
                     )
             });
             if let Some(raw) = refined {
+                let raw = self.aligned(&gray, raw);
                 if let Ok(m) = self.measure(raw, true) {
                     // 90% of the corners: on the real rig 2 of 54 corners near the image
                     // border exceed 1 px of transfer error even when detected afresh.
@@ -420,6 +552,7 @@ impl FrameProcessor {
         self.before_previous_raw = None;
         let mut raw = self.detect(&gray)?;
         self.orient_like_desired(&gray, &mut raw);
+        let raw = self.aligned(&gray, raw);
         self.measure(raw, false)
     }
 
@@ -457,15 +590,34 @@ impl FrameProcessor {
         {
             return Err(NoMeasurement::BadFrame("non-finite corner".into()));
         }
-        let pose = homography_pose(
+        let pose = match homography_pose(
             &self.desired,
             &current,
             &self.cal.k,
             &self.cal.k,
             &self.normal_prior,
             500,
-        )
-        .map_err(NoMeasurement::Degenerate)?;
+        ) {
+            Ok(pose) => pose,
+            // At the goal the homography is the identity up to noise, and its
+            // decomposition may have no physically valid solution. A pure rotation
+            // that explains the corners is then the measurement: the heading and `D`
+            // step 3 needs, without epipoles (no baseline). Reported as degenerate,
+            // these frames held the robot at the goal, and a replay of the JPEG
+            // frames judged 3-5 of them otherwise (`tests/pipeline.rs`).
+            Err(reason) => match rotation_only_fit(&self.cal.k, &self.desired, &current) {
+                Some((r_only, rms)) if rms <= AT_GOAL_ROTATION_RMS_PX => HomographyPose {
+                    motion: PlanarMotion {
+                        r: r_only,
+                        t_over_d: Vector3::zeros(),
+                        n: self.normal_prior,
+                    },
+                    inliers: current.len(),
+                    rms_px: rms,
+                },
+                _ => return Err(NoMeasurement::Degenerate(reason)),
+            },
+        };
         let mut best = pose.motion;
         let mut rms_px = pose.rms_px;
         if self.cfg.planar_motion {

@@ -11,6 +11,7 @@ pub mod calibration;
 pub mod chessboard;
 pub mod corner_parity;
 pub mod degeneracy;
+pub mod direct_alignment;
 pub mod epipolar_measurement;
 pub mod frame;
 pub mod frame_message;

@@ -29,6 +29,10 @@ pub struct VisionConfig {
     /// Detect the board from its saddle points first ([`crate::saddle_grid`]), OpenCV's
     /// sector-based detector only where they form no grid. Default on.
     pub saddle_detection: bool,
+    /// Refine the corners by aligning each frame with the desired image
+    /// ([`crate::direct_alignment`]); needs a camera without lens distortion.
+    /// Default off.
+    pub direct_alignment: bool,
     /// Without a frame for this long, vision publishes "no frame" measurements (so
     /// control holds the robot at once, not only at its own deadline), ms. Default
     /// 150: four and a half frames at 30 Hz.
@@ -44,6 +48,7 @@ impl Default for VisionConfig {
             feature_norm: FeatureNorm::Centred,
             planar_motion: false,
             saddle_detection: true,
+            direct_alignment: false,
             frame_deadline_ms: 150,
         }
     }
@@ -75,6 +80,7 @@ impl VisionConfig {
             tracking_rms_px: self.tracking_rms_px,
             planar_motion: self.planar_motion,
             saddle_detection: self.saddle_detection,
+            direct_alignment: self.direct_alignment,
         }
     }
 }
