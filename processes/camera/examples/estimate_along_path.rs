@@ -55,10 +55,11 @@ fn main() {
         tracking_rms_px: 0.0,
         planar_motion: planar,
         direct_alignment: std::env::var("DIRECT").is_ok_and(|v| v == "1"),
+        known_normal: std::env::var("KNOWN_NORMAL").is_ok_and(|v| v == "1"),
         ..FrameConfig::default()
     };
     let mut fp = FrameProcessor::new(cal, board, &image(&r, &DESIRED_POSE), cfg).unwrap();
-    println!("planar-motion fit: {planar} (PLANAR=0 for the general decomposition); direct alignment: DIRECT=1");
+    println!("planar-motion fit: {planar} (PLANAR=0 for the general decomposition); direct alignment: DIRECT=1; known-normal decomposition: KNOWN_NORMAL=1");
     println!(
         "| t (s) | phase | pose | e_au true / est | e_du true / est | heading true / est (deg) |"
     );

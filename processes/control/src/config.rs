@@ -192,6 +192,12 @@ pub struct Step2Config {
     /// The same for the end of Remark 3(ii)'s rotation (`e_au`), seconds. Tuned: 0.1 s:
     /// what heading error the noise leaves, step 3's steering removes.
     pub align_exit_window_s: f64,
+    /// [`crate::Phase::ZeroEpipoles`] also ends when the sign of `e_du` (the median of
+    /// the last three frames) has turned since the phase began: the axis has been
+    /// crossed. Default off (the simulator's figures are without it); on in
+    /// `configs/sim.toml`, where the homography's `e_du` reads about 1.3 mm on either
+    /// side of the axis.
+    pub exit_on_crossing: bool,
 }
 
 impl Default for Step2Config {
@@ -215,6 +221,7 @@ impl Default for Step2Config {
             align_braking_gain_per_s: 12.0,
             exit_window_s: 0.3,
             align_exit_window_s: 0.1,
+            exit_on_crossing: false,
         }
     }
 }

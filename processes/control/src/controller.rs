@@ -62,6 +62,9 @@ pub struct Controller {
     align_e_au_filtered_m: Option<f64>,
     /// Low-passed `e_du` that decides the end of [`Phase::ZeroEpipoles`].
     zero_e_du_filtered_m: Option<f64>,
+    /// The sign of `e_du` (median of three frames) when [`Phase::ZeroEpipoles`]
+    /// began: `step2.exit_on_crossing` ends the phase when it turns.
+    zero_start_sign: Option<f64>,
     /// Low-passed `D` that step 3's law acts on.
     law_d_m2: Option<f64>,
     /// Low-passed `e_du - e_au` that decides the end of step 1.
@@ -181,6 +184,7 @@ impl Controller {
             step1_diff_filtered_m: None,
             step1_exit: WindowMean::new(cfg.step1.exit_window_s),
             zero_exit: WindowMean::new(cfg.step2.exit_window_s),
+            zero_start_sign: None,
             align_exit: WindowMean::new(cfg.step2.align_exit_window_s),
             approach_filter: None,
             fresh_features: false,
@@ -371,6 +375,7 @@ impl Controller {
     ) {
         self.zero_e_du_filtered_m = None;
         self.zero_exit.clear();
+        self.zero_start_sign = None;
         self.align_exit.clear();
         if self.cfg.strategy == Strategy::ThreeStepReverse {
             let f = self.cfg.focal_length_m;
@@ -519,7 +524,24 @@ impl Controller {
                         dt_s,
                         self.cfg.step2.exit_filter_time_constant_s,
                     );
-                    if filtered.is_some_and(|d| d.abs() < self.cfg.step2.e_du_tolerance_m) {
+                    // The law drives e_du to zero from one side, so a sign that turned
+                    // (in the median of three frames) says it has been crossed, however
+                    // large the readings: near the end of step 2 the homography's two
+                    // decompositions meet and the readings jump from -1.3 to +1.3 mm
+                    // where the truth crosses from -0.17 to +0.07 mm, and the window
+                    // mean, which needs 9 frames to cross, left the robot 7 cm past
+                    // the axis (pipeline, from (-2.25, 2.19, 0.47 pi)).
+                    let median_sign = median_epipoles(&self.recent_epipoles)
+                        .map(|m| m.e_du_m.signum())
+                        .filter(|s| *s != 0.0);
+                    if self.zero_start_sign.is_none() {
+                        self.zero_start_sign = median_sign;
+                    }
+                    let crossed = self.cfg.step2.exit_on_crossing
+                        && matches!((self.zero_start_sign, median_sign), (Some(a), Some(b)) if a != b);
+                    if crossed
+                        || filtered.is_some_and(|d| d.abs() < self.cfg.step2.e_du_tolerance_m)
+                    {
                         self.phase = Phase::AlignRotation;
                         self.align_e_au_filtered_m = None;
                         self.align_exit.clear();

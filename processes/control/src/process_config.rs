@@ -5,7 +5,10 @@ use serde::{Deserialize, Serialize};
 use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
 
 /// `[control]`: the loop rate, and the laws (`[control.law]`, every key of
-/// [`ControlConfig`], each defaulting to the paper's value).
+/// [`ControlConfig`], each defaulting to [`ControlConfig::default`], the tuned
+/// three-step's value). `strategy` there selects the law, not a preset of its gains:
+/// `three-step-paper-gains` or `baseline` in a file run with the keys given and the
+/// tuned defaults for the rest (`vs-control --strategy` takes the whole preset).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlProcessConfig {
@@ -17,8 +20,9 @@ pub struct ControlProcessConfig {
     /// internal states (the adaptive distance estimate `d_hat`, eq. 27; step 3's
     /// integral) would otherwise integrate commands that never move the robot.
     pub drive_state_timeout_ms: u64,
-    /// The controller. For the ref. [6] baseline set `strategy = "baseline"` and
-    /// `step3.g_i = 0` (its step 3 is proportional only).
+    /// The controller. For the ref. [6] baseline set `strategy = "baseline"`,
+    /// `step3.g_i = 0` (its step 3 is proportional only) and the paper's gains
+    /// ([`ControlConfig::paper_gains`] lists the keys).
     pub law: ControlConfig,
 }
 

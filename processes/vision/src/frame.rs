@@ -11,7 +11,7 @@ use crate::chessboard::{
 use crate::corner_parity::{diagonal_contrast, parity_matches};
 use crate::direct_alignment::{map_points, AlignmentTemplate, GrayImage};
 use crate::homography::PlanarMotion;
-use crate::homography::{dlt, plane_normal_from_model};
+use crate::homography::{decompose_with_normal, dlt, plane_normal_from_model};
 use crate::planar_homography::refine_planar_motion;
 use crate::saddle_grid::{find_saddle_grid, SaddleGrid};
 use crate::two_view::{homography_pose, HomographyPose};
@@ -185,6 +185,10 @@ pub struct FrameConfig {
     /// ([`crate::direct_alignment`]): the desired corners mapped through the refined
     /// homography. Needs a camera without lens distortion. Default off.
     pub direct_alignment: bool,
+    /// Decompose the homography with the plane normal the desired image gives
+    /// ([`crate::homography::decompose_with_normal`]) rather than choosing between
+    /// the two generic solutions by it. Default off.
+    pub known_normal: bool,
 }
 
 impl Default for FrameConfig {
@@ -196,6 +200,7 @@ impl Default for FrameConfig {
             planar_motion: false,
             saddle_detection: true,
             direct_alignment: false,
+            known_normal: false,
         }
     }
 }
@@ -614,11 +619,23 @@ impl FrameProcessor {
                     },
                     inliers: current.len(),
                     rms_px: rms,
+                    h_px: Matrix3::identity(),
                 },
                 _ => return Err(NoMeasurement::Degenerate(reason)),
             },
         };
         let mut best = pose.motion;
+        if self.cfg.known_normal && pose.motion.t_over_d != Vector3::zeros() {
+            if let Some(m) = decompose_with_normal(
+                &pose.h_px,
+                &self.cal.k,
+                &self.cal.k,
+                &self.desired,
+                &self.normal_prior,
+            ) {
+                best = m;
+            }
+        }
         let mut rms_px = pose.rms_px;
         if self.cfg.planar_motion {
             let (m, rms) = refine_planar_motion(

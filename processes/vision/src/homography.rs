@@ -142,6 +142,60 @@ pub fn decompose(
     out
 }
 
+/// The decomposition of `h_px` (`x2 ~ H x1`, pixels) for a known plane normal `n`
+/// (camera 1, pointing away from it): unique. [`decompose`] has two physically valid
+/// solutions, told apart by their normals; as `t` turns parallel to `n` (a camera
+/// moving along the desired optical axis, as at the end of step 2, where `e_du` is
+/// zero) the two normals meet and noise picks either: in the pipeline `e_du` jumped
+/// between +1 and -1 mm for 1 s where it was 0.2 mm, and the run ended 8 cm off.
+///
+/// `H = lambda (R + t n^T)`: on the plane's directions `u` (orthogonal to `n`)
+/// `H u = lambda R u`, so `R` is the rotation that best maps an orthonormal pair of
+/// them to their images (Procrustes), and `t = H n / lambda - R n`. `x1` fixes the
+/// sign of `H` (positive depths). `None` for singular input.
+pub fn decompose_with_normal(
+    h_px: &Matrix3<f64>,
+    k1: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+    x1: &[Point2<f64>],
+    n: &Vector3<f64>,
+) -> Option<PlanarMotion> {
+    let (k1_inv, k2_inv) = (k1.try_inverse()?, k2.try_inverse()?);
+    let mut h = k2_inv * h_px * k1;
+    let votes: f64 = x1
+        .iter()
+        .map(|p| (h * (k1_inv * Vector3::new(p.x, p.y, 1.0))).z.signum())
+        .sum();
+    if votes < 0.0 {
+        h = -h;
+    }
+    let n = n.try_normalize(1e-12)?;
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u1 = n.cross(&helper).normalize();
+    let u2 = n.cross(&u1);
+    let (a1, a2) = (h * u1, h * u2);
+    let lambda = (0.5 * (a1.norm_squared() + a2.norm_squared())).sqrt();
+    if !(lambda > 1e-12) {
+        return None;
+    }
+    let (a1, a2) = (a1 / lambda, a2 / lambda);
+    let target = Matrix3::from_columns(&[a1, a2, a1.cross(&a2)]);
+    let basis = Matrix3::from_columns(&[u1, u2, n]);
+    let svd = (target * basis.transpose()).svd(true, true);
+    let (u, v_t) = (svd.u?, svd.v_t?);
+    let mut d = Matrix3::identity();
+    if (u * v_t).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let r = u * d * v_t;
+    let t = h * n / lambda - r * n;
+    Some(PlanarMotion { r, t_over_d: t, n })
+}
+
 /// The pose of a plane seen by one camera, from the homography `x ~ H [X, Y, 1]^T` that
 /// maps plane coordinates to pixels (Zhang's method): the plane normal in the camera
 /// frame, pointing away from the camera. Scale-free: the plane's unit may be arbitrary.
@@ -344,5 +398,25 @@ mod tests {
         assert_relative_eq!(best.r, r, epsilon = 1e-9);
         assert_relative_eq!(best.t_over_d, t_over_d, epsilon = 1e-9);
         assert_relative_eq!(best.n, n, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn the_known_normal_decomposition_recovers_the_motion_where_t_is_along_n() {
+        let k = Matrix3::new(500.0, 0.0, 320.0, 0.0, 500.0, 240.0, 0.0, 0.0, 1.0);
+        let n = Vector3::new(0.05, -0.02, 1.0).normalize();
+        let (s, c) = 0.3f64.sin_cos();
+        let r = Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c);
+        // t nearly along n: the case where the two generic solutions meet.
+        for t in [
+            n * -0.4 + Vector3::new(0.003, 0.0, 0.0),
+            Vector3::new(0.2, 0.01, -0.3),
+        ] {
+            let h_e = r + t * n.transpose();
+            let h_px = k * h_e * k.try_inverse().unwrap() * 2.5;
+            let x1 = vec![Point2::new(300.0, 200.0), Point2::new(350.0, 260.0)];
+            let m = decompose_with_normal(&h_px, &k, &k, &x1, &n).unwrap();
+            assert!((m.r - r).norm() < 1e-9, "{}", m.r);
+            assert!((m.t_over_d - t).norm() < 1e-9, "{} against {t}", m.t_over_d);
+        }
     }
 }

@@ -33,6 +33,9 @@ pub struct VisionConfig {
     /// ([`crate::direct_alignment`]); needs a camera without lens distortion.
     /// Default off.
     pub direct_alignment: bool,
+    /// Decompose the homography with the desired view's plane normal
+    /// ([`crate::homography::decompose_with_normal`]). Default off.
+    pub known_normal: bool,
     /// Without a frame for this long, vision publishes "no frame" measurements (so
     /// control holds the robot at once, not only at its own deadline), ms. Default
     /// 150: four and a half frames at 30 Hz.
@@ -49,6 +52,7 @@ impl Default for VisionConfig {
             planar_motion: false,
             saddle_detection: true,
             direct_alignment: false,
+            known_normal: false,
             frame_deadline_ms: 150,
         }
     }
@@ -81,6 +85,7 @@ impl VisionConfig {
             planar_motion: self.planar_motion,
             saddle_detection: self.saddle_detection,
             direct_alignment: self.direct_alignment,
+            known_normal: self.known_normal,
         }
     }
 }

@@ -80,6 +80,8 @@ pub struct HomographyPose {
     pub inliers: usize,
     /// RMS transfer error over the inliers, pixels.
     pub rms_px: f64,
+    /// The refined homography, `x2 ~ H x1`, undistorted pixels.
+    pub h_px: Matrix3<f64>,
 }
 
 /// Homography path, shared by the stereo-pair command and the per-frame API: RANSAC
@@ -119,6 +121,7 @@ pub fn homography_pose(
         motion,
         inliers: fit.inlier_count,
         rms_px: fit.rms_px,
+        h_px: h,
     })
 }
 
