@@ -13,9 +13,9 @@ use vs_ipc_types::{monotonic_ns, MeasurementStatus};
 /// From the paper's Table 1 start `(2, 1, 0.3 pi)`, on images rendered by the camera
 /// process, the pipeline converges, and its recording reads back with the `mcap`
 /// crate: one channel per stage, each with its schema, and replays (control exactly,
-/// vision on the JPEG frames within the stated tolerance). Measured over four runs on
-/// the development machine (docs/RESULTS.md): 0.19-1.55 cm and 0.006-0.063 degrees, in
-/// 43.8-46.4 s of wall time. The bounds here are 4 cm and 1 degree, and the
+/// vision on the JPEG frames within the stated tolerance). Measured over five runs on
+/// the development machine (docs/RESULTS.md): 0.19-0.68 cm and 0.000-0.024 degrees, in
+/// 15.7-15.8 s of wall time. The bounds here are 4 cm and 1 degree, and the
 /// supervisor's 120 s limit: wall time is not asserted, the machine is shared.
 #[test]
 fn the_pipeline_converges_on_rendered_images() {

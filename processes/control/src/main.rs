@@ -61,6 +61,14 @@ struct Args {
     log_json: bool,
 }
 
+/// After a new servoing cycle (`vservo soak`), control ignores the measurements of
+/// frames captured up to this long after it reset, ns: the drive places the robot
+/// within a tick and publishes its state every 10 ms, and the camera renders the pose
+/// of the last state. Without it the new controller took the previous cycle's frames,
+/// from the goal, for the new start: it skipped step 1 from (1.07, 3.33, 0.70 pi) and
+/// step 2 drove the board out of view (`vservo soak --minutes 2 --seed 3`).
+const CYCLE_FRAME_MARGIN_NS: u64 = 50_000_000;
+
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
@@ -153,6 +161,8 @@ fn main() -> Result<()> {
     let drive_state_timeout_ns = cfg.drive_state_timeout_ms * 1_000_000;
     // When the previous command was computed (its `control_out_ns`).
     let mut previous_command_ns: Option<u64> = None;
+    // Measurements of frames captured before this are of the previous servoing cycle.
+    let mut cycle_frames_from_ns: u64 = 0;
     let mut failure: Option<anyhow::Error> = None;
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, session = session_token != 0, "control ready");
@@ -178,6 +188,8 @@ fn main() -> Result<()> {
             {
                 if r.is_current(now, session_token) {
                     controller = Controller::new(cfg.law).context("control config")?;
+                    cycle_frames_from_ns =
+                        r.header.stamps.control_out_ns.max(now) + CYCLE_FRAME_MARGIN_NS;
                     header = MessageHeader::new(0);
                     previous_command_ns = None;
                     tracing::info!(
@@ -196,6 +208,9 @@ fn main() -> Result<()> {
                 .receive()
                 .map_err(|e| anyhow!("receive measurement: {e:?}"))?
             {
+                if sample.header.stamps.capture_ns < cycle_frames_from_ns {
+                    continue;
+                }
                 header.stamps = sample.header.stamps;
                 header.stamps.control_in_ns = monotonic_ns();
                 match Measurement::from_wire(&sample) {

@@ -364,6 +364,30 @@ impl FrameProcessor {
         })
     }
 
+    /// Whether one homography from the desired corners explains tracked corners `raw`
+    /// as the track's test asks (RMS within `tracking_rms_px` over the corners within
+    /// 1 px, at least 90% of them), by a direct linear fit.
+    fn tracked_fit_acceptable(&self, raw: &[Point2<f64>]) -> bool {
+        let Ok(current) = undistort(raw, &self.cal) else {
+            return false;
+        };
+        let Some(h) = dlt(&self.desired, &current) else {
+            return false;
+        };
+        let errors: Vec<f64> = self
+            .desired
+            .iter()
+            .zip(&current)
+            .filter_map(|(d, c)| {
+                let p = h * Vector3::new(d.x, d.y, 1.0);
+                (p.z.abs() > 1e-12).then(|| (Point2::new(p.x / p.z, p.y / p.z) - c).norm())
+            })
+            .collect();
+        let inliers: Vec<f64> = errors.iter().copied().filter(|e| *e <= 1.0).collect();
+        let rms = (inliers.iter().map(|e| e * e).sum::<f64>() / inliers.len().max(1) as f64).sqrt();
+        inliers.len() * 10 >= self.board.corners() * 9 && rms <= self.cfg.tracking_rms_px
+    }
+
     /// With [`FrameConfig::direct_alignment`], the desired corners mapped through the
     /// homography aligned on `gray` from the one `raw` gives; else `raw`. An alignment
     /// that fails, or moves a corner by more than a pixel, leaves `raw`.
@@ -540,8 +564,18 @@ impl FrameProcessor {
                         &self.desired_parity,
                     )
             });
-            if let Some(raw) = refined {
-                let raw = self.aligned(&gray, raw);
+            // The track is judged on the tracked corners themselves: the aligned ones
+            // are the desired corners mapped through one homography, which fits them
+            // exactly whatever the frame shows.
+            let judged = refined.and_then(|raw| {
+                let accepted = if self.alignment.is_some() {
+                    self.tracked_fit_acceptable(&raw)
+                } else {
+                    true
+                };
+                accepted.then(|| self.aligned(&gray, raw))
+            });
+            if let Some(raw) = judged {
                 if let Ok(m) = self.measure(raw, true) {
                     // 90% of the corners: on the real rig 2 of 54 corners near the image
                     // border exceed 1 px of transfer error even when detected afresh.
