@@ -159,6 +159,12 @@ impl CommandGate {
         self.applied
     }
 
+    /// Whether the command in force is still fresh at `now_ns` (the deadline only;
+    /// [`CommandGate::step`] also weighs the faults).
+    pub fn command_fresh_at(&self, now_ns: u64) -> bool {
+        self.issued_ns.is_some_and(|t| self.is_fresh(t, now_ns))
+    }
+
     /// The command last accepted.
     pub fn command(&self) -> Twist {
         self.command

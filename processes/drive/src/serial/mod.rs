@@ -119,6 +119,7 @@ impl SerialBase {
     /// the wheel speeds of the gated command. Returns the velocity commanded to the
     /// wheels.
     pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
+        let entered = std::time::Instant::now();
         let polled = self.link.poll(Duration::ZERO);
         if polled.resynchronised {
             // The board restarted: its encoder counts start afresh too.
@@ -161,6 +162,17 @@ impl SerialBase {
             (w * 1000.0)
                 .round()
                 .clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+        };
+        // Judged again just before the write, on the time this step has taken: a
+        // freeze during the poll (SIGSTOP, a stall) must not send a command that went
+        // stale meanwhile (the freeze test in `tests/safety.rs` saw one such frame in
+        // about six runs). What remains is the few instructions before the write; the
+        // board's own watchdog covers those.
+        let send_ns = now_ns.saturating_add(entered.elapsed().as_nanos() as u64);
+        let (l, r) = if applied != Twist::ZERO && !self.gate.command_fresh_at(send_ns) {
+            (0.0, 0.0)
+        } else {
+            (l, r)
         };
         self.link.send(to_mrad(l), to_mrad(r));
         applied
