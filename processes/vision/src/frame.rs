@@ -255,6 +255,13 @@ fn blurred(image: &impl opencv::core::ToInputArray) -> opencv::Result<Mat> {
     Ok(out)
 }
 
+/// The board's inner corners in its own frame (unit squares), row by row.
+fn board_model(board: BoardSize) -> Vec<Point2<f64>> {
+    (0..board.rows)
+        .flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r))))
+        .collect()
+}
+
 /// The template of the desired board: its squares out to half a square beyond the
 /// outer corners (all its inner edges, none of its border).
 fn alignment_template(
@@ -263,10 +270,7 @@ fn alignment_template(
     board: BoardSize,
 ) -> Result<AlignmentTemplate, NoMeasurement> {
     let (cols, rows) = (board.columns as usize, board.rows as usize);
-    let model: Vec<Point2<f64>> = (0..rows)
-        .flat_map(|r| (0..cols).map(move |c| Point2::new(c as f64, r as f64)))
-        .collect();
-    let to_image = dlt(&model, raw)
+    let to_image = dlt(&board_model(board), raw)
         .ok_or_else(|| NoMeasurement::Degenerate("desired board homography".into()))?;
     let (c1, r1) = (cols as f64 - 0.5, rows as f64 - 0.5);
     let quad = [(-0.5, -0.5), (c1, -0.5), (c1, r1), (-0.5, r1)].map(|(x, y)| {
@@ -332,10 +336,7 @@ impl FrameProcessor {
         // board-frame order still matches the desired order.
         canonical_order(&mut raw, board);
         let desired = undistort(&raw, &cal).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        let model: Vec<Point2<f64>> = (0..board.rows)
-            .flat_map(|r| (0..board.columns).map(move |c| Point2::new(f64::from(c), f64::from(r))))
-            .collect();
-        let normal_prior = dlt(&model, &desired)
+        let normal_prior = dlt(&board_model(board), &desired)
             .and_then(|h| plane_normal_from_model(&h, &cal.k))
             .ok_or_else(|| NoMeasurement::Degenerate("desired board pose".into()))?;
         let gray = to_gray(desired_image)?;
