@@ -80,6 +80,9 @@ pub struct Tolerance {
     pub median_heading_jitters: f64,
     /// Measurements whose validity may differ (a frame at the edge of detection).
     pub status_mismatches: usize,
+    /// Fraction of the measurements valid in both runs whose method differs (a frame
+    /// at the edge of the degeneracy test between `F` and the homography).
+    pub method_mismatch_fraction: f64,
     /// How much later or earlier steps 2 and 3 may begin, camera frames. Step 2
     /// follows step 1's plain rotation law (measured: 2.4-2.6 frames); step 3 begins
     /// when step 2's noisy thresholds are crossed, with the controller's state already
@@ -92,6 +95,7 @@ pub const JPEG_TOLERANCE: Tolerance = Tolerance {
     median_bearing_jitters: 0.5,
     median_heading_jitters: 1.0,
     status_mismatches: 2,
+    method_mismatch_fraction: 0.05,
     transition_frames: [10.0, 90.0],
 };
 
@@ -131,6 +135,12 @@ pub struct MeasurementAgreement {
     pub exact: usize,
     /// Measurements valid in one run and not in the other.
     pub status_mismatches: usize,
+    /// Measurements valid in both runs.
+    pub valid_in_both: usize,
+    /// Of those, measured by different methods (`fundamental`, `homography`,
+    /// `pure_rotation`): their epipoles and headings are not compared, since like is
+    /// compared with like only.
+    pub method_mismatches: usize,
     /// Largest bearing difference of an epipole (`atan(e / f)`), rad.
     pub max_epipole_bearing_rad: f64,
     /// Median bearing difference, rad.
@@ -388,6 +398,14 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
         if (again.status == MeasurementStatus::Valid) != (m.status == MeasurementStatus::Valid) {
             vision.status_mismatches += 1;
         }
+        let both_valid =
+            again.status == MeasurementStatus::Valid && m.status == MeasurementStatus::Valid;
+        vision.valid_in_both += usize::from(both_valid);
+        if both_valid && again.method.get() != m.method.get() {
+            vision.method_mismatches += 1;
+            replayed.push(again);
+            continue;
+        }
         if let (Some(a), Some(b)) = (bearings(&again, f), bearings(m, f)) {
             let d = bearing_difference(a, b);
             vision.max_epipole_bearing_rad = vision.max_epipole_bearing_rad.max(d);
@@ -441,6 +459,8 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplaySummary> {
             <= t.median_bearing_jitters * bearing_jitter_rad
             && vision.median_abs_heading_rad <= t.median_heading_jitters * heading_jitter_rad
             && vision.status_mismatches <= t.status_mismatches
+            && vision.method_mismatches as f64
+                <= t.method_mismatch_fraction * vision.valid_in_both as f64
             && transitions_close;
         (Some(t), agree)
     };

@@ -5,7 +5,7 @@ use crate::plots::{chart, Series, PALETTE};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
-use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, VelocityCommand};
+use vs_ipc_types::{EpipoleMeasurement, MeasurementMethod, MeasurementStatus, VelocityCommand};
 
 /// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
 pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
@@ -63,6 +63,35 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
             Series::line("e_au", epi(|m| m.e_au_m), PALETTE[0]),
             Series::line("e_du", epi(|m| m.e_du_m), PALETTE[1]),
         ],
+        false,
+        false,
+    )?;
+    // The model of every measurement over time, one row per method (0 none, 1
+    // fundamental, 2 homography, 3 pure rotation: the wire order).
+    let method_of = |m: &EpipoleMeasurement| match (m.status.get(), m.method.get()) {
+        (Some(MeasurementStatus::Valid), Some(method)) => method,
+        _ => MeasurementMethod::None,
+    };
+    let methods: Vec<Series> = MeasurementMethod::ALL
+        .iter()
+        .enumerate()
+        .map(|(row, method)| {
+            let pts = rec
+                .measurements
+                .iter()
+                .filter(|(_, m)| method_of(m) == *method)
+                .map(|(t, _)| (*t, row as f64))
+                .collect();
+            Series::dots(method.name(), pts, PALETTE[row % PALETTE.len()])
+        })
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    chart(
+        &out.join("method.png"),
+        "Measurement method (0 none, 1 fundamental, 2 homography, 3 pure rotation)",
+        "t (s)",
+        "method",
+        &methods,
         false,
         false,
     )?;
@@ -178,6 +207,21 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
             let _ = writeln!(md, "- convergence not declared with the robot at rest within {:.0} cm and {:.0} deg of the goal", 100.0 * crate::rest_time::REST_POSITION_TOLERANCE_M, crate::rest_time::REST_HEADING_TOLERANCE_DEG);
         }
     }
+    let mut method_counts = String::new();
+    for method in MeasurementMethod::ALL {
+        let n = rec
+            .measurements
+            .iter()
+            .filter(|(_, m)| method_of(m) == method)
+            .count();
+        let _ = write!(
+            method_counts,
+            "{}{} {n}",
+            if method_counts.is_empty() { "" } else { ", " },
+            method.name()
+        );
+    }
+    let _ = writeln!(md, "- measurements by method: {method_counts}");
     let _ = writeln!(
         md,
         "\n| stage | frames | p50 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|"
@@ -200,7 +244,7 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
             stage.name, stage.from, stage.to, stage.holds
         );
     }
-    let _ = writeln!(md, "\n![trajectory](trajectory.png)\n![epipoles](epipoles.png)\n![velocity](velocity.png)\n![feature error](feature_error.png)\n![features](features.png)\n![latency](latency.png)");
+    let _ = writeln!(md, "\n![trajectory](trajectory.png)\n![epipoles](epipoles.png)\n![method](method.png)\n![velocity](velocity.png)\n![feature error](feature_error.png)\n![features](features.png)\n![latency](latency.png)");
     std::fs::write(out.join("report.md"), &md)
         .with_context(|| format!("write {}", out.join("report.md").display()))?;
     Ok(md)

@@ -4,7 +4,7 @@
 use crate::load::{check_range, InvalidKey};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use vs_geometry::{ChessboardTarget, PinholeCamera, Pose2};
+use vs_geometry::{ChessboardTarget, MarkerScene, PinholeCamera, Pose2};
 use vs_ipc_types::{MAX_HEIGHT_PX, MAX_WIDTH_PX};
 
 /// `[iceoryx]`.
@@ -59,8 +59,14 @@ pub struct SceneConfig {
     /// the image size and the metric focal distance (its `fx_px` .. `cy_px` are not
     /// used). Unset: `camera` is exact and distortion-free (the simulated camera).
     pub calibration_file: Option<PathBuf>,
-    /// The chessboard target.
+    /// The chessboard target (rendered by the simulated camera unless `markers` is
+    /// set; measured by vision with `[vision] target = "chessboard"`).
     pub target: ChessboardTarget,
+    /// A non-planar scene of ArUco markers on walls at different depths
+    /// ([`MarkerScene`]). When set, the simulated camera renders it instead of the
+    /// board, and vision measures it with `[vision] target = "markers"` or
+    /// `"natural"`. Unset by default.
+    pub markers: Option<MarkerScene>,
     /// Initial pose of the simulated robot.
     pub initial_pose: InitialPose,
 }
@@ -78,6 +84,7 @@ impl Default for SceneConfig {
         Self {
             camera: PinholeCamera::wide_120(),
             calibration_file: None,
+            markers: None,
             target: ChessboardTarget {
                 inner_columns: 7,
                 inner_rows: 5,
@@ -128,6 +135,18 @@ impl SceneConfig {
             -2.0,
             2.0,
         )?;
+        if let Some(m) = &self.markers {
+            m.validate()
+                .map_err(|e| InvalidKey::new("scene.markers", e.to_string()))?;
+            let (nearest_m, _) = m.depth_range_m();
+            if self.initial_pose.y_m >= nearest_m {
+                return Err(InvalidKey::new(
+                    "scene.initial_pose.y_m",
+                    format!("must lie in front of the nearest marker (y below {nearest_m} m)"),
+                ));
+            }
+            return Ok(());
+        }
         if self.initial_pose.y_m >= self.target.centre_m[1] {
             return Err(InvalidKey::new(
                 "scene.initial_pose.y_m",

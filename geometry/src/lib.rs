@@ -26,12 +26,14 @@
 pub mod camera;
 pub mod chessboard_target;
 pub mod epipoles;
+pub mod marker_scene;
 pub mod pose;
 pub mod scene;
 
 pub use camera::{CameraError, PinholeCamera};
 pub use chessboard_target::{ChessboardError, ChessboardTarget};
 pub use epipoles::{Epipoles, EpipolesUndefined};
+pub use marker_scene::{Marker, MarkerScene, MarkerSceneError, MarkerWall};
 pub use pose::{wrap_angle, Pose2, DESIRED_POSE};
 pub use scene::{Region, Scene, SceneError};
 

@@ -46,6 +46,51 @@ crate::wire_code!(
     ]
 );
 
+/// The model a measurement came from (the paper's epipolar geometry, or the singular
+/// cases of its Remark 1).
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+#[repr(u32)]
+pub enum MeasurementMethod {
+    /// No model: the measurement is invalid.
+    #[default]
+    None,
+    /// The planar-motion fundamental matrix (non-planar points with a baseline).
+    Fundamental,
+    /// A homography's decomposition (planar points).
+    Homography,
+    /// A pure rotation: no measurable baseline, no epipoles (Remark 1).
+    PureRotation,
+}
+
+crate::wire_code!(
+    MeasurementMethod,
+    "vs::MeasurementMethod",
+    [None, Fundamental, Homography, PureRotation]
+);
+
+impl MeasurementMethod {
+    /// Every method, in wire order.
+    pub const ALL: [Self; 4] = [
+        Self::None,
+        Self::Fundamental,
+        Self::Homography,
+        Self::PureRotation,
+    ];
+
+    /// The name used in summaries, recordings and plots.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Fundamental => "fundamental",
+            Self::Homography => "homography",
+            Self::PureRotation => "pure_rotation",
+        }
+    }
+}
+
 /// Features, epipoles and rotation estimated from one frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vs::EpipoleMeasurement")]
@@ -55,6 +100,10 @@ pub struct EpipoleMeasurement {
     pub header: MessageHeader,
     /// Validity; when not [`MeasurementStatus::Valid`], nothing else may be used.
     pub status: WireEnum<MeasurementStatus>,
+    /// The model that produced the measurement; [`MeasurementMethod::None`] when it is
+    /// not valid. Recordings from before this field read as `None`.
+    #[serde(default)]
+    pub method: WireEnum<MeasurementMethod>,
     /// Whether the epipolar geometry is defined (Remark 1: not at `y = 0` or
     /// `phi - theta = pi/2`); `e_au_m`, `e_du_m` and `desired_centre_behind` are
     /// meaningful only then.
@@ -93,6 +142,7 @@ impl Default for EpipoleMeasurement {
         Self {
             header: MessageHeader::default(),
             status: MeasurementStatus::Valid.into(),
+            method: MeasurementMethod::None.into(),
             epipoles_defined: WireBool::FALSE,
             e_au_m: 0.0,
             e_du_m: 0.0,

@@ -35,7 +35,9 @@ pub mod wire;
 
 pub use clock::monotonic_ns;
 pub use drive_state::{DriveFault, DriveState};
-pub use epipole_measurement::{EpipoleMeasurement, MeasurementStatus, MAX_FEATURES};
+pub use epipole_measurement::{
+    EpipoleMeasurement, MeasurementMethod, MeasurementStatus, MAX_FEATURES,
+};
 pub use header::{MessageHeader, StageStamps};
 pub use heartbeat::{Heartbeat, HeartbeatSender, ProcessRole, HEARTBEAT_PERIOD_MS};
 pub use image_frame::{

@@ -198,6 +198,25 @@ impl Validate for DeploymentFile {
             }
             _ => {}
         }
+        // The simulated camera renders one scene; vision must measure that one.
+        if self.camera.backend == CameraBackend::Sim {
+            use vs_vision::process_config::VisionTarget;
+            match (self.scene.markers.is_some(), self.vision.target) {
+                (false, VisionTarget::Markers | VisionTarget::Natural) => {
+                    return Err(InvalidKey::new(
+                        "vision.target",
+                        "the sim camera renders the chessboard ([scene] has no markers): use target = \"chessboard\", or add [scene] markers",
+                    ));
+                }
+                (true, VisionTarget::Chessboard) => {
+                    return Err(InvalidKey::new(
+                        "vision.target",
+                        "the sim camera renders [scene] markers, not the chessboard: use target = \"markers\" or \"natural\"",
+                    ));
+                }
+                _ => {}
+            }
+        }
         self.vision.validate()?;
         self.control.validate(&self.scene)?;
         self.drive.validate()?;

@@ -10,6 +10,7 @@ mod deployment_file_fuzz;
 mod latency;
 pub use latency::{StageLatency, STAGES};
 mod liveness;
+mod method_counts;
 mod monitor;
 pub mod realtime;
 pub mod recorder;
@@ -124,6 +125,11 @@ pub struct RunSummary {
     pub valid_measurements: u64,
     /// Invalid measurements received (no target, bad frame, ...).
     pub invalid_measurements: u64,
+    /// Measurements by the model that produced them: `fundamental`, `homography`,
+    /// `pure_rotation`, `none` (invalid).
+    pub measurement_methods: method_counts::MethodCounts,
+    /// The same, over the measurements received while control commanded step 2.
+    pub step2_measurement_methods: method_counts::MethodCounts,
     /// The drive's faults: how often it entered each (`CommandTimeout` counts the
     /// stops for want of a fresh command; board faults and `AwaitingRearm` the
     /// motor board's), and the fault it ended with.
@@ -151,10 +157,10 @@ impl RunSummary {
 /// Renders the desired view of the simulated scene to `path`, blurred as the camera
 /// blurs (without its noise: a desired image is usually an average of many frames).
 fn render_desired(file: &DeploymentFile, path: &Path) -> Result<()> {
-    let r = vs_camera::Renderer::new(file.scene.camera, file.scene.target);
+    let r = vs_camera::SimView::for_scene(&file.scene);
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
-    r.render_gray(&DESIRED_POSE, &mut px);
+    r.render_gray(&DESIRED_POSE, &mut px)?;
     if file.camera.blur_sigma_px > 0.0 {
         vs_camera::sensor::blur_gray(&mut px, w, h, file.camera.blur_sigma_px)
             .context("blur the desired view")?;
@@ -257,6 +263,8 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         realtime,
         valid_measurements: monitor.valid_measurements,
         invalid_measurements: monitor.invalid_measurements,
+        measurement_methods: monitor.methods.clone(),
+        step2_measurement_methods: monitor.step2_methods.clone(),
         drive: monitor.drive_faults(),
         latency: monitor.latency.figures(),
         recording_dropped_frames: dropped_frames,

@@ -3,6 +3,7 @@
 //! formats the progress line.
 
 use super::latency::StageLatency;
+use super::method_counts::MethodCounts;
 use super::recorder::{RawFrame, Recorder};
 use super::recorder_thread::RecorderThread;
 use anyhow::{anyhow, Result};
@@ -75,6 +76,10 @@ pub struct Monitor {
     pub valid_measurements: u64,
     /// Measurements flagged invalid.
     pub invalid_measurements: u64,
+    /// Measurements by the model that produced them.
+    pub methods: MethodCounts,
+    /// The same, for measurements that arrived while control commanded step 2.
+    pub step2_methods: MethodCounts,
     /// Per-stage latency.
     pub latency: StageLatency,
     fault: Option<DriveFault>,
@@ -113,6 +118,8 @@ impl Monitor {
             step_started_s: [None; 5],
             valid_measurements: 0,
             invalid_measurements: 0,
+            methods: MethodCounts::default(),
+            step2_methods: MethodCounts::default(),
             latency: StageLatency::new(),
             fault: None,
             faults_entered: BTreeMap::new(),
@@ -228,6 +235,10 @@ impl Monitor {
                 self.valid_measurements += 1;
             } else {
                 self.invalid_measurements += 1;
+            }
+            self.methods.count(&m);
+            if self.command.is_some_and(|c| c.step == 2) {
+                self.step2_methods.count(&m);
             }
             if let Some(r) = rec.as_deref_mut() {
                 r.measurement(&m, monotonic_ns())?;

@@ -91,7 +91,7 @@ fn main() {
     let mut poses = vec![];
     while y > y_end + 1e-4 {
         poses.push(y);
-        let v = (2.0 * 1.6 * (y - y_end)).sqrt().min(1.0).max(0.01);
+        let v = (2.0 * 1.6 * (y - y_end)).sqrt().clamp(0.01, 1.0);
         y -= v / 30.0;
     }
     for _ in 0..30 {

@@ -1,4 +1,4 @@
-//! The camera process's library: the `[camera]` configuration; the chessboard renderer,
+//! The camera process's library: the `[camera]` configuration; the renderers (the chessboard, the marker walls),
 //! sensor effects and video output of the simulated backend; the capture of the
 //! `device` and `file` backends. `src/main.rs` wires them to iceoryx2.
 #![warn(missing_docs)]
@@ -11,7 +11,9 @@ pub mod frame_fill;
 pub mod image_folder;
 pub mod render;
 pub mod sensor;
+pub mod sim_view;
 pub mod video_out;
 
 pub use config::{CameraBackend, CameraConfig, CameraFile};
 pub use render::Renderer;
+pub use sim_view::SimView;

@@ -15,7 +15,7 @@ use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
 use vs_camera::frame_fill::fill_frame;
 use vs_camera::sensor::{blur_gray, PixelNoise};
 use vs_camera::video_out::VideoOut;
-use vs_camera::{CameraFile, Renderer};
+use vs_camera::{CameraFile, SimView};
 use vs_deployment::{announce_ready, init_logging, SceneConfig};
 use vs_geometry::Pose2;
 use vs_ipc_types::services::{
@@ -154,7 +154,7 @@ fn run_sim(
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
-    let renderer = Renderer::new(scene.camera, scene.target);
+    let renderer = SimView::for_scene(scene);
     let (width, height) = renderer.size_px();
     let mut noise = PixelNoise::new(cfg.noise_std_gray, cfg.seed);
     let mut gray = vec![
@@ -194,9 +194,9 @@ fn run_sim(
                     (width as u32, height as u32, PixelFormat::Rgb8.into());
                 let pixels = &mut frame.pixels[..3 * width * height];
                 if gray.is_empty() {
-                    renderer.render_rgb(&pose, pixels);
+                    renderer.render_rgb(&pose, pixels)?;
                 } else {
-                    renderer.render_gray(&pose, &mut gray);
+                    renderer.render_gray(&pose, &mut gray)?;
                     blur_gray(&mut gray, width, height, cfg.blur_sigma_px).context("blur")?;
                     for (rgb, g) in pixels.chunks_exact_mut(3).zip(&gray) {
                         rgb.copy_from_slice(&[*g, *g, *g]);

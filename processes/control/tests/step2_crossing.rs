@@ -26,7 +26,7 @@ fn measurement(pose: &Pose2, e_du_m: Option<f64>) -> Measurement {
 /// Feeds a frame every 33 ms for `frames` frames, ticking the controller between.
 fn feed(c: &mut Controller, m: &Measurement, frames: usize) {
     for _ in 0..frames {
-        c.on_measurement(m.clone());
+        c.on_measurement(*m);
         for _ in 0..7 {
             c.tick(DT);
         }

@@ -110,6 +110,8 @@ pub struct EpipolarMeasurement {
     pub heading_error_rad: f64,
     /// Correspondences consistent with the model.
     pub inliers: usize,
+    /// Which correspondences those are, in the order given.
+    pub inlier_mask: Vec<bool>,
     /// RMS residual over the inliers, pixels: Sampson distance for `F`, transfer error
     /// for the homography, reprojection error for the pure rotation.
     pub rms_px: f64,
@@ -154,10 +156,7 @@ impl EpipolarMeasurer {
             return Err(NoMeasurement::BadFrame("non-finite point".into()));
         }
         if desired.len() < 8 {
-            return Err(NoMeasurement::Degenerate(format!(
-                "{} correspondences, 8 needed",
-                desired.len()
-            )));
+            return Err(NoMeasurement::TooFewMatches(desired.len()));
         }
         let method = Method::Ransac {
             threshold_px: self.cfg.ransac_threshold_px,
@@ -212,7 +211,7 @@ impl EpipolarMeasurer {
                     EpipolarModel::Fundamental,
                     r,
                     t,
-                    f.inlier_count,
+                    f.inliers.clone(),
                     fit.rms_px,
                 ));
             }
@@ -265,18 +264,19 @@ impl EpipolarMeasurer {
                     rotation: r,
                     heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
                     inliers: h.inlier_count,
+                    inlier_mask: h.inliers.clone(),
                     rms_px,
                 });
             }
         }
-        self.homography_path(&h_px, &in1, h.inlier_count, h.rms_px)
+        self.homography_path(&h_px, &in1, h.inliers.clone(), h.rms_px)
     }
 
     fn homography_path(
         &mut self,
         h: &Matrix3<f64>,
         in1: &[Point2<f64>],
-        inliers: usize,
+        inlier_mask: Vec<bool>,
         rms_px: f64,
     ) -> Result<EpipolarMeasurement, NoMeasurement> {
         let prior = self
@@ -289,7 +289,7 @@ impl EpipolarMeasurer {
             EpipolarModel::Homography,
             motion.r,
             motion.t_over_d,
-            inliers,
+            inlier_mask,
             rms_px,
         ))
     }
@@ -299,7 +299,7 @@ impl EpipolarMeasurer {
         model: EpipolarModel,
         r: Matrix3<f64>,
         t: Vector3<f64>,
-        inliers: usize,
+        inlier_mask: Vec<bool>,
         rms_px: f64,
     ) -> EpipolarMeasurement {
         let f = self.cfg.focal_length_m;
@@ -314,7 +314,8 @@ impl EpipolarMeasurer {
             desired_centre_behind: t.z < 0.0,
             rotation: r,
             heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
-            inliers,
+            inliers: inlier_mask.iter().filter(|k| **k).count(),
+            inlier_mask,
             rms_px,
         }
     }
@@ -469,7 +470,7 @@ mod tests {
         ));
         assert!(matches!(
             m.measure(&x1[..5], &x2[..5]),
-            Err(NoMeasurement::Degenerate(_))
+            Err(NoMeasurement::TooFewMatches(5))
         ));
         x2[4].y = f64::NAN;
         assert!(matches!(

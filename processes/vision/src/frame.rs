@@ -32,6 +32,9 @@ pub enum NoMeasurement {
     /// The target is not (entirely) in view.
     #[error("target not found")]
     NoTarget,
+    /// Fewer correspondences than the estimator needs (the count found).
+    #[error("too few matches: {0}")]
+    TooFewMatches(usize),
     /// The correspondences are degenerate for the estimator.
     #[error("degenerate geometry: {0}")]
     Degenerate(String),
@@ -728,37 +731,48 @@ impl FrameProcessor {
         height: usize,
         channels: usize,
     ) -> Result<FrameMeasurement, NoMeasurement> {
-        if !(channels == 1 || channels == 3) {
-            return Err(NoMeasurement::BadFrame(format!(
-                "{channels} channels; expected 1 or 3"
-            )));
-        }
-        let expected = width
-            .checked_mul(height)
-            .and_then(|p| p.checked_mul(channels))
-            .ok_or_else(|| NoMeasurement::BadFrame("size overflows".into()))?;
-        if bytes.len() != expected {
-            return Err(NoMeasurement::BadFrame(format!(
-                "{} bytes for a {width}x{height}x{channels} frame of {expected}",
-                bytes.len()
-            )));
-        }
-        let flat = Mat::from_slice(bytes).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        let img = flat
-            .reshape(channels as i32, height as i32)
-            .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?
-            .try_clone()
-            .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-        let bgr = if channels == 3 {
-            let mut out = Mat::default();
-            imgproc::cvt_color(&img, &mut out, imgproc::COLOR_RGB2BGR, 0)
-                .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-            out
-        } else {
-            img
-        };
+        let bgr = image_from_buffer(bytes, width, height, channels)?;
         self.process(&bgr)
     }
+}
+
+/// A raw RGB8 or gray buffer as an OpenCV image (BGR or gray), its size checked first.
+pub fn image_from_buffer(
+    bytes: &[u8],
+    width: usize,
+    height: usize,
+    channels: usize,
+) -> Result<Mat, NoMeasurement> {
+    if !(channels == 1 || channels == 3) {
+        return Err(NoMeasurement::BadFrame(format!(
+            "{channels} channels; expected 1 or 3"
+        )));
+    }
+    let expected = width
+        .checked_mul(height)
+        .and_then(|p| p.checked_mul(channels))
+        .ok_or_else(|| NoMeasurement::BadFrame("size overflows".into()))?;
+    if bytes.len() != expected {
+        return Err(NoMeasurement::BadFrame(format!(
+            "{} bytes for a {width}x{height}x{channels} frame of {expected}",
+            bytes.len()
+        )));
+    }
+    let flat = Mat::from_slice(bytes).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    let img = flat
+        .reshape(channels as i32, height as i32)
+        .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?
+        .try_clone()
+        .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+    let bgr = if channels == 3 {
+        let mut out = Mat::default();
+        imgproc::cvt_color(&img, &mut out, imgproc::COLOR_RGB2BGR, 0)
+            .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
+        out
+    } else {
+        img
+    };
+    Ok(bgr)
 }
 
 #[cfg(test)]

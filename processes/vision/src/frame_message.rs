@@ -3,9 +3,10 @@
 
 use crate::calibration::CameraCalibration;
 use crate::chessboard::BoardSize;
-use crate::frame::FrameProcessor;
-use crate::process_config::VisionConfig;
-use crate::wire::{status_of, to_wire};
+use crate::epipolar_frame::EpipolarFrames;
+use crate::frame::{image_from_buffer, FrameProcessor, NoMeasurement};
+use crate::process_config::{VisionConfig, VisionTarget};
+use crate::wire::{epipolar_to_wire, status_of, to_wire};
 use anyhow::{anyhow, Context, Result};
 use opencv::prelude::*;
 use std::path::Path;
@@ -14,11 +15,21 @@ use vs_deployment::SceneConfig;
 use vs_geometry::PinholeCamera;
 use vs_ipc_types::{EpipoleMeasurement, ImageFrame, MeasurementStatus, MessageHeader, PixelFormat};
 
+/// The processor of the configured target.
+enum Processor {
+    /// The chessboard, and its desired corners.
+    Board {
+        processor: Box<FrameProcessor>,
+        desired_px: Vec<[f64; 2]>,
+    },
+    /// Markers or natural features, through the fundamental matrix.
+    Epipolar(Box<EpipolarFrames>),
+}
+
 /// The per-frame pipeline of one deployment: the processor with its desired image, and
 /// what a frame must match.
 pub struct FrameMeasurer {
-    processor: FrameProcessor,
-    desired_px: Vec<[f64; 2]>,
+    processor: Processor,
     camera: PinholeCamera,
     k: nalgebra::Matrix3<f64>,
     feature_norm: FeatureNorm,
@@ -40,14 +51,32 @@ impl FrameMeasurer {
                 desired_image.display()
             );
         }
-        let board = BoardSize {
-            columns: scene.target.inner_columns,
-            rows: scene.target.inner_rows,
-        };
         let k = cal.k;
-        let processor = FrameProcessor::new(cal, board, &desired, cfg.frame_config(scene))
-            .map_err(|e| anyhow!("desired image {}: {e}", desired_image.display()))?;
-        let desired_px = processor.desired_corners_px();
+        let in_desired =
+            |e: NoMeasurement| anyhow!("desired image {}: {e}", desired_image.display());
+        let processor = match cfg.target {
+            VisionTarget::Chessboard => {
+                let board = BoardSize {
+                    columns: scene.target.inner_columns,
+                    rows: scene.target.inner_rows,
+                };
+                let processor = FrameProcessor::new(cal, board, &desired, cfg.frame_config(scene))
+                    .map_err(in_desired)?;
+                let desired_px = processor.desired_corners_px();
+                Processor::Board {
+                    processor: Box::new(processor),
+                    desired_px,
+                }
+            }
+            VisionTarget::Markers => Processor::Epipolar(Box::new(
+                EpipolarFrames::markers(cal, &desired, cfg.epipolar_config(scene))
+                    .map_err(in_desired)?,
+            )),
+            VisionTarget::Natural => Processor::Epipolar(Box::new(
+                EpipolarFrames::natural(cal, &desired, cfg.epipolar_config(scene))
+                    .map_err(in_desired)?,
+            )),
+        };
         // The metric image plane of the laws is that of the calibrated `K` (with a
         // calibration file, `[scene] camera` gives only the size and focal distance).
         let c = scene.camera;
@@ -63,7 +92,6 @@ impl FrameMeasurer {
         .map_err(|e| anyhow!("calibration: {e}"))?;
         Ok(Self {
             processor,
-            desired_px,
             camera,
             k,
             feature_norm: cfg.feature_norm,
@@ -103,23 +131,25 @@ impl FrameMeasurer {
             }
         };
         let used = frame.used_bytes();
-        match self.processor.process_buffer(
+        let (bytes, w, h) = (
             &frame.pixels[..used],
             frame.width_px as usize,
             frame.height_px as usize,
-            channels,
-        ) {
-            Ok(m) => to_wire(
-                header,
-                &m,
-                &self.desired_px,
-                &self.camera,
-                self.feature_norm,
-            ),
-            Err(reason) => {
-                tracing::debug!(%reason, "no measurement");
-                EpipoleMeasurement::invalid(header, status_of(&reason))
-            }
-        }
+        );
+        let out = match &mut self.processor {
+            Processor::Board {
+                processor,
+                desired_px,
+            } => processor
+                .process_buffer(bytes, w, h, channels)
+                .map(|m| to_wire(header, &m, desired_px, &self.camera, self.feature_norm)),
+            Processor::Epipolar(p) => image_from_buffer(bytes, w, h, channels)
+                .and_then(|image| p.process(&image))
+                .map(|m| epipolar_to_wire(header, &m, &self.camera, self.feature_norm)),
+        };
+        out.unwrap_or_else(|reason| {
+            tracing::debug!(%reason, "no measurement");
+            EpipoleMeasurement::invalid(header, status_of(&reason))
+        })
     }
 }

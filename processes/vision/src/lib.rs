@@ -12,6 +12,7 @@ pub mod chessboard;
 pub mod corner_parity;
 pub mod degeneracy;
 pub mod direct_alignment;
+pub mod epipolar_frame;
 pub mod epipolar_measurement;
 pub mod frame;
 pub mod frame_message;

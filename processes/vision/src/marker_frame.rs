@@ -68,8 +68,11 @@ impl MarkerFrameProcessor {
     pub fn process(&mut self, image: &Mat) -> Result<MarkerMeasurement, NoMeasurement> {
         let current = undistorted_markers(image, &self.cal)?;
         let (desired_px, current_px, common_ids) = correspondences(&self.desired, &current);
-        if common_ids.len() < MIN_COMMON_MARKERS {
+        if common_ids.is_empty() {
             return Err(NoMeasurement::NoTarget);
+        }
+        if common_ids.len() < MIN_COMMON_MARKERS {
+            return Err(NoMeasurement::TooFewMatches(desired_px.len()));
         }
         let epipolar = self.measurer.measure(&desired_px, &current_px)?;
         Ok(MarkerMeasurement {

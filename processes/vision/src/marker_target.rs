@@ -2,158 +2,212 @@
 //! correspondences come from marker ids and corner indices, so they survive partial
 //! visibility, and the point set is not planar, so the fundamental-matrix path applies.
 
-use nalgebra::{Point2, Point3, Vector3};
-use opencv::core::{Mat, Point2f, Ptr, Scalar, Size, Vector, CV_8UC1};
+use nalgebra::Point2;
+use opencv::core::{Mat, Point2f, Ptr, Rect, Scalar, Size, Vector, CV_8UC1};
 use opencv::prelude::*;
 use opencv::{aruco, imgproc};
 use std::collections::HashMap;
-use vs_geometry::{PinholeCamera, Pose2};
+pub use vs_geometry::Marker;
+use vs_geometry::{MarkerScene, PinholeCamera, Pose2};
 
-/// One marker: its dictionary id and its four corners in the world (metres), in
-/// ArUco's order (top-left, top-right, bottom-right, bottom-left as seen from the front).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Marker {
-    /// Dictionary id.
-    pub id: i32,
-    /// Corners in the world frame.
-    pub corners: [Point3<f64>; 4],
-}
+/// Gray level around the markers (the walls): each marker carries its own white quiet
+/// zone, one cell wide, as printed markers do.
+pub const WALL_GRAY: f64 = 255.0;
 
-/// Markers on several planes.
+/// Markers on several planes, as the renderer and the tests use them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarkerTarget {
     /// The markers.
     pub markers: Vec<Marker>,
 }
 
-/// A square marker of side `side_m` centred at `centre`, facing along `normal` (towards
-/// the viewer), with `up` giving its vertical direction.
-fn square(
-    id: i32,
-    centre: Point3<f64>,
-    normal: Vector3<f64>,
-    up: Vector3<f64>,
-    side_m: f64,
-) -> Marker {
-    let n = normal.normalize();
-    let right = up.cross(&n).normalize();
-    let up = n.cross(&right).normalize();
-    let h = side_m / 2.0;
-    let c = |dx: f64, dy: f64| centre + right * dx + up * dy;
-    Marker {
-        id,
-        corners: [c(-h, h), c(h, h), c(h, -h), c(-h, -h)],
-    }
-}
-
 impl MarkerTarget {
-    /// Nine 0.5 m markers on three planes about `distance_m` ahead of the desired pose
-    /// (which looks along world `+y`): a back wall and two side walls angled towards the
-    /// camera, at three heights.
-    pub fn three_walls(distance_m: f64) -> Self {
-        let up = Vector3::z();
-        let mut markers = Vec::new();
-        let mut id = 0;
-        for (x, normal) in [
-            (-1.2, Vector3::new(0.6, -1.0, 0.0)),
-            (0.0, Vector3::new(0.0, -1.0, 0.0)),
-            (1.2, Vector3::new(-0.6, -1.0, 0.0)),
-        ] {
-            let depth = if x == 0.0 {
-                distance_m + 0.8
-            } else {
-                distance_m
-            };
-            for z in [-0.6, 0.0, 0.6] {
-                markers.push(square(id, Point3::new(x, depth, z), normal, up, 0.45));
-                id += 1;
-            }
+    /// The markers of a configured scene (`[scene] markers`).
+    pub fn from_scene(scene: &MarkerScene) -> Self {
+        Self {
+            markers: scene.markers(),
         }
-        Self { markers }
     }
 
-    /// Renders the target as seen by `camera` at `pose`: white background, black-and-
-    /// white markers, 8-bit gray. Markers partly behind the camera are skipped.
+    /// Nine 0.45 m markers on three planes about `distance_m` ahead of the desired pose
+    /// ([`MarkerScene::three_walls`]).
+    pub fn three_walls(distance_m: f64) -> Self {
+        Self::from_scene(&MarkerScene::three_walls(distance_m))
+    }
+
+    /// Renders the target as seen by `camera` at `pose`, 8-bit gray: walls of
+    /// [`WALL_GRAY`], black-and-white markers with a white quiet zone, the farthest
+    /// drawn first so that nearer markers hide them. Markers with a corner behind the
+    /// camera are skipped.
+    ///
+    /// Anti-aliasing: each marker is drawn at about two texels per image pixel of its
+    /// projected side and low-passed by one texel before the perspective warp, so the
+    /// bilinear warp averages over the pixel's footprint instead of point-sampling a
+    /// far finer pattern.
     pub fn render(&self, camera: &PinholeCamera, pose: &Pose2) -> opencv::Result<Mat> {
         let (w, h) = (camera.width_px as i32, camera.height_px as i32);
-        let mut canvas = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(255.0))?;
+        let mut canvas = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(WALL_GRAY))?;
         let dict = dictionary()?;
-        let side = 240;
+        let mut visible: Vec<(f64, i32, [Point2f; 4])> = Vec::new();
         for m in &self.markers {
-            let px: Option<Vec<Point2f>> = m
-                .corners
-                .iter()
-                .map(|c| {
-                    camera
-                        .project_px(&pose.camera_from_world(c))
-                        .map(|p| Point2f::new(p.x as f32, p.y as f32))
-                })
-                .collect();
-            let Some(px) = px else { continue };
-            let mut tile = Mat::default();
-            aruco::draw_marker(&dict, m.id, side, &mut tile, 1)?;
-            // A white quiet zone around the marker, as printed targets have.
-            let mut padded = Mat::default();
-            let pad = side / 6;
-            opencv::core::copy_make_border(
-                &tile,
-                &mut padded,
-                pad,
-                pad,
-                pad,
-                pad,
-                opencv::core::BORDER_CONSTANT,
-                Scalar::all(255.0),
-            )?;
-            let s = (side + 2 * pad) as f32;
-            let (a, b) = (pad as f32, (pad + side) as f32);
-            let src: Vector<Point2f> = [
-                Point2f::new(a, a),
-                Point2f::new(b, a),
-                Point2f::new(b, b),
-                Point2f::new(a, b),
-            ]
-            .into_iter()
-            .collect();
-            let dst: Vector<Point2f> = px.into_iter().collect();
-            let hm = imgproc::get_perspective_transform(&src, &dst, opencv::core::DECOMP_LU)?;
-            let mut warped = Mat::default();
-            imgproc::warp_perspective(
-                &padded,
-                &mut warped,
-                &hm,
-                Size::new(w, h),
-                imgproc::INTER_LINEAR,
-                opencv::core::BORDER_CONSTANT,
-                Scalar::all(255.0),
-            )?;
-            let ones =
-                Mat::new_rows_cols_with_default(s as i32, s as i32, CV_8UC1, Scalar::all(255.0))?;
-            let mut mask = Mat::default();
-            imgproc::warp_perspective(
-                &ones,
-                &mut mask,
-                &hm,
-                Size::new(w, h),
-                imgproc::INTER_NEAREST,
-                opencv::core::BORDER_CONSTANT,
-                Scalar::all(0.0),
-            )?;
-            warped.copy_to_masked(&mut canvas, &mask)?;
+            let mut px = [Point2f::default(); 4];
+            let mut depth = 0.0;
+            let mut ok = true;
+            for (slot, c) in px.iter_mut().zip(&m.corners) {
+                let pc = pose.camera_from_world(c);
+                match camera.project_px(&pc) {
+                    Some(p) => *slot = Point2f::new(p.x as f32, p.y as f32),
+                    None => ok = false,
+                }
+                depth += pc.z;
+            }
+            if ok {
+                visible.push((depth, m.id, px));
+            }
+        }
+        visible.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (_, id, px) in visible {
+            draw_one(&mut canvas, &dict, id, &px)?;
         }
         Ok(canvas)
     }
+}
+
+/// Warps marker `id` onto `canvas` with its corners at `px` (quiet zone outside them).
+fn draw_one(
+    canvas: &mut Mat,
+    dict: &Ptr<aruco::Dictionary>,
+    id: i32,
+    px: &[Point2f; 4],
+) -> opencv::Result<()> {
+    // The marker is 6 cells across (4 data bits and a border cell each side), the
+    // quiet zone one more cell each side.
+    let side_px = (0..4)
+        .map(|i| {
+            let (a, b) = (px[i], px[(i + 1) % 4]);
+            f64::from((a.x - b.x).hypot(a.y - b.y))
+        })
+        .fold(0.0, f64::max);
+    let cell = ((side_px * 2.0 / 6.0).ceil() as i32).clamp(2, 40);
+    let side = 6 * cell;
+    let mut tile = Mat::default();
+    aruco::draw_marker(dict, id, side, &mut tile, 1)?;
+    let mut padded = Mat::default();
+    opencv::core::copy_make_border(
+        &tile,
+        &mut padded,
+        cell,
+        cell,
+        cell,
+        cell,
+        opencv::core::BORDER_CONSTANT,
+        Scalar::all(255.0),
+    )?;
+    let mut smooth = Mat::default();
+    imgproc::gaussian_blur(
+        &padded,
+        &mut smooth,
+        Size::new(0, 0),
+        1.0,
+        1.0,
+        opencv::core::BORDER_REPLICATE,
+    )?;
+    // Pixel centres are at integer coordinates (OpenCV's convention in both images):
+    // the marker's outer edge runs half a texel before its first pixel's centre.
+    let (a, b) = (cell as f32 - 0.5, (cell + side) as f32 - 0.5);
+    let src: Vector<Point2f> = [
+        Point2f::new(a, a),
+        Point2f::new(b, a),
+        Point2f::new(b, b),
+        Point2f::new(a, b),
+    ]
+    .into_iter()
+    .collect();
+    let dst: Vector<Point2f> = px.iter().copied().collect();
+    let hm = imgproc::get_perspective_transform(&src, &dst, opencv::core::DECOMP_LU)?;
+    // The quiet zone's outline in the image bounds the region to warp.
+    let full = (side + 2 * cell) as f32 - 0.5;
+    let outer: Vector<Point2f> = [
+        Point2f::new(-0.5, -0.5),
+        Point2f::new(full, -0.5),
+        Point2f::new(full, full),
+        Point2f::new(-0.5, full),
+    ]
+    .into_iter()
+    .collect();
+    let mut zone = Vector::<Point2f>::new();
+    opencv::core::perspective_transform(&outer, &mut zone, &hm)?;
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for p in zone.iter() {
+        (x0, y0, x1, y1) = (x0.min(p.x), y0.min(p.y), x1.max(p.x), y1.max(p.y));
+    }
+    let (cw, ch) = (canvas.cols(), canvas.rows());
+    let (x0, y0) = (
+        (x0.floor() as i32 - 1).max(0),
+        (y0.floor() as i32 - 1).max(0),
+    );
+    let (x1, y1) = (
+        (x1.ceil() as i32 + 1).min(cw),
+        (y1.ceil() as i32 + 1).min(ch),
+    );
+    if x1 <= x0 || y1 <= y0 {
+        return Ok(());
+    }
+    let roi = Rect::new(x0, y0, x1 - x0, y1 - y0);
+    let shift = Mat::from_slice_2d(&[
+        [1.0, 0.0, -f64::from(x0)],
+        [0.0, 1.0, -f64::from(y0)],
+        [0.0, 0.0, 1.0],
+    ])?;
+    let mut hm_roi = Mat::default();
+    opencv::core::gemm(&shift, &hm, 1.0, &Mat::default(), 0.0, &mut hm_roi, 0)?;
+    let mut warped = Mat::default();
+    imgproc::warp_perspective(
+        &smooth,
+        &mut warped,
+        &hm_roi,
+        roi.size(),
+        imgproc::INTER_LINEAR,
+        opencv::core::BORDER_CONSTANT,
+        Scalar::all(255.0),
+    )?;
+    let ones = Mat::new_rows_cols_with_default(
+        side + 2 * cell,
+        side + 2 * cell,
+        CV_8UC1,
+        Scalar::all(255.0),
+    )?;
+    let mut mask = Mat::default();
+    imgproc::warp_perspective(
+        &ones,
+        &mut mask,
+        &hm_roi,
+        roi.size(),
+        imgproc::INTER_NEAREST,
+        opencv::core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    let mut target = Mat::roi_mut(canvas, roi)?;
+    warped.copy_to_masked(&mut target, &mask)
 }
 
 fn dictionary() -> opencv::Result<Ptr<aruco::Dictionary>> {
     aruco::get_predefined_dictionary(aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_50)
 }
 
+/// Half-size of the sub-pixel corner window, pixels. A marker cell is 3.5 px at the
+/// smallest markers of `configs/sim-3d.toml`; OpenCV's default (5, an 11x11 window)
+/// reaches the edges of the inner bits and pulled the corners by 1.4-1.5 px RMS there,
+/// 3 leaves 0.2-0.3 px (`cargo run --release -p vs-camera --example
+/// markers_along_path`).
+pub const SUBPIX_HALF_WINDOW_PX: i32 = 3;
+
 /// Detected markers: id to the four corner pixels (sub-pixel refined).
 pub fn detect(image: &Mat) -> opencv::Result<HashMap<i32, [Point2<f64>; 4]>> {
     let dict = dictionary()?;
     let mut params = aruco::DetectorParameters::create()?;
     params.set_corner_refinement_method(aruco::CORNER_REFINE_SUBPIX);
+    params.set_corner_refinement_win_size(SUBPIX_HALF_WINDOW_PX);
     let mut corners = Vector::<Vector<Point2f>>::new();
     let mut ids = Vector::<i32>::new();
     let mut rejected = Vector::<Vector<Point2f>>::new();

@@ -1,11 +1,28 @@
 //! `[vision]` of the deployment file: what the vision process needs besides the
 //! library's defaults.
 
+use crate::epipolar_measurement::EpipolarConfig;
 use crate::frame::FrameConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use vs_control::FeatureNorm;
 use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+
+/// What the vision process measures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VisionTarget {
+    /// The planar chessboard of `[scene] target`, through its homography (the
+    /// paper's singular case, Remark 1). The default.
+    #[default]
+    Chessboard,
+    /// ArUco markers (`DICT_4X4_50`) on a non-planar scene, matched by id, through
+    /// the planar-motion fundamental matrix.
+    Markers,
+    /// Any textured scene: ORB features matched by descriptor, through the
+    /// planar-motion fundamental matrix.
+    Natural,
+}
 
 /// `[vision]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -14,6 +31,11 @@ pub struct VisionConfig {
     /// The image taken at the goal pose. Required by the process; `vservo run` renders
     /// it for the simulated camera when this is not set.
     pub desired_image: Option<PathBuf>,
+    /// What is measured. Default `chessboard`.
+    pub target: VisionTarget,
+    /// The fundamental-matrix path's tuning (targets `markers` and `natural`); its
+    /// `focal_length_m` is always `[scene] camera`'s.
+    pub epipolar: EpipolarConfig,
     /// Detect on an image downscaled by this factor (1: full resolution). Default 1:
     /// the default scene's board has 8.6-px squares, too small to find at half size.
     pub detection_downscale: u32,
@@ -46,6 +68,8 @@ impl Default for VisionConfig {
     fn default() -> Self {
         Self {
             desired_image: None,
+            target: VisionTarget::Chessboard,
+            epipolar: EpipolarConfig::default(),
             detection_downscale: 1,
             tracking_rms_px: 1.0,
             feature_norm: FeatureNorm::Centred,
@@ -73,7 +97,42 @@ impl VisionConfig {
             10.0,
             10_000.0,
         )?;
-        check_range("vision.tracking_rms_px", self.tracking_rms_px, 0.0, 10.0)
+        check_range("vision.tracking_rms_px", self.tracking_rms_px, 0.0, 10.0)?;
+        let e = &self.epipolar;
+        check_range(
+            "vision.epipolar.ransac_threshold_px",
+            e.ransac_threshold_px,
+            0.05,
+            20.0,
+        )?;
+        check_range(
+            "vision.epipolar.homography_threshold_px",
+            e.homography_threshold_px,
+            0.05,
+            20.0,
+        )?;
+        check_range(
+            "vision.epipolar.max_homography_excess",
+            e.max_homography_excess,
+            1.0,
+            100.0,
+        )?;
+        check_range("vision.epipolar.min_noise_px", e.min_noise_px, 0.0, 5.0)?;
+        check_range(
+            "vision.epipolar.max_iterations",
+            e.max_iterations as f64,
+            10.0,
+            100_000.0,
+        )
+    }
+
+    /// The fundamental-matrix path's configuration, with `scene`'s metric focal
+    /// distance.
+    pub fn epipolar_config(&self, scene: &SceneConfig) -> EpipolarConfig {
+        EpipolarConfig {
+            focal_length_m: scene.camera.focal_length_m,
+            ..self.epipolar
+        }
     }
 
     /// The library's per-frame configuration, with the metric focal distance of `scene`.

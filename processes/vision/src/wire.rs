@@ -1,15 +1,20 @@
 //! From a per-frame result to the message the controller receives.
 
+use crate::epipolar_frame::EpipolarFrame;
+use crate::epipolar_measurement::EpipolarModel;
 use crate::frame::{FrameMeasurement, NoMeasurement};
 use vs_control::{FeatureError, FeatureNorm};
 use vs_geometry::PinholeCamera;
-use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus, MessageHeader, MAX_FEATURES};
+use vs_ipc_types::{
+    EpipoleMeasurement, MeasurementMethod, MeasurementStatus, MessageHeader, MAX_FEATURES,
+};
 
 /// The wire status of a reason for no measurement.
 pub fn status_of(reason: &NoMeasurement) -> MeasurementStatus {
     match reason {
         NoMeasurement::BadFrame(_) => MeasurementStatus::BadFrame,
         NoMeasurement::NoTarget => MeasurementStatus::NoTarget,
+        NoMeasurement::TooFewMatches(_) => MeasurementStatus::TooFewFeatures,
         NoMeasurement::Degenerate(_) => MeasurementStatus::Degenerate,
     }
 }
@@ -34,6 +39,12 @@ pub fn to_wire(
     let mut out = EpipoleMeasurement {
         header,
         status: MeasurementStatus::Valid.into(),
+        method: if m.pure_rotation {
+            MeasurementMethod::PureRotation
+        } else {
+            MeasurementMethod::Homography
+        }
+        .into(),
         ..EpipoleMeasurement::default()
     };
     if let (Some(e_au), Some(e_du)) = (m.e_au_m, m.e_du_m) {
@@ -56,6 +67,67 @@ pub fn to_wire(
     }
     out.inliers = m.inliers as u32;
     out.residual_px = m.rms_px;
+    out
+}
+
+/// The wire method of a model of the fundamental-matrix path.
+pub fn method_of(model: EpipolarModel) -> MeasurementMethod {
+    match model {
+        EpipolarModel::Fundamental => MeasurementMethod::Fundamental,
+        EpipolarModel::Homography => MeasurementMethod::Homography,
+        EpipolarModel::PureRotation => MeasurementMethod::PureRotation,
+    }
+}
+
+/// The message for one frame of a non-planar target: the model's epipoles and
+/// rotation; `D` (eq. 32) over the correspondences of this frame, both sums over the
+/// same points, so that it stays defined as features enter and leave the view; the
+/// first [`MAX_FEATURES`] current points.
+pub fn epipolar_to_wire(
+    header: MessageHeader,
+    m: &EpipolarFrame,
+    camera: &PinholeCamera,
+    norm: FeatureNorm,
+) -> EpipoleMeasurement {
+    let metric = |pts: &[nalgebra::Point2<f64>]| {
+        pts.iter()
+            .map(|p| camera.px_to_metric(p))
+            .map(|q| [q.x, q.y])
+            .collect::<Vec<_>>()
+    };
+    let e = &m.epipolar;
+    let features = FeatureError::from_points(&metric(&m.current_px), &metric(&m.desired_px), norm);
+    let mut out = EpipoleMeasurement {
+        header,
+        status: MeasurementStatus::Valid.into(),
+        method: method_of(e.model).into(),
+        ..EpipoleMeasurement::default()
+    };
+    if let (Some(e_au), Some(e_du)) = (e.e_au_m, e.e_du_m) {
+        (
+            out.epipoles_defined,
+            out.e_au_m,
+            out.e_du_m,
+            out.desired_centre_behind,
+        ) = (true.into(), e_au, e_du, e.desired_centre_behind.into());
+    }
+    let r = &e.rotation;
+    out.rotation = [
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ];
+    (out.rotation_defined, out.heading_error_rad) = (true.into(), e.heading_error_rad);
+    if let Some(f) = features {
+        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
+            (true.into(), f.d_m2, f.desired_norm_sq_m2);
+    }
+    out.feature_count = m.current_px.len().min(MAX_FEATURES) as u32;
+    for (slot, p) in out.features_px.iter_mut().zip(&m.current_px) {
+        *slot = [p.x as f32, p.y as f32];
+    }
+    out.inliers = e.inliers as u32;
+    out.residual_px = e.rms_px;
     out
 }
 
