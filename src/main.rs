@@ -61,8 +61,12 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
-    /// Relative pose and epipoles of two images of a chessboard (a calibrated stereo pair).
+    /// Relative pose and epipoles of two images (a calibrated stereo pair): of a chessboard (homography), or of a non-planar scene of markers or natural texture (fundamental matrix)
     TwoView {
+        /// What the images show: `chessboard` (the board of `--board`), `markers`
+        /// (ArUco 4x4 markers, matched by id) or `natural` (ORB features).
+        #[arg(long, value_enum, default_value = "chessboard")]
+        target: two_view_cmd::Target,
         /// Left image.
         #[arg(long)]
         left: PathBuf,
@@ -196,12 +200,13 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::TwoView {
+            target,
             left,
             right,
             calib,
             board,
             json,
-        } => two_view_cmd::run(&left, &right, &calib, board, &json),
+        } => two_view_cmd::run(target, &left, &right, &calib, board, &json),
         Command::Run(opts) => {
             // Only SIGINT and SIGTERM stop the run (and the robot, first).
             vs_ipc_types::shutdown::install()?;

@@ -6,9 +6,28 @@ use std::path::Path;
 use vs_vision::calibration::read_intrinsics;
 use vs_vision::chessboard::BoardSize;
 use vs_vision::two_view::chessboard_pair;
+use vs_vision::two_view_points::{points_pair, PointSource};
+
+/// What the pair shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Target {
+    /// A chessboard: its corners, through the homography.
+    Chessboard,
+    /// ArUco markers (`DICT_4X4_50`), matched by id, through `F`.
+    Markers,
+    /// Natural texture: ORB features, through `F`.
+    Natural,
+}
 
 /// Reads the pair and the calibration, estimates, prints and writes the result.
-pub fn run(left: &Path, right: &Path, calib: &Path, board: BoardSize, json: &Path) -> Result<()> {
+pub fn run(
+    target: Target,
+    left: &Path,
+    right: &Path,
+    calib: &Path,
+    board: BoardSize,
+    json: &Path,
+) -> Result<()> {
     let read = |p: &Path| -> Result<opencv::core::Mat> {
         let img =
             opencv::imgcodecs::imread(p.display().to_string(), opencv::imgcodecs::IMREAD_COLOR)
@@ -21,7 +40,11 @@ pub fn run(left: &Path, right: &Path, calib: &Path, board: BoardSize, json: &Pat
     let (l, r) = (read(left)?, read(right)?);
     let cal_l = read_intrinsics(calib, 1)?;
     let cal_r = read_intrinsics(calib, 2)?;
-    let result = chessboard_pair(&l, &r, &cal_l, &cal_r, board);
+    let result = match target {
+        Target::Chessboard => chessboard_pair(&l, &r, &cal_l, &cal_r, board),
+        Target::Markers => points_pair(&l, &r, &cal_l, &cal_r, PointSource::Markers),
+        Target::Natural => points_pair(&l, &r, &cal_l, &cal_r, PointSource::Natural),
+    };
     let text = serde_json::to_string_pretty(&result)?;
     println!("{text}");
     std::fs::write(json, text + "\n").with_context(|| format!("write {}", json.display()))?;

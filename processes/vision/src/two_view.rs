@@ -27,9 +27,10 @@ pub struct TwoView {
     pub epipole_left_px: Option<[f64; 2]>,
     /// Epipole in the right image (the left camera centre).
     pub epipole_right_px: Option<[f64; 2]>,
-    /// Correspondences consistent with the homography.
+    /// Correspondences consistent with the model (`method`).
     pub inliers: usize,
-    /// RMS transfer error over the inliers, pixels.
+    /// RMS residual over the inliers, pixels: transfer error for the homography,
+    /// Sampson distance for `F`.
     pub rms_px: Option<f64>,
     /// Why nothing was detected.
     pub reason: Option<String>,
@@ -76,9 +77,10 @@ pub fn choose_by_normal(candidates: &[PlanarMotion], prior: &Vector3<f64>) -> Op
 pub struct HomographyPose {
     /// The chosen decomposition.
     pub motion: PlanarMotion,
-    /// Correspondences consistent with the homography.
+    /// Correspondences consistent with the model (`method`).
     pub inliers: usize,
-    /// RMS transfer error over the inliers, pixels.
+    /// RMS residual over the inliers, pixels: transfer error for the homography,
+    /// Sampson distance for `F`.
     pub rms_px: f64,
     /// The refined homography, `x2 ~ H x1`, undistorted pixels.
     pub h_px: Matrix3<f64>,

@@ -1,0 +1,14 @@
+%YAML:1.0
+---
+# The rectified pair: the right camera 193.001 mm to the right of the left one, the
+# same orientation. OpenCV's convention x_right = R x_left + T, millimetres.
+R: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]
+T: !!opencv-matrix
+   rows: 3
+   cols: 1
+   dt: d
+   data: [ -193.001, 0., 0. ]

@@ -1,0 +1,164 @@
+//! Scores the natural-scene two-view path (ORB matches, the robust 8-point `F`, the
+//! essential matrix's pose with cheirality, the Sampson refinement) on real image pairs
+//! with known geometry, beside OpenCV's `findEssentialMat` (5-point RANSAC) +
+//! `recoverPose` on the same undistorted matches, in the same run.
+//!
+//! `cargo run --release -p vs-vision --example score_natural`
+//!
+//! Pairs: the repository's `data/middlebury-motorcycle` (a rectified pair of a deep,
+//! textured scene: `R = I`, `t` along `-x`) and the 25 pairs of
+//! `data/stereo-chessboard` (a board held before a room: most ORB features lie on the
+//! board, near one plane).
+
+use nalgebra::{Matrix3, Point2, Vector3};
+use opencv::core::{Mat, Point2d, Vector};
+use opencv::prelude::*;
+use std::path::Path;
+use vs_vision::calibration::{read_extrinsics, read_intrinsics, CameraCalibration};
+use vs_vision::chessboard::undistort;
+use vs_vision::essential_pose::general_pose_with;
+use vs_vision::two_view::{direction_error_deg, rotation_error_deg};
+use vs_vision::two_view_points::{
+    pose_of_points, raw_correspondences, PointSource, REAL_IMAGE_THRESHOLD_PX,
+};
+
+/// OpenCV's pose on normalised coordinates (two cameras, one `K` each).
+fn opencv_pose(
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+    k1: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+) -> opencv::Result<Option<(Matrix3<f64>, Vector3<f64>, i32)>> {
+    let norm = |pts: &[Point2<f64>], k: &Matrix3<f64>| -> Vector<Point2d> {
+        let inv = k.try_inverse().expect("invertible K");
+        pts.iter()
+            .map(|p| {
+                let v = inv * Vector3::new(p.x, p.y, 1.0);
+                Point2d::new(v.x / v.z, v.y / v.z)
+            })
+            .collect()
+    };
+    let (p1, p2) = (norm(x1, k1), norm(x2, k2));
+    let eye = Mat::from_slice_2d(&[[1.0f64, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])?;
+    let f = 0.5 * (k1[(0, 0)] + k2[(0, 0)]);
+    let mut mask = Mat::default();
+    let e = opencv::calib3d::find_essential_mat_matrix(
+        &p1,
+        &p2,
+        &eye,
+        opencv::calib3d::RANSAC,
+        0.999,
+        REAL_IMAGE_THRESHOLD_PX / f,
+        &mut mask,
+    )?;
+    if e.rows() != 3 || e.cols() != 3 {
+        return Ok(None); // none, or several stacked solutions
+    }
+    let (mut r, mut t) = (Mat::default(), Mat::default());
+    let good = opencv::calib3d::recover_pose_estimated(&e, &p1, &p2, &eye, &mut r, &mut t, &mut mask)?;
+    let at = |m: &Mat, i: i32, j: i32| -> opencv::Result<f64> { m.at_2d::<f64>(i, j).copied() };
+    let mut rm = Matrix3::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            rm[(i, j)] = at(&r, i as i32, j as i32)?;
+        }
+    }
+    let tv = Vector3::new(at(&t, 0, 0)?, at(&t, 1, 0)?, at(&t, 2, 0)?);
+    Ok(Some((rm, tv, good)))
+}
+
+struct Score {
+    ours: Option<(f64, f64)>,
+    unrefined: Option<(f64, f64)>,
+    opencv: Option<(f64, f64)>,
+}
+
+fn score_pair(
+    left: &Path,
+    right: &Path,
+    cals: &(CameraCalibration, CameraCalibration),
+    truth: &(Matrix3<f64>, Vector3<f64>),
+    label: &str,
+) -> Result<Score, Box<dyn std::error::Error>> {
+    let read = |p: &Path| vs_vision::repo_data::read_image(p, opencv::imgcodecs::IMREAD_COLOR);
+    let (l, r) = (read(left)?, read(right)?);
+    let (r1, r2) = raw_correspondences(&l, &r, PointSource::Natural)?;
+    let (x1, x2) = (undistort(&r1, &cals.0)?, undistort(&r2, &cals.1)?);
+    let (k1, k2) = (cals.0.k, cals.1.k);
+    let err = |rm: &Matrix3<f64>, t: &Vector3<f64>| {
+        (rotation_error_deg(rm, &truth.0), direction_error_deg(t, &truth.1))
+    };
+    let ours_view = pose_of_points(&x1, &x2, &k1, &k2);
+    let ours = match (ours_view.rotation, ours_view.translation_dir) {
+        (Some(rm), Some(t)) => Some(err(&Matrix3::from_row_slice(&rm.concat()), &Vector3::from(t))),
+        _ => None,
+    };
+    let unrefined = general_pose_with(&x1, &x2, &k1, &k2, REAL_IMAGE_THRESHOLD_PX, false)
+        .ok()
+        .map(|p| err(&p.r, &p.t));
+    let cv = opencv_pose(&x1, &x2, &k1, &k2)?;
+    let opencv = cv.as_ref().map(|(rm, t, _)| err(rm, t));
+    let f = |v: Option<(f64, f64)>| v.map_or("- | -".to_string(), |(a, b)| format!("{a:.3} | {b:.3}"));
+    println!(
+        "| {label} | {} | {} | {} | {} | {} |",
+        x1.len(),
+        ours_view.inliers,
+        if ours.is_some() { f(ours) } else { format!("{} | -", ours_view.reason.unwrap_or_default()) },
+        f(unrefined),
+        f(opencv)
+    );
+    Ok(Score {
+        ours,
+        unrefined,
+        opencv,
+    })
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let data = vs_vision::repo_data::data_dir();
+    println!("| pair | matches | our inliers | ours: rotation err (deg) | translation err (deg) | unrefined F: rotation | translation | OpenCV: rotation | translation |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let moto = data.join("middlebury-motorcycle");
+    let cals = (
+        read_intrinsics(&moto.join("intrinsics.yml"), 1)?,
+        read_intrinsics(&moto.join("intrinsics.yml"), 2)?,
+    );
+    let truth = read_extrinsics(&moto.join("extrinsics.yml"))?;
+    let m = score_pair(&moto.join("left.png"), &moto.join("right.png"), &cals, &truth, "motorcycle")?;
+    let board = data.join("stereo-chessboard");
+    let cals = (
+        read_intrinsics(&board.join("intrinsics.yml"), 1)?,
+        read_intrinsics(&board.join("intrinsics.yml"), 2)?,
+    );
+    let truth = read_extrinsics(&board.join("extrinsics.yml"))?;
+    let mut boards = Vec::new();
+    for i in 1..=25 {
+        let s = score_pair(
+            &board.join(format!("left{i:02}.jpg")),
+            &board.join(format!("right{i:02}.jpg")),
+            &cals,
+            &truth,
+            &format!("chessboard {i:02}"),
+        )?;
+        boards.push(s);
+    }
+    let show = |v: Option<(f64, f64)>| v.map_or("no pose".into(), |(a, b)| format!("rotation {a:.3} deg, translation {b:.3} deg"));
+    println!("\nmotorcycle: ours {}; unrefined F {}; OpenCV {}", show(m.ours), show(m.unrefined), show(m.opencv));
+    let median = |f: &dyn Fn(&Score) -> Option<(f64, f64)>| {
+        let mut r: Vec<f64> = boards.iter().filter_map(|s| f(s).map(|v| v.0)).collect();
+        let mut t: Vec<f64> = boards.iter().filter_map(|s| f(s).map(|v| v.1)).collect();
+        r.sort_by(f64::total_cmp);
+        t.sort_by(f64::total_cmp);
+        let mid = |v: &[f64]| v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+        (r.len(), mid(&r), mid(&t))
+    };
+    for (name, f) in [
+        ("ours", &(|s: &Score| s.ours) as &dyn Fn(&Score) -> Option<(f64, f64)>),
+        ("unrefined F", &|s: &Score| s.unrefined),
+        ("OpenCV", &|s: &Score| s.opencv),
+    ] {
+        let (n, r, t) = median(f);
+        println!("chessboard pairs, {name}: a pose for {n} of 25; median rotation error {r:.3} deg, translation {t:.3} deg");
+    }
+    Ok(())
+}
