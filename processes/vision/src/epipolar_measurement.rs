@@ -76,6 +76,13 @@ pub struct EpipolarConfig {
     pub normal_prior: [f64; 3],
     /// RANSAC iteration cap. Default 500.
     pub max_iterations: usize,
+    /// The frame is a pure rotation of the desired view (no measurable baseline,
+    /// Remark 1) when one rotation maps every point to within this RMS, pixels.
+    /// Default 0.5: the rendered markers' corners carry 0.2-0.3 px of bias that
+    /// differs between views, which `F` fits (an arbitrary translation direction)
+    /// better than a rotation, so the model comparison alone missed frames at the
+    /// goal; 5 cm of forward motion moves corners 100 px off-centre by 0.4 px at 12 m.
+    pub pure_rotation_rms_px: f64,
 }
 
 impl Default for EpipolarConfig {
@@ -88,6 +95,7 @@ impl Default for EpipolarConfig {
             min_noise_px: 0.05,
             normal_prior: [0.0, 0.0, 1.0],
             max_iterations: 500,
+            pure_rotation_rms_px: 0.5,
         }
     }
 }
@@ -157,6 +165,22 @@ impl EpipolarMeasurer {
         }
         if desired.len() < 8 {
             return Err(NoMeasurement::TooFewMatches(desired.len()));
+        }
+        // No baseline: one rotation explains the points.
+        if let Some((r, rms_px)) = rotation_only_fit(&self.k, desired, current) {
+            if rms_px <= self.cfg.pure_rotation_rms_px {
+                return Ok(EpipolarMeasurement {
+                    model: EpipolarModel::PureRotation,
+                    e_au_m: None,
+                    e_du_m: None,
+                    desired_centre_behind: false,
+                    rotation: r,
+                    heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
+                    inliers: desired.len(),
+                    inlier_mask: vec![true; desired.len()],
+                    rms_px,
+                });
+            }
         }
         let method = Method::Ransac {
             threshold_px: self.cfg.ransac_threshold_px,

@@ -119,6 +119,12 @@ impl VisionConfig {
         )?;
         check_range("vision.epipolar.min_noise_px", e.min_noise_px, 0.0, 5.0)?;
         check_range(
+            "vision.epipolar.pure_rotation_rms_px",
+            e.pure_rotation_rms_px,
+            0.0,
+            10.0,
+        )?;
+        check_range(
             "vision.epipolar.max_iterations",
             e.max_iterations as f64,
             10.0,
