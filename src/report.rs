@@ -72,7 +72,7 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         (Some(MeasurementStatus::Valid), Some(method)) => method,
         _ => MeasurementMethod::None,
     };
-    let methods: Vec<Series> = MeasurementMethod::ALL
+    let mut methods: Vec<Series> = MeasurementMethod::ALL
         .iter()
         .enumerate()
         .map(|(row, method)| {
@@ -86,6 +86,12 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         })
         .filter(|s| !s.points.is_empty())
         .collect();
+    // Unlabelled white points fix the axis to every row, with room for the legend.
+    methods.push(Series::dots(
+        String::new(),
+        vec![(0.0, -0.5), (0.0, 4.0)],
+        plotters::style::WHITE,
+    ));
     chart(
         &out.join("method.png"),
         "Measurement method (0 none, 1 fundamental, 2 homography, 3 pure rotation)",

@@ -36,12 +36,10 @@ fn write_png(path: &Path, px: &[u8], cam: &PinholeCamera) {
         .unwrap()
         .try_clone()
         .unwrap();
-    assert!(opencv::imgcodecs::imwrite(
-        path.to_str().unwrap(),
-        &m,
-        &opencv::core::Vector::new()
-    )
-    .unwrap());
+    assert!(
+        opencv::imgcodecs::imwrite(path.to_str().unwrap(), &m, &opencv::core::Vector::new())
+            .unwrap()
+    );
 }
 
 /// Starts vision with `desired`, publishes each frame of `frames` until a
@@ -73,17 +71,16 @@ fn measure(
         .subscriber_builder()
         .create()
         .unwrap();
-    let mut vision = Command::new(
-        Path::new(env!("CARGO_BIN_EXE_vservo")).with_file_name("vs-vision"),
-    )
-    .arg("--config")
-    .arg(config)
-    .args(["--prefix", &prefix, "--desired"])
-    .arg(desired)
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .unwrap();
+    let mut vision =
+        Command::new(Path::new(env!("CARGO_BIN_EXE_vservo")).with_file_name("vs-vision"))
+            .arg("--config")
+            .arg(config)
+            .args(["--prefix", &prefix, "--desired"])
+            .arg(desired)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
     let mut out = Vec::new();
     for (i, px) in frames.iter().enumerate() {
         let capture_ns = monotonic_ns();
@@ -176,7 +173,10 @@ fn vision_reports_the_method_and_reason_of_every_non_planar_frame() {
         bearing(m[0].e_au_m) - bearing(truth.e_au_m),
         bearing(m[0].e_du_m) - bearing(truth.e_du_m),
     );
-    eprintln!("general view: {} inliers, rms {:.3} px, epipole bearings off by {da:.3} and {dd:.3} deg", m[0].inliers, m[0].residual_px);
+    eprintln!(
+        "general view: {} inliers, rms {:.3} px, epipole bearings off by {da:.3} and {dd:.3} deg",
+        m[0].inliers, m[0].residual_px
+    );
     assert!(da.abs() < 2.0 && dd.abs() < 2.0, "{da} {dd}");
     // No baseline: a rotation, no epipoles, the heading still measured.
     assert_eq!(m[1].status, MeasurementStatus::Valid);

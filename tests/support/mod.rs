@@ -23,7 +23,12 @@ pub fn repo() -> &'static Path {
 
 /// `configs/sim.toml` with `edit` applied to its text, written into `dir`.
 pub fn config(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(repo().join("configs/sim.toml")).unwrap();
+    config_from(dir, "configs/sim.toml", edit)
+}
+
+/// The repository's deployment file `base` with `edit` applied, written into `dir`.
+pub fn config_from(dir: &Path, base: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join(base)).unwrap();
     let path = dir.join("deployment.toml");
     std::fs::write(&path, edit(text)).unwrap();
     path
@@ -87,9 +92,20 @@ impl Run {
         edit: impl Fn(String) -> String,
         extra: impl Fn(&Path) -> Vec<String>,
     ) -> Self {
+        Self::start_from("configs/sim.toml", name, until_converged, edit, extra)
+    }
+
+    /// As `start_with`, from the deployment file `base` of the repository.
+    pub fn start_from(
+        base: &str,
+        name: &str,
+        until_converged: bool,
+        edit: impl Fn(String) -> String,
+        extra: impl Fn(&Path) -> Vec<String>,
+    ) -> Self {
         let dir = tempfile::tempdir().unwrap();
         let prefix = format!("vs_pipe_{name}_{}_", std::process::id());
-        let cfg = config(dir.path(), edit);
+        let cfg = config_from(dir.path(), base, edit);
         let json = dir.path().join("summary.json");
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_vservo"));
         cmd.args(["run", "--config"])

@@ -55,7 +55,8 @@ fn opencv_pose(
         return Ok(None); // none, or several stacked solutions
     }
     let (mut r, mut t) = (Mat::default(), Mat::default());
-    let good = opencv::calib3d::recover_pose_estimated(&e, &p1, &p2, &eye, &mut r, &mut t, &mut mask)?;
+    let good =
+        opencv::calib3d::recover_pose_estimated(&e, &p1, &p2, &eye, &mut r, &mut t, &mut mask)?;
     let at = |m: &Mat, i: i32, j: i32| -> opencv::Result<f64> { m.at_2d::<f64>(i, j).copied() };
     let mut rm = Matrix3::zeros();
     for i in 0..3 {
@@ -86,11 +87,17 @@ fn score_pair(
     let (x1, x2) = (undistort(&r1, &cals.0)?, undistort(&r2, &cals.1)?);
     let (k1, k2) = (cals.0.k, cals.1.k);
     let err = |rm: &Matrix3<f64>, t: &Vector3<f64>| {
-        (rotation_error_deg(rm, &truth.0), direction_error_deg(t, &truth.1))
+        (
+            rotation_error_deg(rm, &truth.0),
+            direction_error_deg(t, &truth.1),
+        )
     };
     let ours_view = pose_of_points(&x1, &x2, &k1, &k2);
     let ours = match (ours_view.rotation, ours_view.translation_dir) {
-        (Some(rm), Some(t)) => Some(err(&Matrix3::from_row_slice(&rm.concat()), &Vector3::from(t))),
+        (Some(rm), Some(t)) => Some(err(
+            &Matrix3::from_row_slice(&rm.concat()),
+            &Vector3::from(t),
+        )),
         _ => None,
     };
     let unrefined = general_pose_with(&x1, &x2, &k1, &k2, REAL_IMAGE_THRESHOLD_PX, false)
@@ -98,12 +105,17 @@ fn score_pair(
         .map(|p| err(&p.r, &p.t));
     let cv = opencv_pose(&x1, &x2, &k1, &k2)?;
     let opencv = cv.as_ref().map(|(rm, t, _)| err(rm, t));
-    let f = |v: Option<(f64, f64)>| v.map_or("- | -".to_string(), |(a, b)| format!("{a:.3} | {b:.3}"));
+    let f =
+        |v: Option<(f64, f64)>| v.map_or("- | -".to_string(), |(a, b)| format!("{a:.3} | {b:.3}"));
     println!(
         "| {label} | {} | {} | {} | {} | {} |",
         x1.len(),
         ours_view.inliers,
-        if ours.is_some() { f(ours) } else { format!("{} | -", ours_view.reason.unwrap_or_default()) },
+        if ours.is_some() {
+            f(ours)
+        } else {
+            format!("{} | -", ours_view.reason.unwrap_or_default())
+        },
         f(unrefined),
         f(opencv)
     );
@@ -124,7 +136,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         read_intrinsics(&moto.join("intrinsics.yml"), 2)?,
     );
     let truth = read_extrinsics(&moto.join("extrinsics.yml"))?;
-    let m = score_pair(&moto.join("left.png"), &moto.join("right.png"), &cals, &truth, "motorcycle")?;
+    let m = score_pair(
+        &moto.join("left.png"),
+        &moto.join("right.png"),
+        &cals,
+        &truth,
+        "motorcycle",
+    )?;
     let board = data.join("stereo-chessboard");
     let cals = (
         read_intrinsics(&board.join("intrinsics.yml"), 1)?,
@@ -142,8 +160,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )?;
         boards.push(s);
     }
-    let show = |v: Option<(f64, f64)>| v.map_or("no pose".into(), |(a, b)| format!("rotation {a:.3} deg, translation {b:.3} deg"));
-    println!("\nmotorcycle: ours {}; unrefined F {}; OpenCV {}", show(m.ours), show(m.unrefined), show(m.opencv));
+    let show = |v: Option<(f64, f64)>| {
+        v.map_or("no pose".into(), |(a, b)| {
+            format!("rotation {a:.3} deg, translation {b:.3} deg")
+        })
+    };
+    println!(
+        "\nmotorcycle: ours {}; unrefined F {}; OpenCV {}",
+        show(m.ours),
+        show(m.unrefined),
+        show(m.opencv)
+    );
     let median = |f: &dyn Fn(&Score) -> Option<(f64, f64)>| {
         let mut r: Vec<f64> = boards.iter().filter_map(|s| f(s).map(|v| v.0)).collect();
         let mut t: Vec<f64> = boards.iter().filter_map(|s| f(s).map(|v| v.1)).collect();
@@ -153,7 +180,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (r.len(), mid(&r), mid(&t))
     };
     for (name, f) in [
-        ("ours", &(|s: &Score| s.ours) as &dyn Fn(&Score) -> Option<(f64, f64)>),
+        (
+            "ours",
+            &(|s: &Score| s.ours) as &dyn Fn(&Score) -> Option<(f64, f64)>,
+        ),
         ("unrefined F", &|s: &Score| s.unrefined),
         ("OpenCV", &|s: &Score| s.opencv),
     ] {

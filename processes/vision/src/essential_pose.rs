@@ -7,8 +7,8 @@
 //! Convention: `X_2 = R X_1 + t`, `t` of unit length (OpenCV's stereo convention when
 //! image 1 is the left one).
 
-use crate::fundamental::{sampson_sq, FundamentalSolver};
 use crate::frame::NoMeasurement;
+use crate::fundamental::{sampson_sq, FundamentalSolver};
 use crate::robust::{estimate, Method};
 use nalgebra::{Matrix3, Point2, Rotation3, Vector3, SVD};
 
@@ -45,12 +45,7 @@ fn fundamental_of(
 }
 
 /// How many of the correspondences triangulate in front of both cameras.
-fn in_front(
-    r: &Matrix3<f64>,
-    t: &Vector3<f64>,
-    m1: &[Vector3<f64>],
-    m2: &[Vector3<f64>],
-) -> usize {
+fn in_front(r: &Matrix3<f64>, t: &Vector3<f64>, m1: &[Vector3<f64>], m2: &[Vector3<f64>]) -> usize {
     m1.iter()
         .zip(m2)
         .filter(|(a, b)| {
@@ -91,7 +86,10 @@ fn residuals_sq(
     x2: &[Point2<f64>],
 ) -> Vec<f64> {
     let f = fundamental_of(r, t, k1_inv, k2_inv);
-    x1.iter().zip(x2).map(|(a, b)| sampson_sq(&f, a, b)).collect()
+    x1.iter()
+        .zip(x2)
+        .map(|(a, b)| sampson_sq(&f, a, b))
+        .collect()
 }
 
 /// Levenberg-Marquardt on `(R, t)` over the inliers: `R exp([w]x)`, `t` moved in its
@@ -113,7 +111,11 @@ fn refine(
     let apply = |r: &Matrix3<f64>, t: &Vector3<f64>, d: &[f64; 5]| {
         let rot = Rotation3::new(Vector3::new(d[0], d[1], d[2])).into_inner();
         // Tangent basis of the unit sphere at t.
-        let a = if t.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let a = if t.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
         let b1 = t.cross(&a).normalize();
         let b2 = t.cross(&b1);
         (r * rot, (t + b1 * d[3] + b2 * d[4]).normalize())
@@ -244,7 +246,9 @@ pub fn general_pose_with(
             .unzip()
     };
     let normalised = |pts: &[Point2<f64>], k_inv: &Matrix3<f64>| -> Vec<Vector3<f64>> {
-        pts.iter().map(|p| k_inv * Vector3::new(p.x, p.y, 1.0)).collect()
+        pts.iter()
+            .map(|p| k_inv * Vector3::new(p.x, p.y, 1.0))
+            .collect()
     };
     let (i1, i2) = inl(&fit.inliers);
     let (m1, m2) = (normalised(&i1, &k1_inv), normalised(&i2, &k2_inv));
@@ -255,7 +259,12 @@ pub fn general_pose_with(
         .ok_or_else(|| NoMeasurement::Degenerate("no pose".into()))?;
     if !refine_pose {
         let res = residuals_sq(&r0, &t0, &k1_inv, &k2_inv, x1, x2);
-        let rms = (res.iter().zip(&fit.inliers).filter(|(_, k)| **k).map(|(e, _)| e).sum::<f64>()
+        let rms = (res
+            .iter()
+            .zip(&fit.inliers)
+            .filter(|(_, k)| **k)
+            .map(|(e, _)| e)
+            .sum::<f64>()
             / fit.inlier_count.max(1) as f64)
             .sqrt();
         return Ok(GeneralPose {
