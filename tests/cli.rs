@@ -271,26 +271,7 @@ fn two_view_of_a_real_pair_with_one_image_rolled_upside_down_gives_the_rolled_po
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let rows: Vec<f64> = v["rotation"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
-        .collect();
-    let t: Vec<f64> = v["translation_dir"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
-    let rot_err = vs_vision::two_view::rotation_error_deg(
-        &nalgebra::Matrix3::from_row_slice(&rows),
-        &(rolled.roll * r_true),
-    );
-    let dir_err = vs_vision::two_view::direction_error_deg(
-        &nalgebra::Vector3::new(t[0], t[1], t[2]),
-        &(rolled.roll * t_true),
-    );
+    let (rot_err, dir_err) = pose_errors_deg(&v, &(rolled.roll * r_true), &(rolled.roll * t_true));
     assert!(
         rot_err <= 1.0 && dir_err <= 5.0,
         "rotation {rot_err:.2} deg, translation {dir_err:.2} deg"
@@ -463,4 +444,74 @@ fn report_and_replay_refuse_a_truncated_or_corrupted_recording_without_a_panic()
             );
         }
     }
+}
+
+/// `--target natural` on the real Middlebury Motorcycle pair (rectified: `R = I`, `t`
+/// along `-x`): ORB matches and the essential matrix give the pose within 0.5 and 2
+/// degrees (measured 0.026 and 0.059, docs/RESULTS.md); `--target markers` on the
+/// same pair, which shows no marker, is reported with its reason.
+#[test]
+fn two_view_of_a_natural_scene_goes_through_the_fundamental_matrix() {
+    let data = vs_vision::repo_data::data_dir().join("middlebury-motorcycle");
+    let dir = tempfile::tempdir().unwrap();
+    let run = |target: &str| {
+        let json = dir.path().join(format!("{target}.json"));
+        let out = vservo()
+            .args(["two-view", "--target", target, "--left"])
+            .arg(data.join("left.png"))
+            .arg("--right")
+            .arg(data.join("right.png"))
+            .arg("--calib")
+            .arg(data.join("intrinsics.yml"))
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(&json).unwrap()).unwrap()
+    };
+    let v = run("natural");
+    assert_eq!(
+        (v["detected"].as_bool(), v["method"].as_str()),
+        (Some(true), Some("fundamental")),
+        "{v}"
+    );
+    let (r_true, t_true) =
+        vs_vision::calibration::read_extrinsics(&data.join("extrinsics.yml")).unwrap();
+    let (rot_err, dir_err) = pose_errors_deg(&v, &r_true, &t_true);
+    eprintln!(
+        "natural: rotation {rot_err:.3} deg, translation {dir_err:.3} deg, {} inliers",
+        v["inliers"]
+    );
+    assert!(rot_err <= 0.5 && dir_err <= 2.0, "{rot_err} {dir_err}");
+    let m = run("markers");
+    assert_eq!(m["detected"], false);
+    assert_eq!(m["reason"], "target not found", "{m}");
+}
+
+/// Rotation and translation-direction errors of a `two-view` JSON result, degrees.
+fn pose_errors_deg(
+    v: &serde_json::Value,
+    r_true: &nalgebra::Matrix3<f64>,
+    t_true: &nalgebra::Vector3<f64>,
+) -> (f64, f64) {
+    let numbers = |x: &serde_json::Value| -> Vec<f64> {
+        x.as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|e| match e.as_array() {
+                Some(row) => row.iter().map(|y| y.as_f64().unwrap()).collect(),
+                None => vec![e.as_f64().unwrap()],
+            })
+            .collect()
+    };
+    let (rows, t) = (numbers(&v["rotation"]), numbers(&v["translation_dir"]));
+    (
+        vs_vision::two_view::rotation_error_deg(&nalgebra::Matrix3::from_row_slice(&rows), r_true),
+        vs_vision::two_view::direction_error_deg(&nalgebra::Vector3::new(t[0], t[1], t[2]), t_true),
+    )
 }

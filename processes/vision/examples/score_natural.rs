@@ -22,13 +22,16 @@ use vs_vision::two_view_points::{
     pose_of_points, raw_correspondences, PointSource, REAL_IMAGE_THRESHOLD_PX,
 };
 
+/// A rotation, a unit translation and OpenCV's count of points in front.
+type Pose = (Matrix3<f64>, Vector3<f64>, i32);
+
 /// OpenCV's pose on normalised coordinates (two cameras, one `K` each).
 fn opencv_pose(
     x1: &[Point2<f64>],
     x2: &[Point2<f64>],
     k1: &Matrix3<f64>,
     k2: &Matrix3<f64>,
-) -> opencv::Result<Option<(Matrix3<f64>, Vector3<f64>, i32)>> {
+) -> opencv::Result<Option<Pose>> {
     let norm = |pts: &[Point2<f64>], k: &Matrix3<f64>| -> Vector<Point2d> {
         let inv = k.try_inverse().expect("invertible K");
         pts.iter()

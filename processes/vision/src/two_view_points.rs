@@ -13,7 +13,7 @@ use crate::frame::NoMeasurement;
 use crate::homography::HomographySolver;
 use crate::marker_target::{correspondences, detect};
 use crate::natural_scene::OrbMatcher;
-use crate::robust::{estimate, Method};
+use crate::robust::{estimate, Correspondences, Method};
 use crate::two_view::TwoView;
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::Mat;
@@ -51,7 +51,7 @@ pub fn raw_correspondences(
     left: &Mat,
     right: &Mat,
     source: PointSource,
-) -> Result<(Vec<Point2<f64>>, Vec<Point2<f64>>), NoMeasurement> {
+) -> Result<Correspondences, NoMeasurement> {
     let bad = |e: opencv::Error| NoMeasurement::BadFrame(e.to_string());
     let (l, r) = (gray(left).map_err(bad)?, gray(right).map_err(bad)?);
     match source {

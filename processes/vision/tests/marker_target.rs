@@ -106,9 +106,8 @@ fn correspondences_survive_markers_leaving_the_view() {
 
 /// The per-frame API on rendered images of the marker target: the fundamental-matrix
 /// path, with the heading and epipoles near the true geometry; a frame without markers
-/// is a typed reason. Measured at the two poses: heading 0.38 and 0.10 degrees off,
-/// epipole bearings 0.5-1.6 degrees (the errors share a sign: with three walls 0.8 m
-/// deep at 4 m, rotation and sideways translation still trade against each other).
+/// is a typed reason. Measured at the two poses: heading 0.025 and 0.012 degrees off,
+/// epipole bearings 0.02-0.10 degrees (docs/RESULTS.md).
 #[test]
 fn the_marker_frame_processor_measures_the_true_geometry() {
     use vs_vision::calibration::CameraCalibration;
