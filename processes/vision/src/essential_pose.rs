@@ -60,6 +60,18 @@ fn in_front(r: &Matrix3<f64>, t: &Vector3<f64>, m1: &[Vector3<f64>], m2: &[Vecto
         .count()
 }
 
+/// The fundamental matrix of a pose, for pixels of cameras `k1` and `k2`.
+pub fn fundamental_of_pose(
+    pose: &GeneralPose,
+    k1: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+) -> Matrix3<f64> {
+    match (k1.try_inverse(), k2.try_inverse()) {
+        (Some(a), Some(b)) => fundamental_of(&pose.r, &pose.t, &a, &b),
+        _ => Matrix3::zeros(),
+    }
+}
+
 /// The four poses of an essential matrix.
 fn poses_of(e: &Matrix3<f64>) -> Option<[(Matrix3<f64>, Vector3<f64>); 4]> {
     let svd = SVD::new(*e, true, true);

@@ -23,10 +23,20 @@ use opencv::prelude::*;
 /// RANSAC threshold on the Sampson distance for real images, pixels.
 pub const REAL_IMAGE_THRESHOLD_PX: f64 = 1.0;
 
-/// Points are called planar (or without baseline) when one homography keeps this
-/// share of `F`'s inliers within twice `F`'s threshold (it has a two-dimensional
-/// residual against `F`'s one).
-pub const PLANAR_INLIER_SHARE: f64 = 0.95;
+/// Torr's GRIC of a model over every correspondence: `sum min(e^2 / sigma^2,
+/// 2 (4 - d)) + d n ln 4 + k ln(4 n)` for a model of dimension `d` with `k` parameters
+/// in the 4-dimensional joint image space, `e` each correspondence's distance to the
+/// model's variety, px. Lower is better. `F` has `d = 3`, `k = 7`; a homography
+/// `d = 2`, `k = 8`.
+fn gric(e_sq: &[f64], sigma_px: f64, d: usize, k: usize) -> f64 {
+    let n = e_sq.len();
+    let cap = 2.0 * (4 - d) as f64;
+    let fit: f64 = e_sq
+        .iter()
+        .map(|e| (e / (sigma_px * sigma_px)).min(cap))
+        .sum();
+    fit + (d * n) as f64 * 4f64.ln() + k as f64 * (4.0 * n as f64).ln()
+}
 
 /// Where a two-view pair's correspondences come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,6 +113,9 @@ pub fn pose_of_points(
         Ok(p) => p,
         Err(e) => return failed(&e, None, 0),
     };
+    // Planar points, or no baseline: one homography explains the matches as well as
+    // F does, by Torr's GRIC (a plane leaves F undetermined, so F's fit proves
+    // nothing there).
     let h = estimate(
         &HomographySolver { x1, x2 },
         Method::Ransac {
@@ -112,24 +125,41 @@ pub fn pose_of_points(
         },
         5,
     );
-    let h_share = h.as_ref().map_or(0.0, |h| {
-        let both = h
-            .inliers
+    if let Some(h) = &h {
+        let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
+        let (in1, in2): (Vec<_>, Vec<_>) = x1
             .iter()
-            .zip(&pose.inliers)
-            .filter(|(a, b)| **a && **b)
-            .count();
-        both as f64 / pose.inlier_count.max(1) as f64
-    });
-    if h_share >= PLANAR_INLIER_SHARE {
-        return failed(
-            &NoMeasurement::Degenerate(format!(
-                "one homography explains {:.0}% of F's inliers: the points are planar or there is no baseline, F is undetermined",
-                100.0 * h_share
-            )),
-            Some("homography"),
-            h.map_or(0, |h| h.inlier_count),
-        );
+            .zip(x2)
+            .zip(&h.inliers)
+            .filter(|(_, k)| **k)
+            .map(|((a, b), _)| (*a, *b))
+            .unzip();
+        let h_px = crate::homography::refine(&h.model.h, &in1, &in2);
+        if let Some(h_inv) = h_px.try_inverse() {
+            let e_f: Vec<f64> = x1
+                .iter()
+                .zip(x2)
+                .map(|(a, b)| crate::fundamental::sampson_sq(&f, a, b))
+                .collect();
+            let e_h: Vec<f64> = x1
+                .iter()
+                .zip(x2)
+                .map(|(a, b)| 0.25 * crate::homography::transfer_error_sq(&h_px, &h_inv, a, b))
+                .collect();
+            let sigma = pose.rms_px.max(0.1);
+            let (g_f, g_h) = (gric(&e_f, sigma, 3, 7), gric(&e_h, sigma, 2, 8));
+            if g_h <= g_f {
+                return failed(
+                    &NoMeasurement::Degenerate(format!(
+                        "one homography explains the matches as well as F (GRIC {g_h:.0} against {g_f:.0}, {} homography inliers of {}): the points are planar or there is no baseline, F is undetermined",
+                        h.inlier_count,
+                        x1.len()
+                    )),
+                    Some("homography"),
+                    h.inlier_count,
+                );
+            }
+        }
     }
     let (r, t) = (pose.r, pose.t);
     let centre_right_in_left = -(r.transpose() * t);
@@ -170,4 +200,57 @@ pub fn points_pair(
         );
     };
     pose_of_points(&x1, &x2, &cal_left.k, &cal_right.k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// 150 points seen from two cameras 1 m apart, half a pixel of noise, one in five
+    /// mismatched: on one plane they are reported as a homography, spread in depth as
+    /// a fundamental-matrix pose.
+    #[test]
+    fn planar_matches_are_reported_as_such_and_deep_ones_give_a_pose() {
+        let k = Matrix3::new(600.0, 0.0, 320.0, 0.0, 600.0, 240.0, 0.0, 0.0, 1.0);
+        let r = nalgebra::Rotation3::from_euler_angles(0.02, -0.1, 0.01).into_inner();
+        let t = Vector3::new(-1.0, 0.05, 0.1);
+        let views = |depth: &dyn Fn(&mut rand_chacha::ChaCha8Rng) -> f64| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+            let proj = |v: Vector3<f64>| {
+                let h = k * v;
+                Point2::new(h.x / h.z, h.y / h.z)
+            };
+            let (mut x1, mut x2) = (vec![], vec![]);
+            for i in 0..150 {
+                let z = depth(&mut rng);
+                let p = Vector3::new(
+                    rng.random_range(-0.4..0.4) * z,
+                    rng.random_range(-0.3..0.3) * z,
+                    z,
+                );
+                let mut n = || {
+                    nalgebra::Vector2::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5))
+                };
+                let a = proj(p) + n();
+                let b = if i % 5 == 0 {
+                    Point2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0))
+                } else {
+                    proj(r * p + t) + n()
+                };
+                x1.push(a);
+                x2.push(b);
+            }
+            (x1, x2)
+        };
+        let (p1, p2) = views(&|_| 8.0);
+        let plane = pose_of_points(&p1, &p2, &k, &k);
+        assert!(!plane.detected, "{plane:?}");
+        assert_eq!(plane.method.as_deref(), Some("homography"));
+        let (d1, d2) = views(&|rng| rng.random_range(4.0..20.0));
+        let deep = pose_of_points(&d1, &d2, &k, &k);
+        assert_eq!(deep.method.as_deref(), Some("fundamental"), "{deep:?}");
+        let rm = Matrix3::from_row_slice(&deep.rotation.unwrap().concat());
+        assert!(crate::two_view::rotation_error_deg(&rm, &r) < 0.3);
+    }
 }
