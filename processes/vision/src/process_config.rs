@@ -20,7 +20,9 @@ pub enum VisionTarget {
     /// the planar-motion fundamental matrix.
     Markers,
     /// Any textured scene: ORB features matched by descriptor, through the
-    /// planar-motion fundamental matrix.
+    /// planar-motion fundamental matrix. Measured in the simulated loop on the marker
+    /// walls: it converged 45 cm off (docs/RESULTS.md); ORB's whole-pixel keypoints
+    /// are not yet accurate enough to drive the robot.
     Natural,
 }
 
