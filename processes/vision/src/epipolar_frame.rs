@@ -11,6 +11,7 @@ use crate::epipolar_measurement::{EpipolarConfig, EpipolarMeasurement, EpipolarM
 use crate::frame::NoMeasurement;
 use crate::marker_frame::MarkerFrameProcessor;
 use crate::natural_scene::OrbMatcher;
+use crate::robust::inliers_of;
 use nalgebra::Point2;
 use opencv::core::Mat;
 use opencv::imgproc;
@@ -54,7 +55,7 @@ fn bad(e: opencv::Error) -> NoMeasurement {
 }
 
 /// 8-bit gray of a BGR or gray image.
-fn gray_of(image: &Mat) -> Result<Mat, NoMeasurement> {
+pub(crate) fn gray_of(image: &Mat) -> Result<Mat, NoMeasurement> {
     if image.empty() || image.depth() != opencv::core::CV_8U {
         return Err(NoMeasurement::BadFrame(
             "expected a non-empty 8-bit image".into(),
@@ -134,14 +135,8 @@ impl EpipolarFrames {
                 let current_px = undistort(&c, cal).map_err(bad)?;
                 let epipolar = measurer.measure(&desired_px, &current_px)?;
                 // Mismatched descriptors would bias D: it is formed on the inliers.
-                let keep = |pts: Vec<Point2<f64>>| -> Vec<Point2<f64>> {
-                    pts.into_iter()
-                        .zip(&epipolar.inlier_mask)
-                        .filter(|(_, k)| **k)
-                        .map(|(p, _)| p)
-                        .collect()
-                };
-                let (desired_px, current_px) = (keep(desired_px), keep(current_px));
+                let (desired_px, current_px) =
+                    inliers_of(&desired_px, &current_px, &epipolar.inlier_mask);
                 Ok(EpipolarFrame {
                     epipolar,
                     desired_px,

@@ -28,7 +28,7 @@ use crate::homography::{
 };
 use crate::planar_motion::{planar_pose, PlanarMotionSolver};
 use crate::planar_refine::{angles_of, pose_of, refine_planar_angles};
-use crate::robust::{estimate, Method};
+use crate::robust::{estimate, gric, inliers_of as inliers, Method};
 use crate::two_view::choose_by_normal;
 use nalgebra::{Matrix3, Point2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -169,17 +169,7 @@ impl EpipolarMeasurer {
         // No baseline: one rotation explains the points.
         if let Some((r, rms_px)) = rotation_only_fit(&self.k, desired, current) {
             if rms_px <= self.cfg.pure_rotation_rms_px {
-                return Ok(EpipolarMeasurement {
-                    model: EpipolarModel::PureRotation,
-                    e_au_m: None,
-                    e_du_m: None,
-                    desired_centre_behind: false,
-                    rotation: r,
-                    heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
-                    inliers: desired.len(),
-                    inlier_mask: vec![true; desired.len()],
-                    rms_px,
-                });
+                return Ok(pure_rotation(r, vec![true; desired.len()], rms_px));
             }
         }
         let method = Method::Ransac {
@@ -265,6 +255,7 @@ impl EpipolarMeasurer {
                 .map(|(p, q)| 0.25 * transfer_error_sq(&h_px, &h_inv, p, q)),
             sigma_px,
             n,
+            2,
             8,
         );
         if let Some((r, rms_px)) = rotation {
@@ -277,20 +268,11 @@ impl EpipolarMeasurer {
                 }),
                 sigma_px,
                 n,
+                2,
                 3,
             );
             if gric_r <= gric_h {
-                return Ok(EpipolarMeasurement {
-                    model: EpipolarModel::PureRotation,
-                    e_au_m: None,
-                    e_du_m: None,
-                    desired_centre_behind: false,
-                    rotation: r,
-                    heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
-                    inliers: h.inlier_count,
-                    inlier_mask: h.inliers.clone(),
-                    rms_px,
-                });
+                return Ok(pure_rotation(r, h.inliers.clone(), rms_px));
             }
         }
         self.homography_path(&h_px, &in1, h.inliers.clone(), h.rms_px)
@@ -337,7 +319,7 @@ impl EpipolarMeasurer {
             e_du_m: project(&current_in_desired),
             desired_centre_behind: t.z < 0.0,
             rotation: r,
-            heading_error_rad: r[(0, 2)].atan2(r[(0, 0)]),
+            heading_error_rad: yaw_rad(&r),
             inliers: inlier_mask.iter().filter(|k| **k).count(),
             inlier_mask,
             rms_px,
@@ -345,28 +327,24 @@ impl EpipolarMeasurer {
     }
 }
 
-/// Torr's GRIC of a model of dimension 2 (a homography or a rotation: each point of
-/// image 1 maps to one of image 2) with `k` parameters, from the squared distances
-/// `e_sq` (px^2) of the `n` correspondences to the model's variety in the
-/// 4-dimensional joint image space: `sum min(e^2 / sigma^2, 4) + 2 n ln 4 + k ln(4 n)`.
-/// Lower is better. Only models of the same dimension are compared here, so the
-/// `2 n ln 4` term only keeps the figure Torr's.
-fn gric(e_sq: impl Iterator<Item = f64>, sigma_px: f64, n: usize, k: usize) -> f64 {
-    let fit: f64 = e_sq.map(|e| (e / (sigma_px * sigma_px)).min(4.0)).sum();
-    fit + (2 * n) as f64 * 4f64.ln() + k as f64 * (4.0 * n as f64).ln()
+/// Yaw of a rotation about the camera's vertical axis, radians (Remark 1).
+fn yaw_rad(r: &Matrix3<f64>) -> f64 {
+    r[(0, 2)].atan2(r[(0, 0)])
 }
 
-fn inliers(
-    x1: &[Point2<f64>],
-    x2: &[Point2<f64>],
-    flags: &[bool],
-) -> (Vec<Point2<f64>>, Vec<Point2<f64>>) {
-    x1.iter()
-        .zip(x2)
-        .zip(flags)
-        .filter(|(_, &k)| k)
-        .map(|((a, b), _)| (*a, *b))
-        .unzip()
+/// Remark 1's case: a rotation, no baseline, no epipoles.
+fn pure_rotation(r: Matrix3<f64>, inlier_mask: Vec<bool>, rms_px: f64) -> EpipolarMeasurement {
+    EpipolarMeasurement {
+        model: EpipolarModel::PureRotation,
+        e_au_m: None,
+        e_du_m: None,
+        desired_centre_behind: false,
+        rotation: r,
+        heading_error_rad: yaw_rad(&r),
+        inliers: inlier_mask.iter().filter(|k| **k).count(),
+        inlier_mask,
+        rms_px,
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@
 
 use crate::frame::NoMeasurement;
 use crate::fundamental::{sampson_sq, FundamentalSolver};
-use crate::robust::{estimate, Method};
+use crate::robust::{estimate, inliers_of, Method};
 use nalgebra::{Matrix3, Point2, Rotation3, Vector3, SVD};
 
 /// A two-view pose.
@@ -249,14 +249,7 @@ pub fn general_pose_with(
     let e = k2.transpose() * fit.model * k1;
     let candidates =
         poses_of(&e).ok_or_else(|| NoMeasurement::Degenerate("essential matrix SVD".into()))?;
-    let inl = |flags: &[bool]| -> (Vec<Point2<f64>>, Vec<Point2<f64>>) {
-        x1.iter()
-            .zip(x2)
-            .zip(flags)
-            .filter(|(_, k)| **k)
-            .map(|((a, b), _)| (*a, *b))
-            .unzip()
-    };
+    let inl = |flags: &[bool]| inliers_of(x1, x2, flags);
     let normalised = |pts: &[Point2<f64>], k_inv: &Matrix3<f64>| -> Vec<Vector3<f64>> {
         pts.iter()
             .map(|p| k_inv * Vector3::new(p.x, p.y, 1.0))

@@ -35,6 +35,31 @@ pub fn gather(
     )
 }
 
+/// The correspondences flagged in `flags` (a fit's inliers), in order.
+pub fn inliers_of(
+    x1: &[nalgebra::Point2<f64>],
+    x2: &[nalgebra::Point2<f64>],
+    flags: &[bool],
+) -> Correspondences {
+    x1.iter()
+        .zip(x2)
+        .zip(flags)
+        .filter(|(_, &k)| k)
+        .map(|((a, b), _)| (*a, *b))
+        .unzip()
+}
+
+/// Torr's GRIC of a model of dimension `d` with `k` parameters in the 4-dimensional
+/// joint image space of two views, from the squared distances `e_sq` (px^2) of the
+/// `n` correspondences to the model's variety: `sum min(e^2 / sigma^2, 2 (4 - d)) +
+/// d n ln 4 + k ln(4 n)`. Lower is better. `F` has `d = 3`, `k = 7`; a homography
+/// `d = 2`, `k = 8`; a pure rotation `d = 2`, `k = 3`.
+pub fn gric(e_sq: impl Iterator<Item = f64>, sigma_px: f64, n: usize, d: usize, k: usize) -> f64 {
+    let cap = 2.0 * (4 - d) as f64;
+    let fit: f64 = e_sq.map(|e| (e / (sigma_px * sigma_px)).min(cap)).sum();
+    fit + (d * n) as f64 * 4f64.ln() + k as f64 * (4.0 * n as f64).ln()
+}
+
 /// Which robust method, with its parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

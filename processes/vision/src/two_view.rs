@@ -37,7 +37,8 @@ pub struct TwoView {
 }
 
 impl TwoView {
-    fn failed(reason: String) -> Self {
+    /// Nothing detected, for `reason`.
+    pub(crate) fn failed(reason: String) -> Self {
         Self {
             detected: false,
             method: None,
@@ -59,7 +60,8 @@ fn board_model(board: BoardSize) -> Vec<Point2<f64>> {
         .collect()
 }
 
-fn pixel(e: &Vector3<f64>) -> Option<[f64; 2]> {
+/// A homogeneous image point in pixels; `None` at infinity.
+pub(crate) fn pixel(e: &Vector3<f64>) -> Option<[f64; 2]> {
     (e.z.abs() > 1e-12 * e.norm()).then(|| [e.x / e.z, e.y / e.z])
 }
 
@@ -165,11 +167,7 @@ pub fn chessboard_pair(
     TwoView {
         detected: true,
         method: Some("homography".into()),
-        rotation: Some([
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-        ]),
+        rotation: Some(rotation_rows(&r)),
         translation_dir: Some([t_dir.x, t_dir.y, t_dir.z]),
         epipole_left_px: pixel(&(cal_left.k * centre_right_in_left)),
         epipole_right_px: pixel(&(cal_right.k * t_dir)),
@@ -177,6 +175,15 @@ pub fn chessboard_pair(
         rms_px: Some(pose.rms_px),
         reason: None,
     }
+}
+
+/// A rotation as rows, as the JSON results and the wire carry it.
+pub fn rotation_rows(r: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ]
 }
 
 /// Angle between two rotations, degrees.

@@ -7,36 +7,20 @@
 
 use crate::calibration::CameraCalibration;
 use crate::chessboard::undistort;
+use crate::epipolar_frame::gray_of;
 use crate::epipolar_frame::ORB_FEATURES;
 use crate::essential_pose::general_pose;
 use crate::frame::NoMeasurement;
 use crate::homography::HomographySolver;
 use crate::marker_target::{correspondences, detect};
 use crate::natural_scene::OrbMatcher;
-use crate::robust::{estimate, Correspondences, Method};
-use crate::two_view::TwoView;
-use nalgebra::{Matrix3, Point2, Vector3};
+use crate::robust::{estimate, gric, inliers_of, Correspondences, Method};
+use crate::two_view::{pixel, rotation_rows, TwoView};
+use nalgebra::{Matrix3, Point2};
 use opencv::core::Mat;
-use opencv::imgproc;
-use opencv::prelude::*;
 
 /// RANSAC threshold on the Sampson distance for real images, pixels.
 pub const REAL_IMAGE_THRESHOLD_PX: f64 = 1.0;
-
-/// Torr's GRIC of a model over every correspondence: `sum min(e^2 / sigma^2,
-/// 2 (4 - d)) + d n ln 4 + k ln(4 n)` for a model of dimension `d` with `k` parameters
-/// in the 4-dimensional joint image space, `e` each correspondence's distance to the
-/// model's variety, px. Lower is better. `F` has `d = 3`, `k = 7`; a homography
-/// `d = 2`, `k = 8`.
-fn gric(e_sq: &[f64], sigma_px: f64, d: usize, k: usize) -> f64 {
-    let n = e_sq.len();
-    let cap = 2.0 * (4 - d) as f64;
-    let fit: f64 = e_sq
-        .iter()
-        .map(|e| (e / (sigma_px * sigma_px)).min(cap))
-        .sum();
-    fit + (d * n) as f64 * 4f64.ln() + k as f64 * (4.0 * n as f64).ln()
-}
 
 /// Where a two-view pair's correspondences come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,15 +31,6 @@ pub enum PointSource {
     Natural,
 }
 
-fn gray(image: &Mat) -> opencv::Result<Mat> {
-    if image.channels() == 1 {
-        return Ok(image.clone());
-    }
-    let mut g = Mat::default();
-    imgproc::cvt_color(image, &mut g, imgproc::COLOR_BGR2GRAY, 0)?;
-    Ok(g)
-}
-
 /// Raw (distorted) pixel correspondences `(left, right)` of a pair.
 pub fn raw_correspondences(
     left: &Mat,
@@ -63,7 +38,7 @@ pub fn raw_correspondences(
     source: PointSource,
 ) -> Result<Correspondences, NoMeasurement> {
     let bad = |e: opencv::Error| NoMeasurement::BadFrame(e.to_string());
-    let (l, r) = (gray(left).map_err(bad)?, gray(right).map_err(bad)?);
+    let (l, r) = (gray_of(left)?, gray_of(right)?);
     match source {
         PointSource::Markers => {
             let (a, b) = (detect(&l).map_err(bad)?, detect(&r).map_err(bad)?);
@@ -84,21 +59,11 @@ pub fn raw_correspondences(
     }
 }
 
-fn pixel(e: &Vector3<f64>) -> Option<[f64; 2]> {
-    (e.z.abs() > 1e-12 * e.norm()).then(|| [e.x / e.z, e.y / e.z])
-}
-
 fn failed(reason: &NoMeasurement, method: Option<&str>, inliers: usize) -> TwoView {
     TwoView {
-        detected: false,
         method: method.map(str::to_string),
-        rotation: None,
-        translation_dir: None,
-        epipole_left_px: None,
-        epipole_right_px: None,
         inliers,
-        rms_px: None,
-        reason: Some(reason.to_string()),
+        ..TwoView::failed(reason.to_string())
     }
 }
 
@@ -127,13 +92,7 @@ pub fn pose_of_points(
     );
     if let Some(h) = &h {
         let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
-        let (in1, in2): (Vec<_>, Vec<_>) = x1
-            .iter()
-            .zip(x2)
-            .zip(&h.inliers)
-            .filter(|(_, k)| **k)
-            .map(|((a, b), _)| (*a, *b))
-            .unzip();
+        let (in1, in2) = inliers_of(x1, x2, &h.inliers);
         let h_px = crate::homography::refine(&h.model.h, &in1, &in2);
         if let Some(h_inv) = h_px.try_inverse() {
             let e_f: Vec<f64> = x1
@@ -147,7 +106,11 @@ pub fn pose_of_points(
                 .map(|(a, b)| 0.25 * crate::homography::transfer_error_sq(&h_px, &h_inv, a, b))
                 .collect();
             let sigma = pose.rms_px.max(0.1);
-            let (g_f, g_h) = (gric(&e_f, sigma, 3, 7), gric(&e_h, sigma, 2, 8));
+            let n = x1.len();
+            let (g_f, g_h) = (
+                gric(e_f.into_iter(), sigma, n, 3, 7),
+                gric(e_h.into_iter(), sigma, n, 2, 8),
+            );
             if g_h <= g_f {
                 return failed(
                     &NoMeasurement::Degenerate(format!(
@@ -166,11 +129,7 @@ pub fn pose_of_points(
     TwoView {
         detected: true,
         method: Some("fundamental".into()),
-        rotation: Some([
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-        ]),
+        rotation: Some(rotation_rows(&r)),
         translation_dir: Some([t.x, t.y, t.z]),
         epipole_left_px: pixel(&(k_left * centre_right_in_left)),
         epipole_right_px: pixel(&(k_right * t)),
@@ -205,6 +164,7 @@ pub fn points_pair(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
     use rand::{Rng, SeedableRng};
 
     /// 150 points seen from two cameras 1 m apart, half a pixel of noise, one in five

@@ -19,6 +19,64 @@ pub fn status_of(reason: &NoMeasurement) -> MeasurementStatus {
     }
 }
 
+/// What every measurement message carries, whichever path produced it.
+struct Geometry<'a> {
+    method: MeasurementMethod,
+    /// `(e_au, e_du, desired_centre_behind)` when both epipoles are defined.
+    epipoles: Option<(f64, f64, bool)>,
+    rotation: [[f64; 3]; 3],
+    heading_error_rad: f64,
+    /// Current and desired feature pixels, in the same order.
+    current_px: &'a [[f64; 2]],
+    desired_px: &'a [[f64; 2]],
+    inliers: usize,
+    rms_px: f64,
+}
+
+/// The message of `g`: `D` from the current and desired pixels in `camera`'s metric
+/// units, formed as `norm` says, and the first [`MAX_FEATURES`] current pixels.
+fn message(
+    header: MessageHeader,
+    g: &Geometry,
+    camera: &PinholeCamera,
+    norm: FeatureNorm,
+) -> EpipoleMeasurement {
+    let metric = |pts: &[[f64; 2]]| {
+        pts.iter()
+            .map(|p| camera.px_to_metric(&nalgebra::Point2::new(p[0], p[1])))
+            .map(|q| [q.x, q.y])
+            .collect::<Vec<_>>()
+    };
+    let features = FeatureError::from_points(&metric(g.current_px), &metric(g.desired_px), norm);
+    let mut out = EpipoleMeasurement {
+        header,
+        status: MeasurementStatus::Valid.into(),
+        method: g.method.into(),
+        ..EpipoleMeasurement::default()
+    };
+    if let Some((e_au, e_du, behind)) = g.epipoles {
+        (
+            out.epipoles_defined,
+            out.e_au_m,
+            out.e_du_m,
+            out.desired_centre_behind,
+        ) = (true.into(), e_au, e_du, behind.into());
+    }
+    (out.rotation_defined, out.rotation, out.heading_error_rad) =
+        (true.into(), g.rotation, g.heading_error_rad);
+    if let Some(f) = features {
+        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
+            (true.into(), f.d_m2, f.desired_norm_sq_m2);
+    }
+    out.feature_count = g.current_px.len().min(MAX_FEATURES) as u32;
+    for (slot, p) in out.features_px.iter_mut().zip(g.current_px) {
+        *slot = [p[0] as f32, p[1] as f32];
+    }
+    out.inliers = g.inliers as u32;
+    out.residual_px = g.rms_px;
+    out
+}
+
 /// The message for one frame's measurement: epipoles, rotation, `D` (from the current
 /// and desired corner pixels, in `camera`'s metric units, formed as `norm` says) and
 /// the first [`MAX_FEATURES`] corners.
@@ -29,45 +87,24 @@ pub fn to_wire(
     camera: &PinholeCamera,
     norm: FeatureNorm,
 ) -> EpipoleMeasurement {
-    let metric = |pts: &[[f64; 2]]| {
-        pts.iter()
-            .map(|p| camera.px_to_metric(&nalgebra::Point2::new(p[0], p[1])))
-            .map(|q| [q.x, q.y])
-            .collect::<Vec<_>>()
-    };
-    let features = FeatureError::from_points(&metric(&m.corners_px), &metric(desired_px), norm);
-    let mut out = EpipoleMeasurement {
-        header,
-        status: MeasurementStatus::Valid.into(),
+    let g = Geometry {
         method: if m.pure_rotation {
             MeasurementMethod::PureRotation
         } else {
             MeasurementMethod::Homography
-        }
-        .into(),
-        ..EpipoleMeasurement::default()
+        },
+        epipoles: m
+            .e_au_m
+            .zip(m.e_du_m)
+            .map(|(a, d)| (a, d, m.desired_centre_behind)),
+        rotation: m.rotation,
+        heading_error_rad: m.heading_error_rad,
+        current_px: &m.corners_px,
+        desired_px,
+        inliers: m.inliers,
+        rms_px: m.rms_px,
     };
-    if let (Some(e_au), Some(e_du)) = (m.e_au_m, m.e_du_m) {
-        (
-            out.epipoles_defined,
-            out.e_au_m,
-            out.e_du_m,
-            out.desired_centre_behind,
-        ) = (true.into(), e_au, e_du, m.desired_centre_behind.into());
-    }
-    (out.rotation_defined, out.rotation, out.heading_error_rad) =
-        (true.into(), m.rotation, m.heading_error_rad);
-    if let Some(f) = features {
-        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
-            (true.into(), f.d_m2, f.desired_norm_sq_m2);
-    }
-    out.feature_count = m.corners_px.len().min(MAX_FEATURES) as u32;
-    for (slot, p) in out.features_px.iter_mut().zip(&m.corners_px) {
-        *slot = [p[0] as f32, p[1] as f32];
-    }
-    out.inliers = m.inliers as u32;
-    out.residual_px = m.rms_px;
-    out
+    message(header, &g, camera, norm)
 }
 
 /// The wire method of a model of the fundamental-matrix path.
@@ -89,46 +126,23 @@ pub fn epipolar_to_wire(
     camera: &PinholeCamera,
     norm: FeatureNorm,
 ) -> EpipoleMeasurement {
-    let metric = |pts: &[nalgebra::Point2<f64>]| {
-        pts.iter()
-            .map(|p| camera.px_to_metric(p))
-            .map(|q| [q.x, q.y])
-            .collect::<Vec<_>>()
-    };
+    let arrays = |pts: &[nalgebra::Point2<f64>]| pts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
+    let (current_px, desired_px) = (arrays(&m.current_px), arrays(&m.desired_px));
     let e = &m.epipolar;
-    let features = FeatureError::from_points(&metric(&m.current_px), &metric(&m.desired_px), norm);
-    let mut out = EpipoleMeasurement {
-        header,
-        status: MeasurementStatus::Valid.into(),
-        method: method_of(e.model).into(),
-        ..EpipoleMeasurement::default()
+    let g = Geometry {
+        method: method_of(e.model),
+        epipoles: e
+            .e_au_m
+            .zip(e.e_du_m)
+            .map(|(a, d)| (a, d, e.desired_centre_behind)),
+        rotation: crate::two_view::rotation_rows(&e.rotation),
+        heading_error_rad: e.heading_error_rad,
+        current_px: &current_px,
+        desired_px: &desired_px,
+        inliers: e.inliers,
+        rms_px: e.rms_px,
     };
-    if let (Some(e_au), Some(e_du)) = (e.e_au_m, e.e_du_m) {
-        (
-            out.epipoles_defined,
-            out.e_au_m,
-            out.e_du_m,
-            out.desired_centre_behind,
-        ) = (true.into(), e_au, e_du, e.desired_centre_behind.into());
-    }
-    let r = &e.rotation;
-    out.rotation = [
-        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-    ];
-    (out.rotation_defined, out.heading_error_rad) = (true.into(), e.heading_error_rad);
-    if let Some(f) = features {
-        (out.feature_error_defined, out.d_m2, out.desired_norm_sq_m2) =
-            (true.into(), f.d_m2, f.desired_norm_sq_m2);
-    }
-    out.feature_count = m.current_px.len().min(MAX_FEATURES) as u32;
-    for (slot, p) in out.features_px.iter_mut().zip(&m.current_px) {
-        *slot = [p.x as f32, p.y as f32];
-    }
-    out.inliers = e.inliers as u32;
-    out.residual_px = e.rms_px;
-    out
+    message(header, &g, camera, norm)
 }
 
 #[cfg(test)]
