@@ -6,10 +6,12 @@
 //! a bad file starts nothing. Every error names the file, the key and the reason.
 #![warn(missing_docs)]
 
+pub mod link;
 pub mod load;
 pub mod process;
 pub mod scene;
 
+pub use link::{CrossingService, LinkConfig, LinkTls};
 pub use load::{check_range, load, load_or_default, parse, ConfigError, InvalidKey, Validate};
 pub use process::{announce_ready, init_logging, READY_LINE};
 pub use scene::{IceoryxConfig, InitialPose, SceneConfig};

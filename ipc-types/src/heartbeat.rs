@@ -23,12 +23,14 @@ pub enum ProcessRole {
     Control,
     /// `vs-drive`.
     Drive,
+    /// `vs-link`: the Zenoh link to another host.
+    Link,
 }
 
 crate::wire_code!(
     ProcessRole,
     "vs::ProcessRole",
-    [Camera, Vision, Control, Drive]
+    [Camera, Vision, Control, Drive, Link]
 );
 
 impl ProcessRole {
@@ -39,6 +41,7 @@ impl ProcessRole {
             Self::Vision => "vision",
             Self::Control => "control",
             Self::Drive => "drive",
+            Self::Link => "link",
         }
     }
 }

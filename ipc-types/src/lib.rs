@@ -22,6 +22,7 @@ pub mod event_loop;
 pub mod header;
 pub mod heartbeat;
 pub mod image_frame;
+pub mod link_status;
 pub mod periodic_timer;
 pub mod pose;
 pub mod rearm_request;
@@ -38,12 +39,13 @@ pub use drive_state::{DriveFault, DriveState};
 pub use epipole_measurement::{
     EpipoleMeasurement, MeasurementMethod, MeasurementStatus, MAX_FEATURES,
 };
-pub use header::{MessageHeader, StageStamps};
+pub use header::{rebase_ns, MessageHeader, StageStamps};
 pub use heartbeat::{Heartbeat, HeartbeatSender, ProcessRole, HEARTBEAT_PERIOD_MS};
 pub use image_frame::{
     ImageFrame, PixelFormat, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX, IMAGE_CAPACITY_BYTES,
     MAX_HEIGHT_PX, MAX_WIDTH_PX,
 };
+pub use link_status::LinkStatus;
 pub use periodic_timer::PeriodicTimer;
 pub use pose::PoseMsg;
 pub use rearm_request::RearmRequest;

@@ -1,8 +1,8 @@
 //! Service names and the `open_*` helpers that both ends of each channel call.
 
 use crate::{
-    DriveState, EpipoleMeasurement, Heartbeat, ImageFrame, RearmRequest, ServoCycleRequest,
-    VelocityCommand,
+    DriveState, EpipoleMeasurement, Heartbeat, ImageFrame, LinkStatus, RearmRequest,
+    ServoCycleRequest, VelocityCommand,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
@@ -21,6 +21,8 @@ pub const DRIVE_STATE: &str = "vs/drive/state";
 pub const REARM_REQUESTS: &str = "vs/drive/rearm";
 /// Every process's heartbeat, to the supervisor.
 pub const HEARTBEATS: &str = "vs/heartbeat";
+/// The link's state (`vs-link`), to the supervisor.
+pub const LINK_STATUS: &str = "vs/link/status";
 /// New servoing cycles of a soak test, to the simulated drive and control.
 pub const SERVO_CYCLES: &str = "vs/sim/cycle";
 
@@ -211,6 +213,24 @@ pub fn open_heartbeats(
             subscribers: 4,
             borrowed: 2,
             publishers: 8,
+        },
+    )
+}
+
+/// The link's state: the newest to a late subscriber. Two publishers: a link being
+/// replaced may still hold its port while its successor opens one.
+pub fn open_link_status(
+    node: &Node<ipc::Service>,
+) -> Result<PortFactory<ipc::Service, LinkStatus, ()>, OpenServiceError> {
+    open(
+        node,
+        LINK_STATUS,
+        Qos {
+            buffer: SMALL_CHANNEL_BUFFER,
+            history: 1,
+            subscribers: 4,
+            borrowed: 2,
+            publishers: 2,
         },
     )
 }

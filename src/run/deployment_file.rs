@@ -2,10 +2,11 @@
 //! every section, every key. The processes then read their own sections of the same
 //! file.
 
+use super::host_processes::ProcessSet;
 use serde::{Deserialize, Serialize};
 use vs_camera::{CameraBackend, CameraConfig};
 use vs_control::ControlProcessConfig;
-use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+use vs_deployment::{check_range, IceoryxConfig, InvalidKey, LinkConfig, SceneConfig, Validate};
 use vs_drive::DriveConfig;
 use vs_vision::process_config::VisionConfig;
 
@@ -51,6 +52,10 @@ pub struct SupervisorConfig {
     pub drive_priority: i32,
     /// The CPU control and the drive are pinned to. Default: the machine's last CPU.
     pub realtime_cpu: Option<usize>,
+    /// The processes this host runs, of `drive`, `link`, `camera`, `vision`,
+    /// `control`. Default: the four of one host (no link). A pipeline split across two
+    /// hosts lists the link on both (`configs/two-host-*.toml`).
+    pub processes: ProcessSet,
 }
 
 impl Default for SupervisorConfig {
@@ -71,6 +76,7 @@ impl Default for SupervisorConfig {
             control_priority: 80,
             drive_priority: 85,
             realtime_cpu: None,
+            processes: ProcessSet::default(),
         }
     }
 }
@@ -176,6 +182,9 @@ pub struct DeploymentFile {
     /// `[supervisor]`.
     #[serde(default)]
     pub supervisor: SupervisorConfig,
+    /// `[link]`: to another host, for a pipeline split across two.
+    #[serde(default)]
+    pub link: Option<LinkConfig>,
 }
 
 impl Validate for DeploymentFile {
@@ -231,7 +240,56 @@ impl Validate for DeploymentFile {
                 ),
             ));
         }
-        self.supervisor.validate()
+        self.supervisor.validate()?;
+        self.validate_hosts()
+    }
+}
+
+impl DeploymentFile {
+    /// The link and the processes of this host agree: the link runs where `[link]`
+    /// is, and what a process on this host needs either runs here or crosses.
+    fn validate_hosts(&self) -> Result<(), InvalidKey> {
+        use vs_deployment::CrossingService as S;
+        let p = self.supervisor.processes;
+        match (&self.link, p.runs("link")) {
+            (Some(link), true) => link.validate()?,
+            (None, false) => return Ok(()),
+            (None, true) => {
+                return Err(InvalidKey::new(
+                    "supervisor.processes",
+                    "the link runs only with a [link] section",
+                ))
+            }
+            (Some(_), false) => {
+                return Err(InvalidKey::new(
+                    "supervisor.processes",
+                    "[link] is given but the link is not among the processes",
+                ))
+            }
+        }
+        let Some(link) = &self.link else {
+            return Ok(());
+        };
+        // (a process here, the service it reads, the process that writes it)
+        let needs = [
+            ("control", S::EpipoleMeasurements, "vision"),
+            ("drive", S::VelocityCommands, "control"),
+            ("camera", S::DriveState, "drive"),
+            ("control", S::DriveState, "drive"),
+        ];
+        for (reader, service, writer) in needs {
+            let sim_camera = reader != "camera" || self.camera.backend == CameraBackend::Sim;
+            if p.runs(reader) && !p.runs(writer) && sim_camera && !link.receive.contains(&service) {
+                return Err(InvalidKey::new(
+                    "link.receive",
+                    format!(
+                        "{reader} runs here and {writer} does not: receive {}",
+                        service.name()
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -253,6 +311,43 @@ mod tests {
             law.step1.braking_gain_per_s, 4.0,
             "the rotation gain for its vision"
         );
+    }
+
+    #[test]
+    fn the_two_host_configs_split_the_pipeline_and_are_valid() {
+        let load = |name: &str| -> DeploymentFile {
+            let path = format!("{}/configs/{name}", env!("CARGO_MANIFEST_DIR"));
+            vs_deployment::load(std::path::Path::new(&path)).unwrap()
+        };
+        let robot = load("two-host-robot.toml");
+        let vision = load("two-host-vision.toml");
+        let names = |f: &DeploymentFile| f.supervisor.processes.names().collect::<Vec<_>>();
+        assert_eq!(names(&robot), ["drive", "link", "control"]);
+        assert_eq!(names(&vision), ["link", "camera", "vision"]);
+        let (r, v) = (robot.link.unwrap(), vision.link.unwrap());
+        assert_eq!((r.host.as_str(), r.peer.as_str()), (v.peer.as_str(), v.host.as_str()));
+        assert_eq!(r.send, v.receive);
+        assert_eq!(r.receive, v.send);
+        // Everything else is the one-host file's.
+        let sim = load("sim.toml");
+        assert_eq!(robot.control, sim.control);
+        assert_eq!(vision.scene, sim.scene);
+    }
+
+    #[test]
+    fn a_host_missing_a_service_it_needs_is_refused_with_its_key() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/configs/two-host-robot.toml"
+        ))
+        .unwrap()
+        .replace("extends = \"sim.toml\"", "")
+        .replace("receive = [\"epipole_measurements\"]", "receive = []");
+        let err = vs_deployment::parse::<DeploymentFile>(&text, "robot.toml").unwrap_err();
+        assert!(err.to_string().contains("link.receive"), "{err}");
+        let no_link = "[supervisor]\nprocesses = [\"link\", \"drive\"]\n";
+        let err = vs_deployment::parse::<DeploymentFile>(no_link, "x.toml").unwrap_err();
+        assert!(err.to_string().contains("supervisor.processes"), "{err}");
     }
 
     #[test]

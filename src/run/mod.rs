@@ -7,7 +7,9 @@ mod children;
 pub mod deployment_file;
 #[cfg(test)]
 mod deployment_file_fuzz;
+pub mod host_processes;
 mod latency;
+mod link_watch;
 pub use latency::{StageLatency, STAGES};
 mod liveness;
 mod method_counts;
@@ -138,6 +140,11 @@ pub struct RunSummary {
     pub latency: Vec<StageFigures>,
     /// Frames left out of `--record`'s file because its encoder fell behind.
     pub recording_dropped_frames: u64,
+    /// The link to the other host (`[link]`), where this host runs one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link: Option<link_watch::LinkSummary>,
+    /// The processes this host ran (`[supervisor] processes`).
+    pub processes: Vec<&'static str>,
     /// Where each process's log is.
     pub logs: BTreeMap<&'static str, PathBuf>,
 }
@@ -268,6 +275,8 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         drive: monitor.drive_faults(),
         latency: monitor.latency.figures(),
         recording_dropped_frames: dropped_frames,
+        link: sup.link.as_ref().map(link_watch::LinkWatch::summary),
+        processes: sup.plan.file.supervisor.processes.names().collect(),
         logs,
     };
     let ipc_config = sup.plan.ipc_config.clone();

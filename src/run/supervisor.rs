@@ -1,7 +1,7 @@
 //! The supervisor's phases, one method each:
 //!
 //! 1. [`Plan::prepare`]: check everything and decide what to start; nothing runs yet.
-//! 2. [`Supervisor::start`]: the processes in order (drive, camera, vision, control),
+//! 2. [`Supervisor::start`]: this host's processes (`[supervisor] processes`) in order (drive, link, camera, vision, control),
 //!    each awaited until it prints `READY`.
 //! 3. [`Supervisor::supervise`]: watch the run, kill hung processes (no heartbeat
 //!    within `hang_timeout_ms`), restart crashed ones under their [`RestartPolicy`],
@@ -14,6 +14,7 @@
 
 use super::children::{ChildSpec, CrashVerdict, ReadyReport, RestartPolicy, Supervised};
 use super::deployment_file::DeploymentFile;
+use super::link_watch::LinkWatch;
 use super::liveness::Heartbeats;
 use super::monitor::Monitor;
 use super::realtime::RealtimeSettings;
@@ -27,9 +28,6 @@ use vs_geometry::Pose2;
 use vs_ipc_types::monotonic_ns;
 use vs_ipc_types::services::{config_with_prefix, remove_dead_nodes};
 
-/// The order the processes start in; they stop control first.
-pub const START_ORDER: [&str; 4] = ["drive", "camera", "vision", "control"];
-
 /// Phase 1: what the run will start, checked before anything starts.
 pub struct Plan {
     /// The whole deployment file.
@@ -40,7 +38,7 @@ pub struct Plan {
     pub ipc_config: Config,
     /// Where the robot starts.
     pub initial: Pose2,
-    /// The processes, in [`START_ORDER`].
+    /// The processes, in [`super::host_processes::START_ORDER`].
     pub specs: Vec<ChildSpec>,
     /// The process logs.
     pub log_dir: PathBuf,
@@ -106,7 +104,7 @@ impl Plan {
         let ipc_config = config_with_prefix(&prefix).context("prefix")?;
         let initial = opts.initial.unwrap_or(file.scene.initial_pose.pose());
         let bins = bin_dir(opts)?;
-        for name in START_ORDER {
+        for name in file.supervisor.processes.names() {
             let program = bins.join(format!("vs-{name}"));
             if !program.is_file() {
                 bail!("{} not found in {}: build the processes with `cargo build --release --workspace --bins`", program.display(), bins.display());
@@ -159,8 +157,9 @@ impl Plan {
                 realtime,
             }
         };
-        let specs = vec![
+        let all = [
             spec("drive", &[], Some(initial), &session, drive_rt),
+            spec("link", &[], None, &[], None),
             spec("camera", &[], None, &[], None),
             spec(
                 "vision",
@@ -171,6 +170,8 @@ impl Plan {
             ),
             spec("control", &[], None, &session, control_rt),
         ];
+        let here = file.supervisor.processes;
+        let specs: Vec<ChildSpec> = all.into_iter().filter(|s| here.runs(s.name)).collect();
         Ok(Self {
             file,
             prefix,
@@ -217,9 +218,11 @@ pub struct Supervisor {
     pub monitor: Monitor,
     /// The processes' heartbeats and tick counts.
     pub heartbeats: Heartbeats,
+    /// The link to the other host, where this host runs one.
+    pub link: Option<LinkWatch>,
     /// The crash loop that ended the run, if one did.
     pub crash_loop: Option<CrashLoop>,
-    /// The processes started so far, in [`START_ORDER`].
+    /// The processes started so far, in [`super::host_processes::START_ORDER`].
     pub children: Vec<Supervised>,
     ready_tx: Sender<ReadyReport>,
     ready_rx: Receiver<ReadyReport>,
@@ -246,6 +249,11 @@ impl Supervisor {
             monitor.record(&node, recorder::Recorder::create(path, opts.record_images)?)?;
         }
         let heartbeats = Heartbeats::new(&node)?;
+        let link = if plan.file.supervisor.processes.runs("link") {
+            Some(LinkWatch::new(&node)?)
+        } else {
+            None
+        };
         let sup = plan.file.supervisor;
         let policy = RestartPolicy {
             initial: Duration::from_millis(sup.restart_backoff_initial_ms),
@@ -263,6 +271,7 @@ impl Supervisor {
             node,
             monitor,
             heartbeats,
+            link,
             crash_loop: None,
             children: Vec::new(),
             ready_tx,
@@ -330,6 +339,9 @@ impl Supervisor {
     /// run if one does (a crash loop, the restarts used up).
     pub fn watch(&mut self) -> Result<Option<Outcome>> {
         self.monitor.poll()?;
+        if let Some(link) = self.link.as_mut() {
+            link.poll()?;
+        }
         self.watch_heartbeats()?;
         match self.restart_crashed()? {
             None => {}
@@ -346,7 +358,12 @@ impl Supervisor {
     pub fn progress_line(&self) -> String {
         let elapsed = self.started.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let restarts = self.children.iter().map(|c| c.restarts).sum();
-        self.monitor.progress_line(elapsed, restarts)
+        let line = self.monitor.progress_line(elapsed, restarts);
+        match &self.link {
+            Some(l) if l.connected() => format!("{line} | link up"),
+            Some(_) => format!("{line} | link DOWN"),
+            None => line,
+        }
     }
 
     /// Sleeps, or returns `false` on SIGINT or SIGTERM.
@@ -480,7 +497,7 @@ impl Supervisor {
                 );
             }
         }
-        for name in ["camera", "vision", "drive"] {
+        for name in ["camera", "vision", "drive", "link"] {
             if let Some(c) = self.child(name) {
                 c.terminate();
             }
