@@ -325,7 +325,10 @@ mod tests {
         assert_eq!(names(&robot), ["drive", "link", "control"]);
         assert_eq!(names(&vision), ["link", "camera", "vision"]);
         let (r, v) = (robot.link.unwrap(), vision.link.unwrap());
-        assert_eq!((r.host.as_str(), r.peer.as_str()), (v.peer.as_str(), v.host.as_str()));
+        assert_eq!(
+            (r.host.as_str(), r.peer.as_str()),
+            (v.peer.as_str(), v.host.as_str())
+        );
         assert_eq!(r.send, v.receive);
         assert_eq!(r.receive, v.send);
         // Everything else is the one-host file's.
