@@ -2,7 +2,7 @@
 # Installs the four vservo processes as systemd services on the robot PC.
 #
 #   cargo build --release --workspace --bins
-#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--calibration YML] [--root DIR] [--no-systemctl] [--start]
+#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--calibration YML] [--root DIR] [--no-systemctl] [--start] [--with-link]
 #
 # - binaries to /usr/local/bin, units to /etc/systemd/system, the deployment file to
 #   /etc/vservo/robot.toml (an existing one is kept), the desired image to
@@ -14,7 +14,9 @@
 #   read, so the drive obeys only the vs-control that systemd starts (an existing one
 #   is kept; docs/SAFETY.md);
 # - a system user `vservo` that runs the services;
-# - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it).
+# - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it);
+#   `--with-link` also enables vservo-link.service, for a host of a pipeline split
+#   across two (its deployment file has [link]; docs/TWO_HOSTS.md).
 # --root DIR installs under DIR (and skips the user and systemctl): a dry run to inspect.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +26,7 @@ calibration=""
 root=""
 systemctl=1
 start=0
+with_link=0
 while (($#)); do
   case "$1" in
     --config) config="$2"; shift 2 ;;
@@ -32,10 +35,11 @@ while (($#)); do
     --root) root="$2"; systemctl=0; shift 2 ;;
     --no-systemctl) systemctl=0; shift ;;
     --start) start=1; shift ;;
+    --with-link) with_link=1; shift ;;
     *) echo "install: unknown option $1" >&2; exit 2 ;;
   esac
 done
-bins=(vs-camera vs-vision vs-control vs-drive vservo)
+bins=(vs-camera vs-vision vs-control vs-drive vs-link vservo)
 # Where cargo put them: CARGO_TARGET_DIR if set, as cargo itself does.
 release="${CARGO_TARGET_DIR:-target}/release"
 for b in "${bins[@]}"; do
@@ -53,6 +57,9 @@ if [ -e "$root/etc/vservo/robot.toml" ]; then
   echo "install: keeping the existing $root/etc/vservo/robot.toml" >&2
 else
   install -m 0644 "$config" "$root/etc/vservo/robot.toml"
+  # A file that extends another (`extends = "sim.toml"`) needs it beside it.
+  base=$(sed -n 's/^extends *= *"\(.*\)".*/\1/p' "$config")
+  [ -z "$base" ] || install -m 0644 "$(dirname "$config")/$base" "$root/etc/vservo/$base"
 fi
 if [ -n "$desired" ]; then
   install -m 0644 "$desired" "$root/etc/vservo/desired.png"
@@ -77,6 +84,8 @@ fi
 if ((systemctl)); then
   systemctl daemon-reload
   systemctl enable vservo.target vservo-drive.service vservo-camera.service vservo-vision.service vservo-control.service
+  # A host of a split pipeline (docs/TWO_HOSTS.md): its deployment file has [link].
+  ((with_link)) && systemctl enable vservo-link.service
   ((start)) && systemctl start vservo.target
 fi
 echo "install: done${root:+ under $root}"

@@ -29,7 +29,14 @@ fn installed_root() -> tempfile::TempDir {
 #[test]
 fn install_into_a_root_puts_every_piece_in_place() {
     let root = installed_root();
-    for bin in ["vs-camera", "vs-vision", "vs-control", "vs-drive", "vservo"] {
+    for bin in [
+        "vs-camera",
+        "vs-vision",
+        "vs-control",
+        "vs-drive",
+        "vs-link",
+        "vservo",
+    ] {
         assert!(
             root.path().join("usr/local/bin").join(bin).is_file(),
             "{bin}"
@@ -60,7 +67,7 @@ fn install_into_a_root_puts_every_piece_in_place() {
     }
     let png = std::fs::read(root.path().join("etc/vservo/desired.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
-    for p in ["drive", "camera", "vision", "control"] {
+    for p in ["drive", "camera", "vision", "control", "link"] {
         let unit = std::fs::read_to_string(
             root.path()
                 .join(format!("etc/systemd/system/vservo-{p}.service")),
@@ -83,7 +90,7 @@ fn install_into_a_root_puts_every_piece_in_place() {
         .output()
         .is_ok_and(|o| o.status.success())
     {
-        let units: Vec<_> = ["drive", "camera", "vision", "control"]
+        let units: Vec<_> = ["drive", "camera", "vision", "control", "link"]
             .iter()
             .map(|p| {
                 root.path()
@@ -138,7 +145,7 @@ fn every_installed_unit_scores_at_most_4_in_systemd_analyze_security() {
         return;
     }
     let root = installed_root();
-    for p in ["camera", "vision", "control", "drive"] {
+    for p in ["camera", "vision", "control", "drive", "link"] {
         let unit = format!("vservo-{p}.service");
         let out = Command::new("systemd-analyze")
             .args(["security", "--offline=yes", "--no-pager"])
@@ -176,4 +183,31 @@ fn every_installed_unit_scores_at_most_4_in_systemd_analyze_security() {
             "{unit}: the units must share /tmp/iceoryx2"
         );
     }
+}
+
+/// A host of a split pipeline: its deployment file extends `sim.toml`, which is
+/// installed beside it, and the link's unit is in place.
+#[test]
+fn install_of_a_two_host_file_brings_the_file_it_extends() {
+    let root = tempfile::tempdir().unwrap();
+    let out = Command::new("bash")
+        .arg(repo().join("deploy/install.sh"))
+        .args(["--config", "configs/two-host-robot.toml", "--root"])
+        .arg(root.path())
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let etc = root.path().join("etc/vservo");
+    let robot = std::fs::read_to_string(etc.join("robot.toml")).unwrap();
+    assert!(robot.contains("extends = \"sim.toml\"") && robot.contains("[link]"));
+    assert!(etc.join("sim.toml").is_file(), "the base it extends");
+    assert!(root
+        .path()
+        .join("etc/systemd/system/vservo-link.service")
+        .is_file());
 }
