@@ -53,6 +53,14 @@ pub fn non_negative(v: f64, name: &str) -> Result<f64> {
     Ok(v)
 }
 
+/// A rate in Hz: finite, positive, at most 1 kHz.
+pub fn parse_positive_hz(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1000.0 => Ok(v),
+        _ => Err(format!("expected a rate in (0, 1000] Hz, got `{s}`")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -75,5 +83,13 @@ mod tests {
             }
         );
         assert!(parse_board("9-6").is_err() && parse_board("1x6").is_err());
+    }
+
+    #[test]
+    fn rates_must_be_positive_and_at_most_a_kilohertz() {
+        assert_eq!(parse_positive_hz(" 10 "), Ok(10.0));
+        for bad in ["0", "-1", "nan", "inf", "1000.5", "ten"] {
+            assert!(parse_positive_hz(bad).is_err(), "{bad}");
+        }
     }
 }

@@ -53,7 +53,8 @@ const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 /// order.
 ///
 /// Chunks are decompressed and checked here, not by `mcap`'s reader: on a corrupted
-/// zstd chunk, `mcap` 0.24 spun forever (found by the corruption test below). Here a
+/// zstd chunk, `mcap` 0.24 spun forever (found by the corruption test below; kept for
+/// 0.26, which the test still runs against this reader, not mcap's). Here a
 /// chunk is decompressed into at most its declared size, and refused if its CRC or
 /// its records' lengths do not add up.
 fn for_each_message(

@@ -128,7 +128,10 @@ impl StageLatency {
     /// carries a new capture stamp with every stage passed. (Control keeps sending
     /// commands computed from the same frame until the next arrives; only the first
     /// command after a frame measures the pipeline.)
-    pub fn record(&mut self, stamps: &StageStamps) {
+    ///
+    /// Returns the new frame's time per stage, ms, in [`STAGES`]' order (`None` for a
+    /// state that measures nothing new).
+    pub fn record(&mut self, stamps: &StageStamps) -> Option<[f64; STAGES.len()]> {
         let all = [
             stamps.capture_ns,
             stamps.camera_out_ns,
@@ -139,14 +142,17 @@ impl StageLatency {
             stamps.drive_applied_ns,
         ];
         if all.contains(&0) || stamps.capture_ns == self.last_capture_ns {
-            return;
+            return None;
         }
         self.last_capture_ns = stamps.capture_ns;
-        for (h, stage) in self.histograms.iter_mut().zip(STAGES.iter()) {
+        let mut ms = [0.0; STAGES.len()];
+        for ((h, stage), ms) in self.histograms.iter_mut().zip(STAGES.iter()).zip(&mut ms) {
             let (from, to) = (stage.span)(stamps);
-            let us = to.saturating_sub(from) / 1000;
-            h.saturating_record(us.max(1));
+            let ns = to.saturating_sub(from);
+            h.saturating_record((ns / 1000).max(1));
+            *ms = ns as f64 / 1e6;
         }
+        Some(ms)
     }
 
     /// The figures per stage.
@@ -181,8 +187,9 @@ mod tests {
             control_out_ns: 9_000_000,
             drive_applied_ns: 10_000_000,
         };
-        l.record(&s);
-        l.record(&s); // the same frame again
+        let first = l.record(&s).expect("a new frame");
+        assert!((first[3] - 5.0).abs() < 1e-9, "vision, ms: {first:?}");
+        assert_eq!(l.record(&s), None, "the same frame again");
         l.record(&StageStamps {
             drive_applied_ns: 0,
             ..s

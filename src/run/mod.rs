@@ -7,9 +7,11 @@ mod children;
 pub mod deployment_file;
 #[cfg(test)]
 mod deployment_file_fuzz;
+pub mod foxglove_messages;
 pub mod host_processes;
 mod latency;
 mod link_watch;
+pub mod live_view;
 pub use latency::{StageLatency, STAGES};
 mod liveness;
 mod method_counts;
@@ -65,6 +67,14 @@ pub struct RunOptions {
     /// replays).
     #[arg(long, value_enum, default_value = "jpeg")]
     pub record_images: recorder::ImageEncoding,
+    /// Serve the running pipeline to Foxglove (WebSocket, `foxglove.sdk.v1`) at
+    /// ADDR:PORT, 127.0.0.1:8765 if none is given; port 0 takes a free one (the
+    /// summary's `live_view.address` says which).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR:PORT")]
+    pub live: Option<std::net::SocketAddr>,
+    /// The live view's frames per second at most.
+    #[arg(long, default_value_t = 10.0, value_parser = crate::args::parse_positive_hz)]
+    pub live_frame_hz: f64,
 }
 
 /// How the run ended.
@@ -143,6 +153,9 @@ pub struct RunSummary {
     /// The link to the other host (`[link]`), where this host runs one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<link_watch::LinkSummary>,
+    /// `--live`: where the view served, and what it sent and dropped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live_view: Option<live_view::LiveViewSummary>,
     /// The processes this host ran (`[supervisor] processes`).
     pub processes: Vec<&'static str>,
     /// Where each process's log is.
@@ -207,6 +220,13 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     // Phase 4, whatever ended the run.
     sup.stop();
     let recording = sup.monitor.finish_recording();
+    let live_view = match sup.monitor.finish_live_view() {
+        Ok(v) => v,
+        Err(e) => {
+            tracing::warn!(error = %format!("{e:#}"), "the live view ended on an error");
+            None
+        }
+    };
     // A failed recording reports its cause when it is closed: that is the error.
     let result = match (result, &recording) {
         (Err(e), Err(cause)) => Err(e.context(format!("{cause:#}"))),
@@ -276,6 +296,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         latency: monitor.latency.figures(),
         recording_dropped_frames: dropped_frames,
         link: sup.link.as_ref().map(link_watch::LinkWatch::summary),
+        live_view,
         processes: sup.plan.file.supervisor.processes.names().collect(),
         logs,
     };

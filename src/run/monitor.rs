@@ -3,6 +3,7 @@
 //! formats the progress line.
 
 use super::latency::StageLatency;
+use super::live_view::{LiveView, LiveViewSummary};
 use super::method_counts::MethodCounts;
 use super::recorder::{RawFrame, Recorder};
 use super::recorder_thread::RecorderThread;
@@ -85,8 +86,12 @@ pub struct Monitor {
     fault: Option<DriveFault>,
     faults_entered: BTreeMap<String, u64>,
     refused: [Accumulated; 3],
-    /// With `--record`: the recorder and its frame subscription.
-    recorder: Option<(RecorderThread, Subscriber<ipc::Service, ImageFrame, ()>)>,
+    /// With `--record`: the recorder.
+    recorder: Option<RecorderThread>,
+    /// With `--live`: the live view.
+    live: Option<LiveView>,
+    /// The frames, for the recorder and the live view (one subscription for both).
+    frames: Option<Subscriber<ipc::Service, ImageFrame, ()>>,
     start: Instant,
     /// Commands issued before this (a servoing cycle's start, `vservo soak`) belong to
     /// the previous cycle: they set neither the step timeline nor convergence.
@@ -125,26 +130,49 @@ impl Monitor {
             faults_entered: BTreeMap::new(),
             refused: [Accumulated::default(); 3],
             recorder: None,
+            live: None,
+            frames: None,
             start: Instant::now(),
             cycle_started_ns: 0,
             awaiting_cycle_start: false,
         })
     }
 
+    fn subscribe_frames(&mut self, node: &Node<ipc::Service>) -> Result<()> {
+        if self.frames.is_none() {
+            self.frames = Some(
+                open_image_frames(node)?
+                    .subscriber_builder()
+                    .create()
+                    .map_err(|e| anyhow!("subscribe to frames: {e:?}"))?,
+            );
+        }
+        Ok(())
+    }
+
     /// Records every stage's messages from now on (`--record`).
     pub fn record(&mut self, node: &Node<ipc::Service>, recorder: Recorder) -> Result<()> {
-        let frames = open_image_frames(node)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| anyhow!("record frames: {e:?}"))?;
-        self.recorder = Some((RecorderThread::start(recorder)?, frames));
+        self.subscribe_frames(node)?;
+        self.recorder = Some(RecorderThread::start(recorder)?);
         Ok(())
+    }
+
+    /// Streams every stage's messages to `view` from now on (`--live`).
+    pub fn stream_live(&mut self, node: &Node<ipc::Service>, view: LiveView) -> Result<()> {
+        self.subscribe_frames(node)?;
+        self.live = Some(view);
+        Ok(())
+    }
+
+    /// Stops the live view, if any; its figures.
+    pub fn finish_live_view(&mut self) -> Result<Option<LiveViewSummary>> {
+        self.live.take().map(LiveView::finish).transpose()
     }
 
     /// Closes the recording, if any; returns the frames it had to drop.
     pub fn finish_recording(&mut self) -> Result<u64> {
         match self.recorder.take() {
-            Some((r, _)) => {
+            Some(r) => {
                 let dropped = r.dropped_frames;
                 r.finish()?;
                 Ok(dropped)
@@ -155,31 +183,57 @@ impl Monitor {
 
     /// Drains every subscription.
     pub fn poll(&mut self) -> Result<()> {
-        if let Some((rec, frames)) = self.recorder.as_mut() {
+        if let Some(frames) = self.frames.as_ref() {
             while let Some(f) = frames
                 .receive()
                 .map_err(|e| anyhow!("receive frame: {e:?}"))?
             {
-                match RawFrame::copy_of(&f) {
-                    Some(raw) => rec.frame(raw, monotonic_ns())?,
-                    None => tracing::warn!(
+                let live = self
+                    .live
+                    .as_mut()
+                    .filter(|l| l.wants_frame(f.header.stamps.capture_ns));
+                if self.recorder.is_none() && live.is_none() {
+                    continue;
+                }
+                let Some(raw) = RawFrame::copy_of(&f) else {
+                    tracing::warn!(
                         format = f.format.raw(),
                         width = f.width_px,
                         height = f.height_px,
-                        "a frame with an invalid size or format is not recorded"
-                    ),
+                        "a frame with an invalid size or format is neither recorded nor shown"
+                    );
+                    continue;
+                };
+                drop(f);
+                match (self.recorder.as_mut(), live) {
+                    (Some(rec), Some(live)) => {
+                        live.frame(RawFrame {
+                            pixels: raw.pixels.clone(),
+                            ..raw
+                        });
+                        rec.frame(raw, monotonic_ns())?;
+                    }
+                    (Some(rec), None) => rec.frame(raw, monotonic_ns())?,
+                    (None, Some(live)) => live.frame(raw),
+                    (None, None) => {}
                 }
             }
         }
-        let mut rec = self.recorder.as_mut().map(|(r, _)| r);
+        let mut rec = self.recorder.as_mut();
         while let Some(s) = self
             .states
             .receive()
             .map_err(|e| anyhow!("receive drive state: {e:?}"))?
         {
-            self.latency.record(&s.frame_stamps);
+            let frame_latency = self.latency.record(&s.frame_stamps);
             if let Some(r) = rec.as_deref_mut() {
                 r.state(&s, monotonic_ns())?;
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.state(&s)?;
+                if let Some(ms) = frame_latency {
+                    live.latency(&ms)?;
+                }
             }
             let fault = s.fault.get();
             if fault != self.fault {
@@ -210,6 +264,9 @@ impl Monitor {
         {
             if let Some(r) = rec.as_deref_mut() {
                 r.command(&c, monotonic_ns())?;
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.command(&c)?;
             }
             if c.header.stamps.control_out_ns < self.cycle_started_ns {
                 continue;
@@ -242,6 +299,9 @@ impl Monitor {
             }
             if let Some(r) = rec.as_deref_mut() {
                 r.measurement(&m, monotonic_ns())?;
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.measurement(&m)?;
             }
             self.measurement = Some(*m);
         }

@@ -15,6 +15,7 @@
 use super::children::{ChildSpec, CrashVerdict, ReadyReport, RestartPolicy, Supervised};
 use super::deployment_file::DeploymentFile;
 use super::link_watch::LinkWatch;
+use super::live_view::LiveView;
 use super::liveness::Heartbeats;
 use super::monitor::Monitor;
 use super::realtime::RealtimeSettings;
@@ -247,6 +248,14 @@ impl Supervisor {
         let mut monitor = Monitor::new(&node)?;
         if let Some(path) = &opts.record {
             monitor.record(&node, recorder::Recorder::create(path, opts.record_images)?)?;
+        }
+        if let Some(address) = opts.live {
+            let view = LiveView::start(address, opts.live_frame_hz)?;
+            eprintln!(
+                "live view: in Foxglove, Open connection -> ws://{}",
+                view.address()
+            );
+            monitor.stream_live(&node, view)?;
         }
         let heartbeats = Heartbeats::new(&node)?;
         let link = if plan.file.supervisor.processes.runs("link") {

@@ -89,6 +89,8 @@ pub fn soak(opts: &SoakOptions) -> Result<SoakReport> {
         log_json: false,
         record: None,
         record_images: ImageEncoding::Jpeg,
+        live: None,
+        live_frame_hz: 10.0,
     };
     let plan = Plan::prepare(&run_opts)?;
     if plan.file.drive.backend != vs_drive::DriveBackend::Sim {
