@@ -2,7 +2,7 @@
 # Installs the four vservo processes as systemd services on the robot PC.
 #
 #   cargo build --release --workspace --bins
-#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--calibration YML] [--root DIR] [--no-systemctl] [--start] [--with-link]
+#   sudo deploy/install.sh [--config FILE] [--desired PNG] [--calibration YML] [--root DIR] [--no-systemctl] [--start]
 #
 # - binaries to /usr/local/bin, units to /etc/systemd/system, the deployment file to
 #   /etc/vservo/robot.toml (an existing one is kept), the desired image to
@@ -14,9 +14,11 @@
 #   read, so the drive obeys only the vs-control that systemd starts (an existing one
 #   is kept; docs/SAFETY.md);
 # - a system user `vservo` that runs the services;
-# - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it);
-#   `--with-link` also enables vservo-link.service, for a host of a pipeline split
-#   across two (its deployment file has [link]; docs/TWO_HOSTS.md).
+# - `systemctl daemon-reload` and `enable vservo.target` (`--start` also starts it)
+#   with the units of the processes this host runs (`[supervisor] processes`, as
+#   `vservo host-processes` prints them): all four by default; on a host of a pipeline
+#   split across two, its half and vservo-link.service (docs/TWO_HOSTS.md). The
+#   installed vservo.target wants exactly those.
 # --root DIR installs under DIR (and skips the user and systemctl): a dry run to inspect.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,7 +28,6 @@ calibration=""
 root=""
 systemctl=1
 start=0
-with_link=0
 while (($#)); do
   case "$1" in
     --config) config="$2"; shift 2 ;;
@@ -35,7 +36,6 @@ while (($#)); do
     --root) root="$2"; systemctl=0; shift 2 ;;
     --no-systemctl) systemctl=0; shift ;;
     --start) start=1; shift ;;
-    --with-link) with_link=1; shift ;;
     *) echo "install: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -49,6 +49,9 @@ done
 tmp=$(mktemp --suffix=.png)
 trap 'rm -f "$tmp"' EXIT
 "$release/vservo" render-desired --config "$config" --out "$tmp"
+# The units of this host's processes, in start order.
+units=$("$release/vservo" host-processes --config "$config" | sed 's/.*/vservo-&.service/' | tr '\n' ' ')
+units=${units% }
 [ -z "$desired" ] || [ -f "$desired" ] || { echo "install: $desired not found" >&2; exit 1; }
 [ -z "$calibration" ] || [ -f "$calibration" ] || { echo "install: $calibration not found" >&2; exit 1; }
 install -d "$root/usr/local/bin" "$root/etc/vservo" "$root/etc/systemd/system" "$root/usr/local/share/doc/vservo"
@@ -72,6 +75,7 @@ if [ ! -e "$root/etc/vservo/session.env" ]; then
   (umask 077; printf 'VSERVO_SESSION_TOKEN=%s\n' "$token" > "$root/etc/vservo/session.env")
 fi
 install -m 0644 deploy/systemd/*.service deploy/systemd/vservo.target "$root/etc/systemd/system/"
+sed -i "s/^Wants=.*/Wants=$units/" "$root/etc/systemd/system/vservo.target"
 # Control and the drive are pinned to this machine's last CPU (docs/REALTIME.md).
 last_cpu=$(( $(nproc) - 1 ))
 sed -i "s/^CPUAffinity=.*/CPUAffinity=$last_cpu/" "$root/etc/systemd/system/vservo-control.service" "$root/etc/systemd/system/vservo-drive.service"
@@ -83,9 +87,8 @@ fi
 [ -n "$root" ] || { chown root:vservo /etc/vservo/session.env; chmod 0640 /etc/vservo/session.env; }
 if ((systemctl)); then
   systemctl daemon-reload
-  systemctl enable vservo.target vservo-drive.service vservo-camera.service vservo-vision.service vservo-control.service
-  # A host of a split pipeline (docs/TWO_HOSTS.md): its deployment file has [link].
-  ((with_link)) && systemctl enable vservo-link.service
+  # shellcheck disable=SC2086 # one word per unit
+  systemctl enable vservo.target $units
   ((start)) && systemctl start vservo.target
 fi
-echo "install: done${root:+ under $root}"
+echo "install: done${root:+ under $root}; units: $units"

@@ -14,18 +14,13 @@
 //! Options: `--runs N` (5), `--config FILE` (`configs/sim.toml`), `--hogs K` (0),
 //! `--realtime`, `--out DIR` (`out/realtime-runs`).
 
+mod support;
+
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+use support::{arg, vservo};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -56,12 +51,7 @@ fn main() {
             })
         })
         .collect();
-    let vservo = std::env::current_exe()
-        .expect("this example's path")
-        .parent()
-        .and_then(|p| p.parent())
-        .expect("target/release")
-        .join("vservo");
+    let vservo = vservo();
     println!(
         "config {} | hogs {hogs} | realtime {realtime}\n",
         config.display()

@@ -93,6 +93,13 @@ enum Command {
     /// over-current) has cleared: check the robot first. Exits 0 once the drive
     /// executes commands again, 1 if it refused or did not answer.
     Rearm(rearm::RearmOptions),
+    /// Print the processes this host runs (`[supervisor] processes`), one per line in
+    /// start order: what `deploy/install.sh` enables a unit for.
+    HostProcesses {
+        /// Deployment file.
+        #[arg(long, default_value = "configs/sim.toml")]
+        config: PathBuf,
+    },
     /// Render the simulated camera's view from the goal pose: the desired image of a
     /// deployment (what `vservo run` does for itself; systemd units need the file).
     RenderDesired {
@@ -240,6 +247,12 @@ fn main() -> Result<()> {
         }
         Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
+        Command::HostProcesses { config } => {
+            for name in run::host_processes_of(&config)? {
+                println!("{name}");
+            }
+            Ok(())
+        }
         Command::Report { mcap, out } => {
             print!("{}", report::write(&mcap, &out)?);
             Ok(())

@@ -515,3 +515,46 @@ fn pose_errors_deg(
         vs_vision::two_view::direction_error_deg(&nalgebra::Vector3::new(t[0], t[1], t[2]), t_true),
     )
 }
+
+#[test]
+fn host_processes_lists_each_hosts_half_in_start_order_and_refuses_a_link_without_its_section() {
+    let list = |config: &str| {
+        let out = vservo()
+            .args(["host-processes", "--config", config])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    assert_eq!(list("configs/sim.toml"), "drive\ncamera\nvision\ncontrol\n");
+    assert_eq!(
+        list("configs/two-host-robot.toml"),
+        "drive\nlink\ncontrol\n"
+    );
+    assert_eq!(
+        list("configs/two-host-vision.toml"),
+        "link\ncamera\nvision\n"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[supervisor]\nprocesses = [\"drive\", \"link\", \"control\"]\n",
+    )
+    .unwrap();
+    let out = vservo()
+        .args(["host-processes", "--config"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("supervisor.processes"),
+        "{err}"
+    );
+}

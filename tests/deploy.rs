@@ -67,6 +67,13 @@ fn install_into_a_root_puts_every_piece_in_place() {
     }
     let png = std::fs::read(root.path().join("etc/vservo/desired.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+    // One host runs all four; the link only where the file has [link].
+    let target =
+        std::fs::read_to_string(root.path().join("etc/systemd/system/vservo.target")).unwrap();
+    assert!(
+        target.contains("\nWants=vservo-drive.service vservo-camera.service vservo-vision.service vservo-control.service\n"),
+        "{target}"
+    );
     for p in ["drive", "camera", "vision", "control", "link"] {
         let unit = std::fs::read_to_string(
             root.path()
@@ -210,4 +217,15 @@ fn install_of_a_two_host_file_brings_the_file_it_extends() {
         .path()
         .join("etc/systemd/system/vservo-link.service")
         .is_file());
+    // The target starts this host's half only.
+    let target =
+        std::fs::read_to_string(root.path().join("etc/systemd/system/vservo.target")).unwrap();
+    let wants = target
+        .lines()
+        .find_map(|l| l.strip_prefix("Wants="))
+        .expect("Wants=");
+    assert_eq!(
+        wants,
+        "vservo-drive.service vservo-link.service vservo-control.service"
+    );
 }

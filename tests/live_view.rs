@@ -25,14 +25,6 @@ const TOPICS: [(&str, &str); 5] = [
     ("/pipeline/latency", "vs.FrameLatency"),
 ];
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn live_run(name: &str) -> (Run, String) {
     let addr = format!("127.0.0.1:{}", free_port());
     let a = addr.clone();
@@ -85,7 +77,10 @@ fn live_view_streams_every_channel_with_its_schema() {
             Instant::now() < until,
             "watchdog: a message of each topic; have {received:?}"
         );
-        assert!(!viewer.closed, "the live view closed early; have {received:?}");
+        assert!(
+            !viewer.closed,
+            "the live view closed early; have {received:?}"
+        );
         if let Some((topic, payload)) = viewer.read_one() {
             check_payload(&topic, &payload);
             *received.entry(topic).or_default() += 1;

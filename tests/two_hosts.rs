@@ -47,15 +47,6 @@ fn two_host_configs(dir: &Path, listen: &str, connect: &str) -> (PathBuf, PathBu
     )
 }
 
-/// A loopback port nobody listens on now.
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// `vservo run ARGS --until-converged`, run through `wrapper` (empty: directly).
 fn supervisor(wrapper: &[String], config: &Path, prefix: &str, dir: &Path, name: &str) -> Child {
     let mut argv: Vec<String> = wrapper.to_vec();

@@ -203,6 +203,13 @@ pub fn render_desired_file(config: &Path, out: &Path) -> Result<()> {
     render_desired(&file, out)
 }
 
+/// The processes a deployment file runs on its host, in start order; the file is
+/// checked whole first (as `vservo run` checks it).
+pub fn host_processes_of(config: &Path) -> Result<Vec<&'static str>> {
+    let file: DeploymentFile = vs_deployment::load(config)?;
+    Ok(file.supervisor.processes.names().collect())
+}
+
 /// Runs the pipeline; returns the summary (already written to `--json`). On an
 /// error after the start, the robot is stopped first, then the summary is written with
 /// outcome `failed`, then the error is returned.

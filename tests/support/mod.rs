@@ -297,3 +297,12 @@ pub fn replay(mcap: &Path, config: &Path) -> serde_json::Value {
     );
     v
 }
+
+/// A loopback port nobody listens on now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
