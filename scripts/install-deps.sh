@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Installs what a fresh Debian machine needs to build and test the project:
 # clang/libclang for the bindgen of iceoryx2 and opencv, OpenCV 4.6 itself, fontconfig and a TrueType font for the PNG
-# figures, pkg-config, systemd (its systemd-analyze scores the units), git (the fresh-clone test), iproute2 (the two-host test's network namespaces). Idempotent: does nothing when everything is present.
+# figures, pkg-config, systemd (its systemd-analyze scores the units), git (the fresh-clone test), iproute2 (the two-host test's network namespaces), openssl (the TLS test's certificates). Idempotent: does nothing when everything is present.
 set -euo pipefail
-packages=(clang libclang-dev libopencv-dev libfontconfig1-dev fonts-dejavu-core pkg-config systemd git iproute2)
+packages=(clang libclang-dev libopencv-dev libfontconfig1-dev fonts-dejavu-core pkg-config systemd git iproute2 openssl)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
