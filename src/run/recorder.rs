@@ -16,7 +16,7 @@ use std::io::BufWriter;
 use std::path::Path;
 use vs_ipc_types::{DriveState, EpipoleMeasurement, VelocityCommand};
 
-use super::foxglove_messages::{compressed_image_json, message_schemas};
+use super::foxglove_messages::message_schemas;
 pub use super::foxglove_messages::{ImageEncoding, RawFrame, TOPICS};
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
@@ -108,10 +108,27 @@ impl Recorder {
         self.write(index, log_time_ns, publish_time_ns, &data)
     }
 
-    /// A camera frame, encoded as asked.
+    /// How frames are encoded.
+    pub fn encoding(&self) -> ImageEncoding {
+        self.encoding
+    }
+
+    /// A camera frame, encoded here (the recorder thread encodes on its pool).
+    #[cfg(test)]
     pub fn frame(&mut self, frame: &RawFrame, log_time_ns: u64) -> Result<()> {
-        let data = compressed_image_json(frame, self.encoding, frame.capture_ns)?;
-        self.write(0, log_time_ns, frame.capture_ns, &data)
+        let data = super::foxglove_messages::compressed_image_json(
+            frame,
+            self.encoding,
+            frame.capture_ns,
+        )?;
+        self.encoded_frame(&data, frame.capture_ns, log_time_ns)
+    }
+
+    /// A camera frame already encoded by
+    /// [`compressed_image_json`](super::foxglove_messages::compressed_image_json) with
+    /// [`Self::encoding`].
+    pub fn encoded_frame(&mut self, data: &[u8], capture_ns: u64, log_time_ns: u64) -> Result<()> {
+        self.write(0, log_time_ns, capture_ns, data)
     }
 
     /// A measurement.
