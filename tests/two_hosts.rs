@@ -208,6 +208,11 @@ fn two_hosts_on_loopback_converge_and_survive_a_link_kill() {
     // 0.2 s of staleness, plus one 200 Hz tick and 10 ms drive states, with margin
     // for a shared machine.
     assert!(after_kill_ms <= 350.0, "{after_kill_ms} ms");
+    // Issue 13's bound: stopped within 150 ms of the last command that moved it.
+    assert!(
+        after_last_command_ms <= 150.0,
+        "{after_last_command_ms} ms after the last moving command"
+    );
 
     // The supervisor restarts the link; the run resumes and converges.
     assert_eq!(
