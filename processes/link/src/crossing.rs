@@ -72,9 +72,8 @@ pub enum Refusal {
 }
 
 /// The bytes that cross for `msg`.
-pub fn encode<T: Crossing>(msg: &T) -> Vec<u8> {
-    // The message types are plain data: encoding cannot fail.
-    serde_json::to_vec(msg).expect("plain data encodes")
+pub fn encode<T: Crossing>(msg: &T) -> serde_json::Result<Vec<u8>> {
+    serde_json::to_vec(msg)
 }
 
 /// The message in `bytes`, if its fingerprint is ours and it decodes.
@@ -164,7 +163,7 @@ mod tests {
             capture_ns: 1_000_000,
             ..StageStamps::default()
         };
-        let bytes = encode(&m);
+        let bytes = encode(&m).unwrap();
         let f = fingerprint::<DriveState>();
         let back: DriveState = decode(Some(f.as_bytes()), &bytes).unwrap();
         assert_eq!(back, m);
@@ -177,7 +176,7 @@ mod tests {
 
     #[test]
     fn another_layout_or_garbage_is_refused() {
-        let bytes = encode(&VelocityCommand::default());
+        let bytes = encode(&VelocityCommand::default()).unwrap();
         let theirs = fingerprint::<DriveState>();
         assert!(matches!(
             decode::<VelocityCommand>(Some(theirs.as_bytes()), &bytes),

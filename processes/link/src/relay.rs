@@ -76,8 +76,9 @@ pub fn send<T: Crossing>(ctx: RelayContext) -> Result<()> {
         {
             let msg: T = *sample.payload();
             drop(sample);
+            let bytes = encode(&msg).map_err(|e| anyhow!("encode {}: {e}", T::SERVICE.name()))?;
             publisher
-                .put(encode(&msg))
+                .put(bytes)
                 .attachment(fingerprint.as_bytes())
                 .wait()
                 .map_err(|e| anyhow!("put {}: {e}", T::SERVICE.name()))?;
