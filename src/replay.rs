@@ -258,7 +258,7 @@ fn replay_control(
             // consumption, feed just that one.
             let from = fed.map_or(last, |f| f + 1);
             for m in &measurements[from.min(last + 1)..=last] {
-                match Measurement::from_wire(m) {
+                match Measurement::from_wire_in_view(m, &file.scene.camera) {
                     Some(x) => controller.on_measurement(x),
                     None => controller.on_invalid_measurement(),
                 }

@@ -108,6 +108,7 @@ impl Estimator for GeometricEstimator {
             heading_error_rad: Some(heading),
             features: feature_error(cam, frame.points_px, frame.desired_px, self.feature_norm),
             feature_u_range_m: feature_u_range(cam, frame.points_px),
+            image_u_range_m: Some(vs_control::measurement::image_u_range(cam)),
         })
     }
 }

@@ -198,6 +198,10 @@ pub struct Step2Config {
     /// `configs/sim.toml`, where the homography's `e_du` reads about 1.3 mm on either
     /// side of the axis.
     pub exit_on_crossing: bool,
+    /// The bound on eq. (30)'s turn rate that keeps every feature in view
+    /// ([`crate::view_guard`]). Tuned: an 8-degree margin; the paper's and the
+    /// baseline's presets: off.
+    pub view_guard: crate::view_guard::ViewGuardConfig,
 }
 
 impl Default for Step2Config {
@@ -222,6 +226,7 @@ impl Default for Step2Config {
             exit_window_s: 0.3,
             align_exit_window_s: 0.1,
             exit_on_crossing: false,
+            view_guard: crate::view_guard::ViewGuardConfig::default(),
         }
     }
 }
@@ -474,6 +479,7 @@ impl ControlConfig {
         c.step2.align_braking_fraction = 0.0;
         c.step2.exit_window_s = 0.0;
         c.step2.align_exit_window_s = 0.0;
+        c.step2.view_guard = crate::view_guard::ViewGuardConfig::OFF;
         c.step3.depth_normalised = false;
         c.step3.lateral_correction = false;
         c.step3.settle_time_s = 1.0;
@@ -584,6 +590,19 @@ impl ControlConfig {
                     reason: format!("must be finite and non-negative, got {v}"),
                 });
             }
+        }
+        let guard = self.step2.view_guard;
+        if !(guard.margin_deg.is_finite() && (0.0..45.0).contains(&guard.margin_deg)) {
+            return Err(ConfigError {
+                key: "step2.view_guard.margin_deg",
+                reason: format!("must be in [0, 45) degrees, got {}", guard.margin_deg),
+            });
+        }
+        if !(guard.gain_per_s.is_finite() && guard.gain_per_s > 0.0) {
+            return Err(ConfigError {
+                key: "step2.view_guard.gain_per_s",
+                reason: format!("must be finite and positive, got {}", guard.gain_per_s),
+            });
         }
         for (key, v) in [
             ("limits.accel_max_m_s2", self.limits.accel_max_m_s2),

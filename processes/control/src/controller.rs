@@ -553,15 +553,21 @@ impl Controller {
                         self.phase = Phase::Preliminary;
                         continue;
                     }
-                    let law = laws::zero_epipoles(&self.law_sign(e), self.d_hat_m, &self.gains, f);
+                    let mut law =
+                        laws::zero_epipoles(&self.law_sign(e), self.d_hat_m, &self.gains, f);
                     let braking = self.cfg.step2.braking_fraction * self.cfg.limits.accel_max_m_s2;
                     if braking > 0.0 {
-                        return Ok(laws::scale_to_speed(
+                        law = laws::scale_to_speed(
                             law,
                             laws::braking_speed_limit_m_s(&e, self.d_hat_m, braking, f),
-                        ));
+                        );
                     }
-                    return Ok(law);
+                    return Ok(self.cfg.step2.view_guard.apply(
+                        law,
+                        m.feature_u_range_m,
+                        m.image_u_range_m,
+                        f,
+                    ));
                 }
                 Phase::AlignRotation => {
                     let e = self.estimate.ok_or(HoldReason::MissingEpipoles)?;

@@ -43,6 +43,7 @@ pub mod process_config;
 pub mod reverse;
 pub mod shaped_laws;
 pub mod twist;
+pub mod view_guard;
 pub mod window_mean;
 
 pub use config::{

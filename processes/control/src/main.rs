@@ -98,6 +98,7 @@ fn main() -> Result<()> {
         .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
     let session_token = vs_ipc_types::session::token_from_env().map_err(|e| anyhow!(e))?;
     let cfg = file.control;
+    let camera = file.scene.camera;
     let mut controller = Controller::new(cfg.law).context("control config")?;
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
@@ -213,7 +214,7 @@ fn main() -> Result<()> {
                 }
                 header.stamps = sample.header.stamps;
                 header.stamps.control_in_ns = monotonic_ns();
-                match Measurement::from_wire(&sample) {
+                match Measurement::from_wire_in_view(&sample, &camera) {
                     Some(m) => controller.on_measurement(m),
                     None => controller.on_invalid_measurement(),
                 }

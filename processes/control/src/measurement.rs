@@ -1,7 +1,7 @@
 //! What the controller consumes from vision, one per camera frame.
 
 use serde::{Deserialize, Serialize};
-use vs_geometry::Epipoles;
+use vs_geometry::{Epipoles, PinholeCamera};
 use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus};
 
 /// How step 3's `D` is formed from the features.
@@ -84,6 +84,11 @@ pub struct Measurement {
     /// leaves the view ([`crate::reverse::ReversePlan`]). `None`: not measured.
     #[serde(default)]
     pub feature_u_range_m: Option<[f64; 2]>,
+    /// The image's own horizontal extent on the metric image plane, `[u at the left
+    /// edge, u at the right edge]`, metres: where a feature leaves the view
+    /// ([`crate::view_guard`]). `None`: not known.
+    #[serde(default)]
+    pub image_u_range_m: Option<[f64; 2]>,
 }
 
 /// The age, s, at `now_ns` of a measurement captured at `capture_ns` (both ns of
@@ -124,9 +129,47 @@ impl Measurement {
                 d_m2: m.d_m2,
                 desired_norm_sq_m2: m.desired_norm_sq_m2,
             }),
-            // The wire message carries pixels, not metric coordinates: the reversing
-            // strategy then bounds its turn by the view alone.
+            // Pixels become metric coordinates with the camera:
+            // [`Measurement::from_wire_in_view`].
             feature_u_range_m: None,
+            image_u_range_m: None,
         })
     }
+
+    /// [`Measurement::from_wire`], with the features' and the image's horizontal
+    /// extents from the current feature pixels and `camera` (the scene's camera, whose
+    /// `K` vision measures in). What the control process and `vservo replay` use.
+    pub fn from_wire_in_view(m: &EpipoleMeasurement, camera: &PinholeCamera) -> Option<Self> {
+        let mut out = Self::from_wire(m)?;
+        let count = (m.feature_count as usize).min(m.features_px.len());
+        out.feature_u_range_m = feature_u_range(
+            camera,
+            m.features_px[..count]
+                .iter()
+                .map(|p| f64::from(p[0]))
+                .filter(|u| u.is_finite()),
+        );
+        out.image_u_range_m = Some(image_u_range(camera));
+        Some(out)
+    }
+}
+
+/// `[min, max]` of the horizontal metric coordinate of the pixels' `u`s, metres;
+/// `None` for no pixel.
+pub fn feature_u_range(
+    camera: &PinholeCamera,
+    u_px: impl IntoIterator<Item = f64>,
+) -> Option<[f64; 2]> {
+    u_px.into_iter()
+        .map(|u| camera.focal_length_m * (u - camera.cx_px) / camera.fx_px)
+        .fold(None, |acc: Option<[f64; 2]>, u| {
+            Some(acc.map_or([u, u], |[lo, hi]| [lo.min(u), hi.max(u)]))
+        })
+}
+
+/// The image's horizontal extent on the metric plane, metres: the centres of its
+/// first and last pixel columns.
+pub fn image_u_range(camera: &PinholeCamera) -> [f64; 2] {
+    let u = |px: f64| camera.focal_length_m * (px - camera.cx_px) / camera.fx_px;
+    [u(0.0), u(f64::from(camera.width_px) - 1.0)]
 }

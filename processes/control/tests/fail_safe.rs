@@ -16,6 +16,7 @@ fn measurement(pose: &Pose2) -> Measurement {
             desired_norm_sq_m2: 1e-2,
         }),
         feature_u_range_m: None,
+        image_u_range_m: None,
     }
 }
 
@@ -172,6 +173,7 @@ fn a_missing_rotation_where_the_epipoles_are_undefined_holds_the_robot() {
         heading_error_rad: None,
         features: None,
         feature_u_range_m: None,
+        image_u_range_m: None,
     });
     let out = c.tick(DT);
     assert_eq!(

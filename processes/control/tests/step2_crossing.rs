@@ -20,6 +20,7 @@ fn measurement(pose: &Pose2, e_du_m: Option<f64>) -> Measurement {
             desired_norm_sq_m2: 1e-2,
         }),
         feature_u_range_m: None,
+        image_u_range_m: None,
     }
 }
 

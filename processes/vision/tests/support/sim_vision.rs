@@ -59,6 +59,7 @@ impl Estimator for EstimatedVision {
                 heading_error_rad: None,
                 features,
                 feature_u_range_m: None,
+                image_u_range_m: None,
             });
         };
         *self.models.entry(out.model).or_default() += 1;
@@ -89,6 +90,7 @@ impl Estimator for EstimatedVision {
             heading_error_rad: Some(out.heading_error_rad),
             features,
             feature_u_range_m: None,
+            image_u_range_m: None,
         })
     }
 }
