@@ -6,9 +6,16 @@
 //! `cargo run --release -p vs-vision --example score_natural`
 //!
 //! Pairs: the repository's `data/middlebury-motorcycle` (a rectified pair of a deep,
-//! textured scene: `R = I`, `t` along `-x`) and the 25 pairs of
-//! `data/stereo-chessboard` (a board held before a room: most ORB features lie on the
-//! board, near one plane).
+//! textured scene: `R = I`, `t` along `-x`); the same pair with the right view turned
+//! by known rotations (below); and the 25 pairs of `data/stereo-chessboard` (a board
+//! held before a room: most ORB features lie on the board, near one plane).
+//!
+//! The turned views: the right image warped by `K_2 R_w K_2^-1` (a rotation `R_w` of
+//! the camera about its centre is exactly that homography), so the pair's truth is
+//! `R' = R_w R`, `t' = R_w t`. The rectified pair is a special case for a minimal
+//! solver: ORB's finest-level keypoints lie on whole pixels and most matches share
+//! their row exactly, so any five of them fit `R = I` exactly. A turned view moves
+//! every match off the pixel grid, as in a pair that was never rectified.
 
 use nalgebra::{Matrix3, Point2, Vector3};
 use opencv::core::{Mat, Point2d, Vector};
@@ -77,16 +84,47 @@ struct Score {
     opencv: Option<(f64, f64)>,
 }
 
+fn read(p: &Path) -> Result<Mat, vs_vision::repo_data::DataError> {
+    vs_vision::repo_data::read_image(p, opencv::imgcodecs::IMREAD_COLOR)
+}
+
+/// The camera rotation `R_w = R_z(roll) R_y(yaw) R_x(pitch)`, degrees, in the camera
+/// frame (`x` right, `y` down, `z` forward).
+fn camera_rotation(yaw_deg: f64, pitch_deg: f64, roll_deg: f64) -> Matrix3<f64> {
+    let r = |axis: Vector3<f64>, deg: f64| {
+        nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians())
+            .into_inner()
+    };
+    r(Vector3::z(), roll_deg) * r(Vector3::y(), yaw_deg) * r(Vector3::x(), pitch_deg)
+}
+
+/// The view of camera `k` turned by `r_w` about its centre: `K R_w K^-1` applied to
+/// the image (bilinear), on a canvas of the same size.
+fn turned_view(img: &Mat, k: &Matrix3<f64>, r_w: &Matrix3<f64>) -> opencv::Result<Mat> {
+    let h = k * r_w * k.try_inverse().expect("invertible K");
+    let rows: Vec<[f64; 3]> = (0..3).map(|i| [h[(i, 0)], h[(i, 1)], h[(i, 2)]]).collect();
+    let m = Mat::from_slice_2d(&rows)?;
+    let mut out = Mat::default();
+    opencv::imgproc::warp_perspective(
+        img,
+        &mut out,
+        &m,
+        img.size()?,
+        opencv::imgproc::INTER_LINEAR,
+        opencv::core::BORDER_CONSTANT,
+        opencv::core::Scalar::all(0.0),
+    )?;
+    Ok(out)
+}
+
 fn score_pair(
-    left: &Path,
-    right: &Path,
+    l: &Mat,
+    r: &Mat,
     cals: &(CameraCalibration, CameraCalibration),
     truth: &(Matrix3<f64>, Vector3<f64>),
     label: &str,
 ) -> Result<Score, Box<dyn std::error::Error>> {
-    let read = |p: &Path| vs_vision::repo_data::read_image(p, opencv::imgcodecs::IMREAD_COLOR);
-    let (l, r) = (read(left)?, read(right)?);
-    let (r1, r2) = raw_correspondences(&l, &r, PointSource::Natural)?;
+    let (r1, r2) = raw_correspondences(l, r, PointSource::Natural)?;
     let (x1, x2) = (undistort(&r1, &cals.0)?, undistort(&r2, &cals.1)?);
     let (k1, k2) = (cals.0.k, cals.1.k);
     let err = |rm: &Matrix3<f64>, t: &Vector3<f64>| {
@@ -139,13 +177,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         read_intrinsics(&moto.join("intrinsics.yml"), 2)?,
     );
     let truth = read_extrinsics(&moto.join("extrinsics.yml"))?;
-    let m = score_pair(
-        &moto.join("left.png"),
-        &moto.join("right.png"),
-        &cals,
-        &truth,
-        "motorcycle",
-    )?;
+    let (moto_left, moto_right) = (
+        read(&moto.join("left.png"))?,
+        read(&moto.join("right.png"))?,
+    );
+    let m = score_pair(&moto_left, &moto_right, &cals, &truth, "motorcycle")?;
+    // (yaw, pitch, roll), degrees: small turns of each axis, and two mixed ones.
+    let turns = [
+        (3.0, 0.0, 0.0),
+        (-4.0, 0.0, 0.0),
+        (0.0, 3.0, 0.0),
+        (0.0, 0.0, 10.0),
+        (2.0, -2.0, 6.0),
+        (-3.0, 1.5, -8.0),
+    ];
+    let mut turned = Vec::new();
+    for (yaw, pitch, roll) in turns {
+        let r_w = camera_rotation(yaw, pitch, roll);
+        let view = turned_view(&moto_right, &cals.1.k, &r_w)?;
+        let turned_truth = (r_w * truth.0, r_w * truth.1);
+        turned.push(score_pair(
+            &moto_left,
+            &view,
+            &cals,
+            &turned_truth,
+            &format!("motorcycle, right view turned ({yaw}, {pitch}, {roll}) deg"),
+        )?);
+    }
     let board = data.join("stereo-chessboard");
     let cals = (
         read_intrinsics(&board.join("intrinsics.yml"), 1)?,
@@ -155,8 +213,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut boards = Vec::new();
     for i in 1..=25 {
         let s = score_pair(
-            &board.join(format!("left{i:02}.jpg")),
-            &board.join(format!("right{i:02}.jpg")),
+            &read(&board.join(format!("left{i:02}.jpg")))?,
+            &read(&board.join(format!("right{i:02}.jpg")))?,
             &cals,
             &truth,
             &format!("chessboard {i:02}"),
@@ -173,6 +231,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         show(m.ours),
         show(m.unrefined),
         show(m.opencv)
+    );
+    let worst = |f: &dyn Fn(&Score) -> Option<(f64, f64)>| {
+        turned.iter().try_fold((0.0f64, 0.0f64), |(r, t), s| {
+            f(s).map(|(a, b)| (r.max(a), t.max(b)))
+        })
+    };
+    let better = turned
+        .iter()
+        .filter(|s| match (s.ours, s.opencv) {
+            (Some(o), Some(c)) => o.0 <= c.0 && o.1 <= c.1,
+            (Some(_), None) => true,
+            _ => false,
+        })
+        .count();
+    println!(
+        "turned motorcycle views: worst ours {}; worst unrefined F {}; worst OpenCV {}; ours <= OpenCV in both errors in {better} of {}",
+        show(worst(&|s: &Score| s.ours)),
+        show(worst(&|s: &Score| s.unrefined)),
+        show(worst(&|s: &Score| s.opencv)),
+        turned.len()
     );
     let median = |f: &dyn Fn(&Score) -> Option<(f64, f64)>| {
         let mut r: Vec<f64> = boards.iter().filter_map(|s| f(s).map(|v| v.0)).collect();
