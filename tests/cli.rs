@@ -448,7 +448,7 @@ fn report_and_replay_refuse_a_truncated_or_corrupted_recording_without_a_panic()
 
 /// `--target natural` on the real Middlebury Motorcycle pair (rectified: `R = I`, `t`
 /// along `-x`): ORB matches and the essential matrix give the pose within 0.5 and 2
-/// degrees (measured 0.026 and 0.059, docs/RESULTS.md); `--target markers` on the
+/// degrees (measured 0.048 and 0.450, docs/RESULTS.md); `--target markers` on the
 /// same pair, which shows no marker, is reported with its reason.
 #[test]
 fn two_view_of_a_natural_scene_goes_through_the_fundamental_matrix() {

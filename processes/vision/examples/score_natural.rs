@@ -5,6 +5,9 @@
 //!
 //! `cargo run --release -p vs-vision --example score_natural`
 //!
+//! Environment: `SUBPIXEL_HALF_WINDOW=R` sets the matches' sub-pixel refinement
+//! window ([`vs_vision::subpixel_match`]; default 4, 0 keeps ORB's keypoints).
+//!
 //! Pairs: the repository's `data/middlebury-motorcycle` (a rectified pair of a deep,
 //! textured scene: `R = I`, `t` along `-x`); the same pair with the right view turned
 //! by known rotations (below); and the 25 pairs of `data/stereo-chessboard` (a board
@@ -17,66 +20,21 @@
 //! their row exactly, so any five of them fit `R = I` exactly. A turned view moves
 //! every match off the pixel grid, as in a pair that was never rectified.
 
-use nalgebra::{Matrix3, Point2, Vector3};
-use opencv::core::{Mat, Point2d, Vector};
-use opencv::prelude::*;
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::Mat;
 use std::path::Path;
 use vs_vision::calibration::{read_extrinsics, read_intrinsics, CameraCalibration};
 use vs_vision::chessboard::undistort;
+use vs_vision::epipolar_frame::{gray_of, ORB_FEATURES};
 use vs_vision::essential_pose::general_pose_with;
+use vs_vision::natural_scene::OrbMatcher;
+use vs_vision::opencv_reference::opencv_pose;
+use vs_vision::subpixel_match::SubpixelConfig;
+use vs_vision::turned_view::{camera_rotation, turned_view};
 use vs_vision::two_view::{direction_error_deg, rotation_error_deg};
 use vs_vision::two_view_points::{
     pose_of_points, raw_correspondences, PointSource, REAL_IMAGE_THRESHOLD_PX,
 };
-
-/// A rotation, a unit translation and OpenCV's count of points in front.
-type Pose = (Matrix3<f64>, Vector3<f64>, i32);
-
-/// OpenCV's pose on normalised coordinates (two cameras, one `K` each).
-fn opencv_pose(
-    x1: &[Point2<f64>],
-    x2: &[Point2<f64>],
-    k1: &Matrix3<f64>,
-    k2: &Matrix3<f64>,
-) -> opencv::Result<Option<Pose>> {
-    let norm = |pts: &[Point2<f64>], k: &Matrix3<f64>| -> Vector<Point2d> {
-        let inv = k.try_inverse().expect("invertible K");
-        pts.iter()
-            .map(|p| {
-                let v = inv * Vector3::new(p.x, p.y, 1.0);
-                Point2d::new(v.x / v.z, v.y / v.z)
-            })
-            .collect()
-    };
-    let (p1, p2) = (norm(x1, k1), norm(x2, k2));
-    let eye = Mat::from_slice_2d(&[[1.0f64, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])?;
-    let f = 0.5 * (k1[(0, 0)] + k2[(0, 0)]);
-    let mut mask = Mat::default();
-    let e = opencv::calib3d::find_essential_mat_matrix(
-        &p1,
-        &p2,
-        &eye,
-        opencv::calib3d::RANSAC,
-        0.999,
-        REAL_IMAGE_THRESHOLD_PX / f,
-        &mut mask,
-    )?;
-    if e.rows() != 3 || e.cols() != 3 {
-        return Ok(None); // none, or several stacked solutions
-    }
-    let (mut r, mut t) = (Mat::default(), Mat::default());
-    let good =
-        opencv::calib3d::recover_pose_estimated(&e, &p1, &p2, &eye, &mut r, &mut t, &mut mask)?;
-    let at = |m: &Mat, i: i32, j: i32| -> opencv::Result<f64> { m.at_2d::<f64>(i, j).copied() };
-    let mut rm = Matrix3::zeros();
-    for i in 0..3 {
-        for j in 0..3 {
-            rm[(i, j)] = at(&r, i as i32, j as i32)?;
-        }
-    }
-    let tv = Vector3::new(at(&t, 0, 0)?, at(&t, 1, 0)?, at(&t, 2, 0)?);
-    Ok(Some((rm, tv, good)))
-}
 
 struct Score {
     ours: Option<(f64, f64)>,
@@ -88,33 +46,25 @@ fn read(p: &Path) -> Result<Mat, vs_vision::repo_data::DataError> {
     vs_vision::repo_data::read_image(p, opencv::imgcodecs::IMREAD_COLOR)
 }
 
-/// The camera rotation `R_w = R_z(roll) R_y(yaw) R_x(pitch)`, degrees, in the camera
-/// frame (`x` right, `y` down, `z` forward).
-fn camera_rotation(yaw_deg: f64, pitch_deg: f64, roll_deg: f64) -> Matrix3<f64> {
-    let r = |axis: Vector3<f64>, deg: f64| {
-        nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians())
-            .into_inner()
+/// `raw_correspondences(.., PointSource::Natural)` with the refinement window of
+/// `SUBPIXEL_HALF_WINDOW`.
+fn natural_correspondences(
+    l: &Mat,
+    r: &Mat,
+) -> Result<vs_vision::robust::Correspondences, Box<dyn std::error::Error>> {
+    let Some(half_window) = std::env::var("SUBPIXEL_HALF_WINDOW")
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return Ok(raw_correspondences(l, r, PointSource::Natural)?);
     };
-    r(Vector3::z(), roll_deg) * r(Vector3::y(), yaw_deg) * r(Vector3::x(), pitch_deg)
-}
-
-/// The view of camera `k` turned by `r_w` about its centre: `K R_w K^-1` applied to
-/// the image (bilinear), on a canvas of the same size.
-fn turned_view(img: &Mat, k: &Matrix3<f64>, r_w: &Matrix3<f64>) -> opencv::Result<Mat> {
-    let h = k * r_w * k.try_inverse().expect("invertible K");
-    let rows: Vec<[f64; 3]> = (0..3).map(|i| [h[(i, 0)], h[(i, 1)], h[(i, 2)]]).collect();
-    let m = Mat::from_slice_2d(&rows)?;
-    let mut out = Mat::default();
-    opencv::imgproc::warp_perspective(
-        img,
-        &mut out,
-        &m,
-        img.size()?,
-        opencv::imgproc::INTER_LINEAR,
-        opencv::core::BORDER_CONSTANT,
-        opencv::core::Scalar::all(0.0),
-    )?;
-    Ok(out)
+    let (l, r) = (gray_of(l)?, gray_of(r)?);
+    let mut m = OrbMatcher::new(&l, ORB_FEATURES)?;
+    m.subpixel = (half_window > 0).then(|| SubpixelConfig {
+        half_window_px: half_window,
+        ..SubpixelConfig::default()
+    });
+    Ok(m.matches(&r)?)
 }
 
 fn score_pair(
@@ -124,7 +74,7 @@ fn score_pair(
     truth: &(Matrix3<f64>, Vector3<f64>),
     label: &str,
 ) -> Result<Score, Box<dyn std::error::Error>> {
-    let (r1, r2) = raw_correspondences(l, r, PointSource::Natural)?;
+    let (r1, r2) = natural_correspondences(l, r)?;
     let (x1, x2) = (undistort(&r1, &cals.0)?, undistort(&r2, &cals.1)?);
     let (k1, k2) = (cals.0.k, cals.1.k);
     let err = |rm: &Matrix3<f64>, t: &Vector3<f64>| {

@@ -55,7 +55,7 @@ fn bad(e: opencv::Error) -> NoMeasurement {
 }
 
 /// 8-bit gray of a BGR or gray image.
-pub(crate) fn gray_of(image: &Mat) -> Result<Mat, NoMeasurement> {
+pub fn gray_of(image: &Mat) -> Result<Mat, NoMeasurement> {
     if image.empty() || image.depth() != opencv::core::CV_8U {
         return Err(NoMeasurement::BadFrame(
             "expected a non-empty 8-bit image".into(),

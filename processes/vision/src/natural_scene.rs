@@ -1,7 +1,9 @@
 //! A natural scene as the target: ORB features of the current image matched against
 //! the desired image's, with Lowe's ratio test and a mutual-best check; the robust
-//! estimators then reject the remaining outliers.
+//! estimators then reject the remaining outliers. Each match is then refined to a
+//! fraction of a pixel ([`crate::subpixel_match`]).
 
+use crate::subpixel_match::{refine_matches, SubpixelConfig};
 use nalgebra::Point2;
 use opencv::core::{DMatch, KeyPoint, Mat, Ptr, Vector, NORM_HAMMING};
 use opencv::features2d::{BFMatcher, ORB};
@@ -12,6 +14,9 @@ pub struct OrbMatcher {
     orb: Ptr<ORB>,
     desired_keypoints: Vector<KeyPoint>,
     desired_descriptors: Mat,
+    desired_image: Mat,
+    /// The sub-pixel refinement of every match; `None` keeps ORB's keypoints.
+    pub subpixel: Option<SubpixelConfig>,
     /// Lowe's ratio: a match is kept when its distance is below this fraction of the
     /// second-best. Default 0.8.
     pub ratio: f32,
@@ -44,6 +49,8 @@ impl OrbMatcher {
             orb,
             desired_keypoints,
             desired_descriptors,
+            desired_image: desired.try_clone()?,
+            subpixel: Some(SubpixelConfig::default()),
             ratio: 0.8,
         })
     }
@@ -53,7 +60,8 @@ impl OrbMatcher {
         self.desired_keypoints.len()
     }
 
-    /// Putative correspondences `(desired, current)` in pixels.
+    /// Putative correspondences `(desired, current)` in pixels, the current points
+    /// refined to sub-pixel where their patch locks on.
     pub fn matches(&mut self, image: &Mat) -> opencv::Result<crate::robust::Correspondences> {
         let mut kp = Vector::<KeyPoint>::new();
         let mut desc = Mat::default();
@@ -105,6 +113,9 @@ impl OrbMatcher {
                 d.push(Point2::new(f64::from(kd.pt().x), f64::from(kd.pt().y)));
                 c.push(Point2::new(f64::from(kc.pt().x), f64::from(kc.pt().y)));
             }
+        }
+        if let Some(cfg) = &self.subpixel {
+            refine_matches(&self.desired_image, image, &d, &mut c, cfg);
         }
         Ok((d, c))
     }

@@ -1,0 +1,69 @@
+//! The natural-scene two-view path on a real pair with known geometry, against
+//! OpenCV's 5-point `findEssentialMat` + `recoverPose` on the same matches: the
+//! Middlebury Motorcycle pair (`data/middlebury-motorcycle`, rectified) and the same
+//! pair with its right view turned about the camera centre by known rotations
+//! ([`vs_vision::turned_view`]). Issue 12's bound: rotation within 0.5 degrees,
+//! translation direction within 2, and neither error above OpenCV's.
+//!
+//! The figures for more turns and refinement windows: `cargo run --release -p vs-vision
+//! --example score_natural`.
+
+use nalgebra::{Matrix3, Vector3};
+use vs_vision::calibration::{read_extrinsics, read_intrinsics};
+use vs_vision::chessboard::undistort;
+use vs_vision::opencv_reference::opencv_pose;
+use vs_vision::turned_view::{camera_rotation, turned_view};
+use vs_vision::two_view::{direction_error_deg, rotation_error_deg};
+use vs_vision::two_view_points::{pose_of_points, raw_correspondences, PointSource};
+
+#[test]
+fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs() {
+    let moto = vs_vision::repo_data::data_dir().join("middlebury-motorcycle");
+    let read = |name: &str| {
+        vs_vision::repo_data::read_image(&moto.join(name), opencv::imgcodecs::IMREAD_COLOR).unwrap()
+    };
+    let (left, right) = (read("left.png"), read("right.png"));
+    let cal1 = read_intrinsics(&moto.join("intrinsics.yml"), 1).unwrap();
+    let cal2 = read_intrinsics(&moto.join("intrinsics.yml"), 2).unwrap();
+    let (r_true, t_true) = read_extrinsics(&moto.join("extrinsics.yml")).unwrap();
+    // (yaw, pitch, roll), degrees; (0, 0, 0) is the pair as it is.
+    for (yaw, pitch, roll) in [
+        (0.0, 0.0, 0.0),
+        (-4.0, 0.0, 0.0),
+        (0.0, 0.0, 10.0),
+        (-3.0, 1.5, -8.0),
+    ] {
+        let r_w = camera_rotation(yaw, pitch, roll);
+        let view = turned_view(&right, &cal2.k, &r_w).unwrap();
+        let (truth_r, truth_t) = (r_w * r_true, r_w * t_true);
+        let (a, b) = raw_correspondences(&left, &view, PointSource::Natural).unwrap();
+        let (x1, x2) = (undistort(&a, &cal1).unwrap(), undistort(&b, &cal2).unwrap());
+        let ours = pose_of_points(&x1, &x2, &cal1.k, &cal2.k);
+        assert_eq!(ours.method.as_deref(), Some("fundamental"), "{ours:?}");
+        let r = Matrix3::from_row_slice(&ours.rotation.expect("a rotation").concat());
+        let t = Vector3::from(ours.translation_dir.expect("a translation"));
+        let (our_rot, our_dir) = (
+            rotation_error_deg(&r, &truth_r),
+            direction_error_deg(&t, &truth_t),
+        );
+        let (cv_r, cv_t, _) = opencv_pose(&x1, &x2, &cal1.k, &cal2.k)
+            .unwrap()
+            .expect("OpenCV finds a pose");
+        let (cv_rot, cv_dir) = (
+            rotation_error_deg(&cv_r, &truth_r),
+            direction_error_deg(&cv_t, &truth_t),
+        );
+        eprintln!(
+            "turned ({yaw}, {pitch}, {roll}) deg: ours {our_rot:.3} / {our_dir:.3} deg, OpenCV {cv_rot:.3} / {cv_dir:.3} deg, {} matches",
+            x1.len()
+        );
+        assert!(
+            our_rot <= 0.5 && our_dir <= 2.0,
+            "({yaw}, {pitch}, {roll}): {our_rot} {our_dir}"
+        );
+        assert!(
+            our_rot <= cv_rot && our_dir <= cv_dir,
+            "({yaw}, {pitch}, {roll}): ours {our_rot} / {our_dir}, OpenCV {cv_rot} / {cv_dir}"
+        );
+    }
+}
