@@ -25,8 +25,8 @@ struct Column {
     t: f64,
     /// Depth of the plane along world `y`, m, and `cos(theta)`.
     depth_y_c: (f64, f64),
-    /// `dir_y^2 f_x s`: the denominator of `db/du`.
-    db_du_den: f64,
+    /// `1 / (dir_y^2 f_x s)`: the reciprocal of `db/du`'s denominator.
+    inv_db_du_den: f64,
     /// `db/dv`, squares per pixel.
     db_dv: f64,
     /// Coverage of the board with its margin along `a`.
@@ -46,20 +46,46 @@ pub struct Renderer {
     ray_x: Vec<f64>,
     /// `(v - c_y) / f_y` per row.
     ray_y: Vec<f64>,
+    /// Threads that shade a large board: 2 where the machine has 2 CPUs or more.
+    threads: usize,
+}
+
+/// Below this many pixels in the board's rectangle one thread shades it: a thread's
+/// start (tens of microseconds) would cost more than it saves.
+const PARALLEL_MIN_PIXELS: usize = 20_000;
+
+/// `floor(y)` for `|y| < 2^63` without a library call (x86-64's baseline has no
+/// rounding instruction): truncate, then step down for negative fractions.
+fn floor_fast(y: f64) -> f64 {
+    let t = (y as i64) as f64;
+    if t > y {
+        t - 1.0
+    } else {
+        t
+    }
 }
 
 /// The box-filtered square wave (`+1` on `[0, 1)`, `-1` on `[1, 2)`, period 2) over
-/// `[p - w/2, p + w/2]`.
-fn filtered_square_wave(p: f64, w: f64) -> f64 {
-    let tri = |x: f64| ((x * 0.5).rem_euclid(1.0) - 0.5).abs();
-    let w = w.max(1e-6);
-    (2.0 * (tri(p - 0.5 * w) - tri(p + 0.5 * w)) / w).clamp(-1.0, 1.0)
+/// `[p - w/2, p + w/2]`, with `inv_w = 1 / w` (`w` at least `1e-6`).
+fn filtered_square_wave(p: f64, w: f64, inv_w: f64) -> f64 {
+    // `y - floor(y)` is `y.rem_euclid(1.0)` exactly, without its `fmod` call: the
+    // renderer's per-pixel cost (`cargo bench -p vs-camera --bench camera_frame`).
+    let tri = |x: f64| {
+        let y = x * 0.5;
+        (y - floor_fast(y) - 0.5).abs()
+    };
+    (2.0 * (tri(p - 0.5 * w) - tri(p + 0.5 * w)) * inv_w).clamp(-1.0, 1.0)
 }
 
-/// Fraction of `[p - w/2, p + w/2]` inside `[lo, hi]`.
-fn coverage(p: f64, w: f64, lo: f64, hi: f64) -> f64 {
+/// Fraction of `[p - w/2, p + w/2]` inside `[lo, hi]`, with `inv_w = 1 / w`.
+fn coverage(p: f64, w: f64, inv_w: f64, lo: f64, hi: f64) -> f64 {
+    ((p + 0.5 * w).min(hi) - (p - 0.5 * w).max(lo)).clamp(0.0, w) * inv_w
+}
+
+/// A footprint width, at least `1e-6`, and its reciprocal.
+fn footprint(w: f64) -> (f64, f64) {
     let w = w.max(1e-6);
-    ((p + 0.5 * w).min(hi) - (p - 0.5 * w).max(lo)).clamp(0.0, w) / w
+    (w, 1.0 / w)
 }
 
 impl Renderer {
@@ -71,11 +97,13 @@ impl Renderer {
         let ray_y = (0..camera.height_px)
             .map(|v| (f64::from(v) - camera.cy_px) / camera.fy_px)
             .collect();
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
         Self {
             camera,
             target,
             ray_x,
             ray_y,
+            threads,
         }
     }
 
@@ -114,16 +142,16 @@ impl Renderer {
         // Footprint of one pixel on the board, squares (derivatives of a and b).
         let (fx, fy) = (self.camera.fx_px, self.camera.fy_px);
         let da_du = depth_y / (dir_y * dir_y * fx * sq);
-        let wa = da_du.abs();
+        let (wa, inv_wa) = footprint(da_du.abs());
         let m = board.margin_squares;
         Some(Column {
             t,
             depth_y_c: (depth_y, c),
-            db_du_den: dir_y * dir_y * fx * sq,
+            inv_db_du_den: 1.0 / (dir_y * dir_y * fx * sq),
             db_dv: depth_y / (dir_y * fy * sq),
-            on_board_a: coverage(a, wa, -m, w_sq + m),
-            in_squares_a: coverage(a, wa, 0.0, w_sq),
-            wave_a: filtered_square_wave(a, wa),
+            on_board_a: coverage(a, wa, inv_wa, -m, w_sq + m),
+            in_squares_a: coverage(a, wa, inv_wa, 0.0, w_sq),
+            wave_a: filtered_square_wave(a, wa, inv_wa),
         })
     }
 
@@ -134,15 +162,15 @@ impl Renderer {
         let h_sq = f64::from(board.squares_down());
         let b = (board.centre_m[2] + col.t * ry) / sq + h_sq / 2.0;
         let (depth_y, c) = col.depth_y_c;
-        let db_du = depth_y * ry * c / col.db_du_den;
-        let wb = db_du.abs() + col.db_dv.abs();
+        let db_du = depth_y * ry * c * col.inv_db_du_den;
+        let (wb, inv_wb) = footprint(db_du.abs() + col.db_dv.abs());
         let m = board.margin_squares;
-        let on_board = col.on_board_a * coverage(b, wb, -m, h_sq + m);
+        let on_board = col.on_board_a * coverage(b, wb, inv_wb, -m, h_sq + m);
         if on_board == 0.0 {
             return BACKGROUND_GRAY;
         }
-        let in_squares = col.in_squares_a * coverage(b, wb, 0.0, h_sq);
-        let checker = 0.5 - 0.5 * col.wave_a * filtered_square_wave(b, wb);
+        let in_squares = col.in_squares_a * coverage(b, wb, inv_wb, 0.0, h_sq);
+        let checker = 0.5 - 0.5 * col.wave_a * filtered_square_wave(b, wb, inv_wb);
         let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
         let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
         on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
@@ -214,18 +242,34 @@ impl Renderer {
         // What depends on the column only is computed once per column.
         let columns: Vec<Option<Column>> =
             (u0..u1).map(|u| self.column(pose, self.ray_x[u])).collect();
-        for v in v0..v1 {
-            let ry = self.ray_y[v];
-            let row = &mut out[channels * w * v..channels * w * (v + 1)];
-            for (u, col) in (u0..u1).zip(&columns) {
-                let g = col
-                    .as_ref()
-                    .map_or(BACKGROUND_GRAY, |col| self.shade(col, ry))
-                    .round()
-                    .clamp(0.0, 255.0) as u8;
-                row[channels * u..channels * (u + 1)].fill(g);
+        let row_bytes = channels * w;
+        let board_rows = &mut out[row_bytes * v0..row_bytes * v1.max(v0)];
+        let shade_rows = |first_row: usize, rows: &mut [u8]| {
+            for (i, row) in rows.chunks_exact_mut(row_bytes).enumerate() {
+                let ry = self.ray_y[first_row + i];
+                for (u, col) in (u0..u1).zip(&columns) {
+                    let g = col
+                        .as_ref()
+                        .map_or(BACKGROUND_GRAY, |col| self.shade(col, ry))
+                        .round()
+                        .clamp(0.0, 255.0) as u8;
+                    row[channels * u..channels * (u + 1)].fill(g);
+                }
             }
+        };
+        // A board that covers much of the image is shaded on two threads: the frame's
+        // render time is inside every latency from its capture stamp.
+        let rows = v1.saturating_sub(v0);
+        if self.threads < 2 || rows * (u1 - u0) < PARALLEL_MIN_PIXELS {
+            shade_rows(v0, board_rows);
+            return;
         }
+        let half = rows / 2;
+        let (top, bottom) = board_rows.split_at_mut(half * row_bytes);
+        std::thread::scope(|scope| {
+            scope.spawn(|| shade_rows(v0 + half, bottom));
+            shade_rows(v0, top);
+        });
     }
 }
 
@@ -236,11 +280,16 @@ mod tests {
 
     #[test]
     fn the_filtered_wave_averages_the_square_wave() {
-        assert_abs_diff_eq!(filtered_square_wave(0.5, 0.2), 1.0, epsilon = 1e-12);
-        assert_abs_diff_eq!(filtered_square_wave(1.5, 0.2), -1.0, epsilon = 1e-12);
-        assert_abs_diff_eq!(filtered_square_wave(1.0, 0.4), 0.0, epsilon = 1e-12);
-        assert_abs_diff_eq!(filtered_square_wave(1.1, 0.4), -0.5, epsilon = 1e-12);
-        assert_abs_diff_eq!(filtered_square_wave(0.3, 4.0), 0.0, epsilon = 1e-12);
+        let wave = |p: f64, w: f64| filtered_square_wave(p, w, 1.0 / w);
+        assert_abs_diff_eq!(wave(0.5, 0.2), 1.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(wave(1.5, 0.2), -1.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(wave(1.0, 0.4), 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(wave(1.1, 0.4), -0.5, epsilon = 1e-12);
+        assert_abs_diff_eq!(wave(0.3, 4.0), 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(wave(-0.5, 0.2), -1.0, epsilon = 1e-12);
+        for y in [-3.5, -1.0, -0.25, 0.0, 0.7, 2.0, 1e6 + 0.5] {
+            assert_eq!(floor_fast(y), y.floor(), "{y}");
+        }
     }
 
     /// Facing away from the board, every ray meets its plane behind the camera: the
@@ -291,16 +340,16 @@ mod tests {
         // Footprint of one pixel on the board, squares (derivatives of a and b).
         let (fx, fy) = (r.camera.fx_px, r.camera.fy_px);
         let da_du = depth_y / (dir_y * dir_y * fx * sq);
-        let db_du = depth_y * ry * c / (dir_y * dir_y * fx * sq);
+        let db_du = depth_y * ry * c * (1.0 / (dir_y * dir_y * fx * sq));
         let db_dv = depth_y / (dir_y * fy * sq);
-        let (wa, wb) = (da_du.abs(), db_du.abs() + db_dv.abs());
+        let ((wa, ia), (wb, ib)) = (footprint(da_du.abs()), footprint(db_du.abs() + db_dv.abs()));
         let m = board.margin_squares;
-        let on_board = coverage(a, wa, -m, w_sq + m) * coverage(b, wb, -m, h_sq + m);
+        let on_board = coverage(a, wa, ia, -m, w_sq + m) * coverage(b, wb, ib, -m, h_sq + m);
         if on_board == 0.0 {
             return BACKGROUND_GRAY;
         }
-        let in_squares = coverage(a, wa, 0.0, w_sq) * coverage(b, wb, 0.0, h_sq);
-        let checker = 0.5 - 0.5 * filtered_square_wave(a, wa) * filtered_square_wave(b, wb);
+        let in_squares = coverage(a, wa, ia, 0.0, w_sq) * coverage(b, wb, ib, 0.0, h_sq);
+        let checker = 0.5 - 0.5 * filtered_square_wave(a, wa, ia) * filtered_square_wave(b, wb, ib);
         let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
         let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
         on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
@@ -335,8 +384,8 @@ mod tests {
 
     #[test]
     fn coverage_is_the_overlap_fraction() {
-        assert_abs_diff_eq!(coverage(0.0, 1.0, 0.0, 10.0), 0.5, epsilon = 1e-12);
-        assert_abs_diff_eq!(coverage(5.0, 1.0, 0.0, 10.0), 1.0, epsilon = 1e-12);
-        assert_abs_diff_eq!(coverage(-3.0, 1.0, 0.0, 10.0), 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(coverage(0.0, 1.0, 1.0, 0.0, 10.0), 0.5, epsilon = 1e-12);
+        assert_abs_diff_eq!(coverage(5.0, 1.0, 1.0, 0.0, 10.0), 1.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(coverage(-3.0, 1.0, 1.0, 0.0, 10.0), 0.0, epsilon = 1e-12);
     }
 }
