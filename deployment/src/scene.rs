@@ -72,14 +72,14 @@ pub struct SceneConfig {
 }
 
 impl Default for SceneConfig {
-    /// A 120-degree 640x480 camera (`f_x = 184.8 px`), a 9x6 board of 0.35 m squares
-    /// 12 m ahead of the goal, and the paper's Table 1 start `(2, 1, 0.3 pi)`.
+    /// A 120-degree 640x480 camera (`f_x = 184.8 px`), a board of 7x5 inner corners
+    /// and 0.65 m squares 14 m ahead of the goal (`configs/sim.toml`'s), and the
+    /// paper's Table 1 start `(2, 1, 0.3 pi)`.
     ///
     /// The paper's Kinect `K` (eq. 34, `f_x = 620.7 px`, 54.5 degrees across) cannot
     /// be used from that start: the target sits 50 degrees to the robot's left there,
-    /// outside a 27-degree half-field. The board placement and the step-3 gain were
-    /// chosen with `cargo run --release -p vs-sim --example board_search`: 48.8 s
-    /// from `(2, 1, 0.3 pi)` with a 6.8-degree field-of-view margin.
+    /// outside a 27-degree half-field. The board's placement was chosen with
+    /// `cargo run --release -p vs-sim --example board_search`.
     fn default() -> Self {
         Self {
             camera: PinholeCamera::wide_120(),

@@ -163,9 +163,14 @@ impl PinholeCamera {
     /// point at distance `f`).
     pub fn px_to_metric(&self, p_px: &Point2<f64>) -> Point2<f64> {
         Point2::new(
-            self.focal_length_m * (p_px.x - self.cx_px) / self.fx_px,
+            self.px_u_to_metric(p_px.x),
             self.focal_length_m * (p_px.y - self.cy_px) / self.fy_px,
         )
+    }
+
+    /// Converts a horizontal pixel coordinate to the metric image plane, metres.
+    pub fn px_u_to_metric(&self, u_px: f64) -> f64 {
+        self.focal_length_m * (u_px - self.cx_px) / self.fx_px
     }
 
     /// Converts a horizontal metric image coordinate to pixels.

@@ -4,8 +4,8 @@
 //!
 //! Environment: `NOISE_PX` (pixel noise), `SEED`, `THETA_DEG` (overrides the heading),
 //! `CONTROL_PATCH` (a JSON patch of the controller configuration), `ENFORCE_FOV=0`,
-//! `SCENE=board` (the corners of `configs/sim.toml`'s 7x5 board, 0.65 m squares, at
-//! (0, 14 m), instead of the paper scene).
+//! `SCENE=board` (`configs/sim.toml`'s board, [`vs_sim::default_board_scene`], instead
+//! of the paper scene).
 
 use vs_control::Strategy;
 use vs_geometry::Pose2;
@@ -23,14 +23,7 @@ fn main() {
     let every = rest.first().map_or(100, |e| e.max(1.0) as usize);
     let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scene");
     if std::env::var("SCENE").is_ok_and(|v| v == "board") {
-        sc.scene = vs_geometry::ChessboardTarget {
-            inner_columns: 7,
-            inner_rows: 5,
-            square_m: 0.65,
-            margin_squares: 0.5,
-            centre_m: [0.0, 14.0, 0.0],
-        }
-        .scene();
+        sc.scene = vs_sim::default_board_scene();
     }
     if let Some(noise) = std::env::var("NOISE_PX").ok().and_then(|v| v.parse().ok()) {
         sc.sim.feature_noise_px = noise;

@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+use vs_control::measurement;
 use vs_control::{FeatureError, FeatureNorm, Measurement};
 use vs_geometry::{epipoles, Epipoles, PinholeCamera, Pose2};
 
@@ -107,24 +108,13 @@ impl Estimator for GeometricEstimator {
             epipoles,
             heading_error_rad: Some(heading),
             features: feature_error(cam, frame.points_px, frame.desired_px, self.feature_norm),
-            feature_u_range_m: feature_u_range(cam, frame.points_px),
-            image_u_range_m: Some(vs_control::measurement::image_u_range(cam)),
+            feature_u_range_m: measurement::feature_u_range(
+                cam,
+                frame.points_px.iter().map(|p| p.x),
+            ),
+            image_u_range_m: Some(measurement::image_u_range(cam)),
         })
     }
-}
-
-/// The smallest and largest horizontal metric coordinate of the features, metres;
-/// `None` without features.
-pub fn feature_u_range(
-    camera: &PinholeCamera,
-    points_px: &[nalgebra::Point2<f64>],
-) -> Option<[f64; 2]> {
-    points_px
-        .iter()
-        .map(|p| camera.px_to_metric(p)[0])
-        .fold(None, |acc: Option<[f64; 2]>, u| {
-            Some(acc.map_or([u, u], |[lo, hi]| [lo.min(u), hi.max(u)]))
-        })
 }
 
 /// Adds independent Gaussian noise of `sigma_px` to each coordinate.

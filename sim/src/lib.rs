@@ -28,7 +28,7 @@ pub use estimator::{Estimator, Frame, GeometricEstimator, NoMeasurement};
 pub use record::{FrameRecord, Outcome, RunResult, RunSummary, Sample};
 pub use run::{simulate, simulate_with, SimError};
 pub use scenario::{
-    deep_target_scene, default_camera, paper_scene, Scenario, SimConfig, DEEP_TARGET_REGION,
-    DEEP_TARGET_SEED, PAPER_SCENE_REGION, PAPER_SCENE_SEED, TABLE1_STARTS,
+    deep_target_scene, default_board_scene, default_camera, paper_scene, Scenario, SimConfig,
+    DEEP_TARGET_REGION, DEEP_TARGET_SEED, PAPER_SCENE_REGION, PAPER_SCENE_SEED, TABLE1_STARTS,
 };
 pub use sweep::{sweep, StrategyReport, SweepConfig, SweepReport};

@@ -176,6 +176,13 @@ impl Scenario {
     }
 }
 
+/// The corners of the deployment files' default board (`vs_deployment::SceneConfig`'s,
+/// `configs/sim.toml`'s: 7x5 inner corners, 0.65 m squares, 14 m ahead of the goal),
+/// for simulating the pipeline's scene instead of [`paper_scene`].
+pub fn default_board_scene() -> Scene {
+    vs_deployment::SceneConfig::default().target.scene()
+}
+
 /// [`PinholeCamera::wide_120`]: 640x480, 120 degrees across, `f = 0.04 m`.
 pub fn default_camera() -> PinholeCamera {
     PinholeCamera::wide_120()

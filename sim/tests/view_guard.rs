@@ -5,20 +5,13 @@
 
 use vs_control::view_guard::ViewGuardConfig;
 use vs_control::Strategy;
-use vs_geometry::{ChessboardTarget, Pose2};
+use vs_geometry::Pose2;
 use vs_sim::{simulate, Outcome, Scenario};
 
 /// `configs/sim.toml`'s board, 14 m ahead of the goal.
 fn board_scenario() -> Scenario {
     let mut sc = Scenario::paper(Strategy::ThreeStep).expect("default scene");
-    sc.scene = ChessboardTarget {
-        inner_columns: 7,
-        inner_rows: 5,
-        square_m: 0.65,
-        margin_squares: 0.5,
-        centre_m: [0.0, 14.0, 0.0],
-    }
-    .scene();
+    sc.scene = vs_sim::default_board_scene();
     sc
 }
 

@@ -161,7 +161,7 @@ pub fn feature_u_range(
     u_px: impl IntoIterator<Item = f64>,
 ) -> Option<[f64; 2]> {
     u_px.into_iter()
-        .map(|u| camera.focal_length_m * (u - camera.cx_px) / camera.fx_px)
+        .map(|u| camera.px_u_to_metric(u))
         .fold(None, |acc: Option<[f64; 2]>, u| {
             Some(acc.map_or([u, u], |[lo, hi]| [lo.min(u), hi.max(u)]))
         })
@@ -170,6 +170,8 @@ pub fn feature_u_range(
 /// The image's horizontal extent on the metric plane, metres: the centres of its
 /// first and last pixel columns.
 pub fn image_u_range(camera: &PinholeCamera) -> [f64; 2] {
-    let u = |px: f64| camera.focal_length_m * (px - camera.cx_px) / camera.fx_px;
-    [u(0.0), u(f64::from(camera.width_px) - 1.0)]
+    [
+        camera.px_u_to_metric(0.0),
+        camera.px_u_to_metric(f64::from(camera.width_px) - 1.0),
+    ]
 }

@@ -13,23 +13,27 @@ pub type Pose = (Matrix3<f64>, Vector3<f64>, i32);
 /// OpenCV's pose of view 2 relative to view 1 from undistorted pixel correspondences
 /// (two cameras, one `K` each): `findEssentialMat` (5-point RANSAC, threshold
 /// [`REAL_IMAGE_THRESHOLD_PX`], confidence 0.999) on normalised coordinates, then
-/// `recoverPose`. `None` when OpenCV finds no single essential matrix.
+/// `recoverPose`. `None` when OpenCV finds no single essential matrix; a singular `K`
+/// is an error.
 pub fn opencv_pose(
     x1: &[Point2<f64>],
     x2: &[Point2<f64>],
     k1: &Matrix3<f64>,
     k2: &Matrix3<f64>,
 ) -> opencv::Result<Option<Pose>> {
-    let norm = |pts: &[Point2<f64>], k: &Matrix3<f64>| -> Vector<Point2d> {
-        let inv = k.try_inverse().expect("invertible K");
-        pts.iter()
+    let norm = |pts: &[Point2<f64>], k: &Matrix3<f64>| -> opencv::Result<Vector<Point2d>> {
+        let inv = k.try_inverse().ok_or_else(|| {
+            opencv::Error::new(opencv::core::StsBadArg, "singular camera matrix K")
+        })?;
+        Ok(pts
+            .iter()
             .map(|p| {
                 let v = inv * Vector3::new(p.x, p.y, 1.0);
                 Point2d::new(v.x / v.z, v.y / v.z)
             })
-            .collect()
+            .collect())
     };
-    let (p1, p2) = (norm(x1, k1), norm(x2, k2));
+    let (p1, p2) = (norm(x1, k1)?, norm(x2, k2)?);
     let eye = Mat::from_slice_2d(&[[1.0f64, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])?;
     let f = 0.5 * (k1[(0, 0)] + k2[(0, 0)]);
     let mut mask = Mat::default();

@@ -105,6 +105,7 @@ pub fn refine_matches(
     let n = ((2 * r + 1) * (2 * r + 1)) as usize;
     let mut template = Vec::with_capacity(n);
     let mut grad = Vec::with_capacity(n);
+    let mut samples = Vec::with_capacity(n);
     let mut refined = 0;
     'points: for (d, c) in desired.iter().zip(current.iter_mut()) {
         template.clear();
@@ -149,7 +150,7 @@ pub fn refine_matches(
         let mut p = start;
         let mut locked = false;
         for _ in 0..cfg.max_iterations {
-            let mut samples = Vec::with_capacity(n);
+            samples.clear();
             for dy in -r..=r {
                 for dx in -r..=r {
                     match c_img.sample(p.x + f64::from(dx), p.y + f64::from(dy)) {

@@ -18,9 +18,12 @@ pub fn camera_rotation(yaw_deg: f64, pitch_deg: f64, roll_deg: f64) -> Matrix3<f
 }
 
 /// The view of camera `k` turned by `r_w` about its centre: `K R_w K^-1` applied to
-/// the image (bilinear), on a canvas of the same size.
+/// the image (bilinear), on a canvas of the same size. A singular `k` is an error.
 pub fn turned_view(img: &Mat, k: &Matrix3<f64>, r_w: &Matrix3<f64>) -> opencv::Result<Mat> {
-    let h = k * r_w * k.try_inverse().expect("invertible K");
+    let k_inv = k
+        .try_inverse()
+        .ok_or_else(|| opencv::Error::new(opencv::core::StsBadArg, "singular camera matrix K"))?;
+    let h = k * r_w * k_inv;
     let rows: Vec<[f64; 3]> = (0..3).map(|i| [h[(i, 0)], h[(i, 1)], h[(i, 2)]]).collect();
     let m = Mat::from_slice_2d(&rows)?;
     let mut out = Mat::default();
