@@ -99,8 +99,9 @@ fn score_pair(
     let f =
         |v: Option<(f64, f64)>| v.map_or("- | -".to_string(), |(a, b)| format!("{a:.3} | {b:.3}"));
     println!(
-        "| {label} | {} | {} | {} | {} | {} |",
+        "| {label} | {} | {} | {} | {} | {} | {} |",
         x1.len(),
+        ours_view.method.as_deref().unwrap_or("none"),
         ours_view.inliers,
         if ours.is_some() {
             f(ours)
@@ -119,8 +120,8 @@ fn score_pair(
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data = vs_vision::repo_data::data_dir();
-    println!("| pair | matches | our inliers | ours: rotation err (deg) | translation err (deg) | unrefined F: rotation | translation | OpenCV: rotation | translation |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| pair | matches | our method | our inliers | ours: rotation err (deg) | translation err (deg) | unrefined F: rotation | translation | OpenCV: rotation | translation |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let moto = data.join("middlebury-motorcycle");
     let cals = (
         read_intrinsics(&moto.join("intrinsics.yml"), 1)?,

@@ -1,8 +1,10 @@
 //! A natural scene as the target: ORB features of the current image matched against
 //! the desired image's, with Lowe's ratio test and a mutual-best check; the robust
-//! estimators then reject the remaining outliers. Each match is then refined to a
-//! fraction of a pixel ([`crate::subpixel_match`]).
+//! estimators then reject the remaining outliers. Matches that their neighbours do not
+//! move with are dropped ([`crate::neighbour_support`]), and each one left is refined
+//! to a fraction of a pixel ([`crate::subpixel_match`]).
 
+use crate::neighbour_support::NeighbourSupport;
 use crate::subpixel_match::{refine_matches, SubpixelConfig};
 use nalgebra::Point2;
 use opencv::core::{DMatch, KeyPoint, Mat, Ptr, Vector, NORM_HAMMING};
@@ -15,6 +17,9 @@ pub struct OrbMatcher {
     desired_keypoints: Vector<KeyPoint>,
     desired_descriptors: Mat,
     desired_image: Mat,
+    /// The neighbourhood-support filter; `None` keeps every match that passes the
+    /// ratio and mutual-best tests.
+    pub neighbour_support: Option<NeighbourSupport>,
     /// The sub-pixel refinement of every match; `None` keeps ORB's keypoints.
     pub subpixel: Option<SubpixelConfig>,
     /// Lowe's ratio: a match is kept when its distance is below this fraction of the
@@ -50,6 +55,7 @@ impl OrbMatcher {
             desired_keypoints,
             desired_descriptors,
             desired_image: desired.try_clone()?,
+            neighbour_support: Some(NeighbourSupport::default()),
             subpixel: Some(SubpixelConfig::default()),
             ratio: 0.8,
         })
@@ -60,8 +66,9 @@ impl OrbMatcher {
         self.desired_keypoints.len()
     }
 
-    /// Putative correspondences `(desired, current)` in pixels, the current points
-    /// refined to sub-pixel where their patch locks on.
+    /// Putative correspondences `(desired, current)` in pixels, those without
+    /// neighbourhood support dropped, the current points refined to sub-pixel where
+    /// their patch locks on.
     pub fn matches(&mut self, image: &Mat) -> opencv::Result<crate::robust::Correspondences> {
         let mut kp = Vector::<KeyPoint>::new();
         let mut desc = Mat::default();
@@ -113,6 +120,9 @@ impl OrbMatcher {
                 d.push(Point2::new(f64::from(kd.pt().x), f64::from(kd.pt().y)));
                 c.push(Point2::new(f64::from(kc.pt().x), f64::from(kc.pt().y)));
             }
+        }
+        if let Some(support) = &self.neighbour_support {
+            support.filter(&mut d, &mut c);
         }
         if let Some(cfg) = &self.subpixel {
             refine_matches(&self.desired_image, image, &d, &mut c, cfg);

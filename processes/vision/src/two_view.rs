@@ -14,9 +14,11 @@ use serde::{Deserialize, Serialize};
 /// The result of one pair, in OpenCV's stereo convention `x_right = R x_left + t`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TwoView {
-    /// Whether the board was found in both images and the geometry estimated.
+    /// Whether a pose was estimated (on the board path: the board found in both
+    /// images).
     pub detected: bool,
-    /// `"homography"` (planar target) or `"fundamental"`.
+    /// `"homography"` (a planar target or scene), `"pure_rotation"` (no baseline) or
+    /// `"fundamental"`.
     pub method: Option<String>,
     /// Rotation, row-major.
     pub rotation: Option<[[f64; 3]; 3]>,
@@ -32,7 +34,8 @@ pub struct TwoView {
     /// RMS residual over the inliers, pixels: transfer error for the homography,
     /// Sampson distance for `F`.
     pub rms_px: Option<f64>,
-    /// Why nothing was detected.
+    /// Why nothing was detected, or why `F` was not the method (the natural and
+    /// marker paths on a planar scene or without a baseline).
     pub reason: Option<String>,
 }
 

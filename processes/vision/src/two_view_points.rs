@@ -2,19 +2,19 @@
 //! `vservo two-view --target markers | natural`: correspondences from ArUco markers
 //! (by id) or ORB features (by descriptor), then the general two-view pose of
 //! [`crate::essential_pose`]. Planar points or no baseline leave `F` undetermined:
-//! they are reported with the method that does explain them and a reason, not as a
-//! pose.
+//! they are reported with the method that does explain them (the plane's
+//! homography), its pose, and the reason `F` was not used.
 
 use crate::calibration::CameraCalibration;
 use crate::chessboard::undistort;
+use crate::dominant_plane::{fit_plane, model_scores, plane_pose, ModelScores, PlaneFit};
 use crate::epipolar_frame::gray_of;
 use crate::epipolar_frame::ORB_FEATURES;
 use crate::essential_pose::general_pose;
 use crate::frame::NoMeasurement;
-use crate::homography::HomographySolver;
 use crate::marker_target::{correspondences, detect};
 use crate::natural_scene::OrbMatcher;
-use crate::robust::{estimate, gric, inliers_of, Correspondences, Method};
+use crate::robust::Correspondences;
 use crate::two_view::{pixel, rotation_rows, TwoView};
 use nalgebra::{Matrix3, Point2};
 use opencv::core::Mat;
@@ -67,7 +67,15 @@ fn failed(reason: &NoMeasurement, method: Option<&str>, inliers: usize) -> TwoVi
     }
 }
 
-/// The pose of a pair from undistorted correspondences.
+/// Below this `|t| / d` (translation over the plane's distance), the homography is
+/// a rotation: no baseline, no epipoles (Remark 1's pure rotation).
+pub const PURE_ROTATION_T_OVER_D: f64 = 1e-3;
+
+/// The pose of a pair from undistorted correspondences: `F`'s (method
+/// `fundamental`), or, when one plane explains the matches as well as `F` does
+/// (Torr's GRIC, [`crate::dominant_plane`]), the plane's homography decomposed
+/// (method `homography`, or `pure_rotation` without a baseline), with the reason `F`
+/// was not used.
 pub fn pose_of_points(
     x1: &[Point2<f64>],
     x2: &[Point2<f64>],
@@ -78,50 +86,14 @@ pub fn pose_of_points(
         Ok(p) => p,
         Err(e) => return failed(&e, None, 0),
     };
-    // Planar points, or no baseline: one homography explains the matches as well as
-    // F does, by Torr's GRIC (a plane leaves F undetermined, so F's fit proves
-    // nothing there).
-    let h = estimate(
-        &HomographySolver { x1, x2 },
-        Method::Ransac {
-            threshold_px: 2.0 * REAL_IMAGE_THRESHOLD_PX,
-            confidence: 0.999,
-            max_iterations: 2000,
-        },
-        5,
-    );
-    if let Some(h) = &h {
-        let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
-        let (in1, in2) = inliers_of(x1, x2, &h.inliers);
-        let h_px = crate::homography::refine(&h.model.h, &in1, &in2);
-        if let Some(h_inv) = h_px.try_inverse() {
-            let e_f: Vec<f64> = x1
-                .iter()
-                .zip(x2)
-                .map(|(a, b)| crate::fundamental::sampson_sq(&f, a, b))
-                .collect();
-            let e_h: Vec<f64> = x1
-                .iter()
-                .zip(x2)
-                .map(|(a, b)| 0.25 * crate::homography::transfer_error_sq(&h_px, &h_inv, a, b))
-                .collect();
-            let sigma = pose.rms_px.max(0.1);
-            let n = x1.len();
-            let (g_f, g_h) = (
-                gric(e_f.into_iter(), sigma, n, 3, 7),
-                gric(e_h.into_iter(), sigma, n, 2, 8),
-            );
-            if g_h <= g_f {
-                return failed(
-                    &NoMeasurement::Degenerate(format!(
-                        "one homography explains the matches as well as F (GRIC {g_h:.0} against {g_f:.0}, {} homography inliers of {}): the points are planar or there is no baseline, F is undetermined",
-                        h.inlier_count,
-                        x1.len()
-                    )),
-                    Some("homography"),
-                    h.inlier_count,
-                );
-            }
+    let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
+    let plane = fit_plane(x1, x2);
+    let scores = plane
+        .as_ref()
+        .and_then(|p| model_scores(x1, x2, &f, &pose.inliers, p, pose.rms_px.max(0.1)));
+    if let (Some(plane), Some(scores)) = (&plane, scores) {
+        if scores.plane_wins() {
+            return plane_view(plane, &scores, x1, k_left, k_right);
         }
     }
     let (r, t) = (pose.r, pose.t);
@@ -136,6 +108,56 @@ pub fn pose_of_points(
         inliers: pose.inlier_count,
         rms_px: Some(pose.rms_px),
         reason: None,
+    }
+}
+
+/// The pair as the plane gives it, once GRIC has chosen the plane.
+fn plane_view(
+    plane: &PlaneFit,
+    scores: &ModelScores,
+    x1: &[Point2<f64>],
+    k_left: &Matrix3<f64>,
+    k_right: &Matrix3<f64>,
+) -> TwoView {
+    let why = format!(
+        "one homography explains the matches as well as F (GRIC {:.0} against {:.0} over {} matches, {} homography inliers of {}): the points are planar or there is no baseline, F is undetermined",
+        scores.homography,
+        scores.fundamental,
+        scores.scored,
+        plane.inlier_count,
+        x1.len()
+    );
+    let Some(motion) = plane_pose(plane, x1, k_left, k_right) else {
+        return failed(
+            &NoMeasurement::Degenerate(format!("{why}; no physically valid decomposition")),
+            Some("homography"),
+            plane.inlier_count,
+        );
+    };
+    let r = motion.r;
+    let baseline = motion.t_over_d.norm() >= PURE_ROTATION_T_OVER_D;
+    let t = if baseline {
+        Some(motion.t_over_d.normalize())
+    } else {
+        None
+    };
+    TwoView {
+        detected: true,
+        method: Some(
+            if baseline {
+                "homography"
+            } else {
+                "pure_rotation"
+            }
+            .into(),
+        ),
+        rotation: Some(rotation_rows(&r)),
+        translation_dir: t.map(|t| [t.x, t.y, t.z]),
+        epipole_left_px: t.and_then(|t| pixel(&(k_left * (-(r.transpose() * t))))),
+        epipole_right_px: t.and_then(|t| pixel(&(k_right * t))),
+        inliers: plane.inlier_count,
+        rms_px: Some(plane.rms_px),
+        reason: Some(why),
     }
 }
 
@@ -205,8 +227,22 @@ mod tests {
         };
         let (p1, p2) = views(&|_| 8.0);
         let plane = pose_of_points(&p1, &p2, &k, &k);
-        assert!(!plane.detected, "{plane:?}");
-        assert_eq!(plane.method.as_deref(), Some("homography"));
+        assert_eq!(plane.method.as_deref(), Some("homography"), "{plane:?}");
+        assert!(plane
+            .reason
+            .as_deref()
+            .unwrap()
+            .contains("F is undetermined"));
+        let rm = Matrix3::from_row_slice(&plane.rotation.unwrap().concat());
+        let tp = Vector3::from(plane.translation_dir.unwrap());
+        assert!(
+            crate::two_view::rotation_error_deg(&rm, &r) < 0.3,
+            "{plane:?}"
+        );
+        assert!(
+            crate::two_view::direction_error_deg(&tp, &t.normalize()) < 2.0,
+            "{plane:?}"
+        );
         let (d1, d2) = views(&|rng| rng.random_range(4.0..20.0));
         let deep = pose_of_points(&d1, &d2, &k, &k);
         assert_eq!(deep.method.as_deref(), Some("fundamental"), "{deep:?}");

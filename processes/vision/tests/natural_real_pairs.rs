@@ -1,4 +1,4 @@
-//! The natural-scene two-view path on a real pair with known geometry, against
+//! The natural-scene two-view path on real pairs with known geometry, against
 //! OpenCV's 5-point `findEssentialMat` + `recoverPose` on the same matches: the
 //! Middlebury Motorcycle pair (`data/middlebury-motorcycle`, rectified) and the same
 //! pair with its right view turned about the camera centre by known rotations
@@ -66,4 +66,62 @@ fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs(
             "({yaw}, {pitch}, {roll}): ours {our_rot} / {our_dir}, OpenCV {cv_rot} / {cv_dir}"
         );
     }
+}
+
+/// The 25 real stereo-chessboard pairs through the natural path: the board fills the
+/// view and its squares repeat, so `F` rests on a few points off the board and on
+/// mismatches by one square. The neighbourhood filter drops most such mismatches
+/// ([`vs_vision::neighbour_support`]); the plane then explains the matches as well as
+/// `F`, and its homography gives the pose ([`vs_vision::dominant_plane`]). Measured:
+/// 21 of 25 by the homography, median 0.37 / 2.06 deg against OpenCV's 5.75 / 29.2
+/// on the same matches (`docs/RESULTS.md`).
+#[test]
+fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
+    let dir = vs_vision::repo_data::data_dir().join("stereo-chessboard");
+    let cal1 = read_intrinsics(&dir.join("intrinsics.yml"), 1).unwrap();
+    let cal2 = read_intrinsics(&dir.join("intrinsics.yml"), 2).unwrap();
+    let (r_true, t_true) = read_extrinsics(&dir.join("extrinsics.yml")).unwrap();
+    let read = |name: String| {
+        vs_vision::repo_data::read_image(&dir.join(name), opencv::imgcodecs::IMREAD_COLOR).unwrap()
+    };
+    let (mut ours, mut cv, mut by_plane) = (vec![], vec![], 0);
+    for i in 1..=25 {
+        let (left, right) = (
+            read(format!("left{i:02}.jpg")),
+            read(format!("right{i:02}.jpg")),
+        );
+        let (a, b) = raw_correspondences(&left, &right, PointSource::Natural).unwrap();
+        let (x1, x2) = (undistort(&a, &cal1).unwrap(), undistort(&b, &cal2).unwrap());
+        let view = pose_of_points(&x1, &x2, &cal1.k, &cal2.k);
+        by_plane += usize::from(view.method.as_deref() == Some("homography"));
+        let r = Matrix3::from_row_slice(&view.rotation.expect("a rotation").concat());
+        let t = Vector3::from(view.translation_dir.expect("a translation"));
+        ours.push((
+            rotation_error_deg(&r, &r_true),
+            direction_error_deg(&t, &t_true),
+        ));
+        let (cv_r, cv_t, _) = opencv_pose(&x1, &x2, &cal1.k, &cal2.k)
+            .unwrap()
+            .expect("OpenCV finds a pose");
+        cv.push((
+            rotation_error_deg(&cv_r, &r_true),
+            direction_error_deg(&cv_t, &t_true),
+        ));
+    }
+    let median = |v: &[(f64, f64)], pick: fn(&(f64, f64)) -> f64| {
+        let mut s: Vec<f64> = v.iter().map(pick).collect();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    let (our_rot, our_dir) = (median(&ours, |e| e.0), median(&ours, |e| e.1));
+    let (cv_rot, cv_dir) = (median(&cv, |e| e.0), median(&cv, |e| e.1));
+    eprintln!(
+        "25 board pairs: {by_plane} by the homography; median ours {our_rot:.3} / {our_dir:.3} deg, OpenCV {cv_rot:.3} / {cv_dir:.3} deg"
+    );
+    assert!(by_plane >= 20, "{by_plane} of 25 by the homography");
+    assert!(our_rot <= 0.5 && our_dir <= 2.5, "{our_rot} {our_dir}");
+    assert!(
+        our_rot <= cv_rot && our_dir <= cv_dir,
+        "ours {our_rot} / {our_dir}, OpenCV {cv_rot} / {cv_dir}"
+    );
 }
