@@ -84,6 +84,26 @@ impl ImageFrame {
         frame
     }
 
+    /// Resets a frame's fields to those of [`ImageFrame::init_in_place`], keeping the
+    /// pixels: writing the 2.8 MB of pixels costs more than the simulated camera's
+    /// whole render of a 640x480 frame, inside every latency from its capture stamp.
+    ///
+    /// # Safety
+    /// Every byte of `slot` must already be initialised: for example a shared-memory
+    /// sample that this process filled with [`ImageFrame::init_in_place`] before, and
+    /// that subscribers only read. (All bytes initialised is then a valid
+    /// `ImageFrame`: every field is an integer, a float or an array of bytes.)
+    pub unsafe fn reset_fields_in_place(slot: &mut std::mem::MaybeUninit<Self>) -> &mut Self {
+        // SAFETY: the caller guarantees the bytes are initialised, and any initialised
+        // bytes are a valid `ImageFrame` (see `new_boxed`).
+        let frame = unsafe { slot.assume_init_mut() };
+        frame.header = MessageHeader::new(0);
+        (frame.width_px, frame.height_px) = (DEFAULT_WIDTH_PX, DEFAULT_HEIGHT_PX);
+        frame.format = PixelFormat::Rgb8.into();
+        (frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px) = (0.0, 0.0, 0.0, 0.0);
+        frame
+    }
+
     /// Bytes of `pixels` in use for the declared size and format (more than the
     /// capacity if the declared size is too large, or `usize::MAX` for a format code
     /// that names no format: check [`ImageFrame::fits`]).
@@ -220,5 +240,35 @@ impl<'de> Deserialize<'de> for ByteBuf {
             }
         }
         d.deserialize_bytes(V)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resetting_the_fields_keeps_the_pixels_and_clears_the_rest() {
+        let mut frame = ImageFrame::new_boxed();
+        frame.pixels[..4].copy_from_slice(&[1, 2, 3, 4]);
+        frame.header = MessageHeader::new(9);
+        frame.header.stamps.capture_ns = 5;
+        (frame.width_px, frame.format, frame.fx_px) = (320, PixelFormat::Gray8.into(), 7.0);
+        // SAFETY: a boxed frame is initialised in full.
+        let slot = unsafe {
+            &mut *(frame.as_mut() as *mut ImageFrame).cast::<std::mem::MaybeUninit<ImageFrame>>()
+        };
+        // SAFETY: as above.
+        let reset = unsafe { ImageFrame::reset_fields_in_place(slot) };
+        assert_eq!(&reset.pixels[..4], &[1, 2, 3, 4]);
+        assert_eq!(
+            (reset.header.sequence, reset.header.stamps.capture_ns),
+            (0, 0)
+        );
+        assert_eq!(
+            (reset.width_px, reset.height_px),
+            (DEFAULT_WIDTH_PX, DEFAULT_HEIGHT_PX)
+        );
+        assert_eq!((reset.format, reset.fx_px), (PixelFormat::Rgb8.into(), 0.0));
     }
 }

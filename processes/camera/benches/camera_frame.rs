@@ -1,5 +1,6 @@
 //! What the simulated camera's own stage (`camera`: `capture_ns` to `camera_out_ns`)
-//! is made of, per frame: initialising the 2.8 MB frame in place, rendering the board,
+//! is made of, per frame: initialising the 2.8 MB frame in place (on a slot's first
+//! loan; later loans reset the fields only, timed beside it), rendering the board,
 //! and the pixel noise, at poses along a three-step run from `(2, 1, 0.3 pi)`. The
 //! noise is timed beside the per-byte strided table walk it replaced (the baseline,
 //! in the same run). Single-threaded; mean and p99 in ms.
@@ -49,14 +50,19 @@ fn main() {
     let mut noise = PixelNoise::new(1.0, 7).expect("noise");
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let table: Vec<i16> = (0..1 << 16).map(|i| (i % 5) as i16 - 2).collect();
-    let (mut init, mut render, mut runs, mut strided) = (vec![], vec![], vec![], vec![]);
+    let (mut init, mut reset, mut render, mut runs, mut strided) =
+        (vec![], vec![], vec![], vec![], vec![]);
     for pose in &poses {
-        let t0 = Instant::now();
         // SAFETY: a boxed, initialised frame viewed as the uninitialised slot a loan
         // hands the camera.
         let slot = unsafe {
             &mut *(frame.as_mut() as *mut ImageFrame).cast::<std::mem::MaybeUninit<ImageFrame>>()
         };
+        let tr = Instant::now();
+        // SAFETY: the boxed frame's bytes are all initialised.
+        std::hint::black_box(unsafe { ImageFrame::reset_fields_in_place(slot) });
+        reset.push(tr.elapsed().as_secs_f64() * 1e3);
+        let t0 = Instant::now();
         let f = ImageFrame::init_in_place(slot);
         let t1 = Instant::now();
         r.render_rgb(pose, &mut f.pixels[..3 * w * h]);
@@ -73,7 +79,8 @@ fn main() {
     println!("{} frames of {w}x{h} RGB", poses.len());
     println!("| part | mean (ms) | p99 (ms) |\n|---|---|---|");
     for (name, v) in [
-        ("init_in_place (2.8 MB)", init),
+        ("init_in_place (2.8 MB; a slot's first loan)", init),
+        ("reset_fields_in_place (a slot loaned again)", reset),
         ("render_rgb", render),
         ("noise, runs of 1024 (now)", runs.clone()),
         ("noise, strided (before)", strided.clone()),

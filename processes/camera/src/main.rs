@@ -50,6 +50,9 @@ struct FrameOut {
     /// `(f_x, f_y, c_x, c_y)`, pixels, stamped on every frame.
     intrinsics: [f64; 4],
     sequence: u64,
+    /// The shared-memory slots this process has initialised in full once (by
+    /// address): a frame loaned in one of them again only has its fields reset.
+    initialised_slots: std::collections::HashSet<usize>,
     /// Beats from every loop of the backends, waits included.
     heartbeat: HeartbeatSender,
 }
@@ -66,13 +69,20 @@ impl FrameOut {
             .frames
             .loan_uninit()
             .map_err(|e| anyhow!("loan frame: {e:?}"))?;
-        let frame = ImageFrame::init_in_place(slot.payload_mut());
+        let payload = slot.payload_mut();
+        let frame = if self.initialised_slots.insert(payload.as_ptr() as usize) {
+            ImageFrame::init_in_place(payload)
+        } else {
+            // SAFETY: this process initialised every byte of this slot in an earlier
+            // publish (the branch above), and vision only reads it.
+            unsafe { ImageFrame::reset_fields_in_place(payload) }
+        };
         frame.header = MessageHeader::new(self.sequence);
         frame.header.stamps.capture_ns = capture_ns;
         [frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px] = self.intrinsics;
         fill(frame)?;
         frame.header.stamps.camera_out_ns = monotonic_ns();
-        // SAFETY: init_in_place initialised the whole payload.
+        // SAFETY: the whole payload is initialised (above).
         let sample = unsafe { slot.assume_init() };
         sample.send().map_err(|e| anyhow!("send frame: {e:?}"))?;
         self.notifier
@@ -123,6 +133,7 @@ fn main() -> Result<()> {
         notifier,
         intrinsics: [cal.k[(0, 0)], cal.k[(1, 1)], cal.k[(0, 2)], cal.k[(1, 2)]],
         sequence: 0,
+        initialised_slots: Default::default(),
         heartbeat,
     };
     match file.camera.backend {
