@@ -200,7 +200,9 @@ fn run_sim(
         }
         if let Some(pose) = pose {
             let _span = tracing::debug_span!("frame", sequence = out.sequence).entered();
+            let (mut fill_start_ns, mut render_end_ns, mut noise_end_ns) = (0, 0, 0);
             let capture_ns = out.publish(monotonic_ns(), |frame| {
+                fill_start_ns = monotonic_ns();
                 (frame.width_px, frame.height_px, frame.format) =
                     (width as u32, height as u32, PixelFormat::Rgb8.into());
                 let pixels = &mut frame.pixels[..3 * width * height];
@@ -213,16 +215,24 @@ fn run_sim(
                         rgb.copy_from_slice(&[*g, *g, *g]);
                     }
                 }
+                render_end_ns = monotonic_ns();
                 if let Some(noise) = noise.as_mut() {
                     noise.apply(pixels);
                 }
+                noise_end_ns = monotonic_ns();
                 match video.as_mut() {
                     Some(v) => v.write_rgb(pixels),
                     None => Ok(()),
                 }
             })?;
+            let ms = |from: u64, to: u64| to.saturating_sub(from) as f64 * 1e-6;
+            let end_ns = monotonic_ns();
             tracing::debug!(
-                render_ms = (monotonic_ns() - capture_ns) as f64 * 1e-6,
+                loan_ms = ms(capture_ns, fill_start_ns),
+                render_ms = ms(fill_start_ns, render_end_ns),
+                noise_ms = ms(render_end_ns, noise_end_ns),
+                send_ms = ms(noise_end_ns, end_ns),
+                total_ms = ms(capture_ns, end_ns),
                 "frame published"
             );
         }

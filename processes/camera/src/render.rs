@@ -18,23 +18,28 @@ pub const WHITE_GRAY: f64 = 225.0;
 /// Gray level of everything but the board.
 pub const BACKGROUND_GRAY: f64 = 110.0;
 
-/// The per-column part of a pixel's shading ([`Renderer::column`]).
-#[derive(Debug, Clone, Copy)]
-struct Column {
+/// The per-column part of a pixel's shading ([`Renderer::columns`]), one array per
+/// quantity so that a row's loop vectorises. A column whose rays meet the board's
+/// plane behind the camera has no coverage and finite placeholders: its pixels shade
+/// as the background.
+#[derive(Debug, Clone, Default)]
+struct Columns {
     /// Ray parameter at the board's plane (per unit of forward ray).
-    t: f64,
-    /// Depth of the plane along world `y`, m, and `cos(theta)`.
-    depth_y_c: (f64, f64),
+    t: Vec<f64>,
     /// `1 / (dir_y^2 f_x s)`: the reciprocal of `db/du`'s denominator.
-    inv_db_du_den: f64,
-    /// `db/dv`, squares per pixel.
-    db_dv: f64,
+    inv_db_du_den: Vec<f64>,
+    /// `|db/dv|`, squares per pixel.
+    db_dv_abs: Vec<f64>,
     /// Coverage of the board with its margin along `a`.
-    on_board_a: f64,
+    on_board_a: Vec<f64>,
     /// Coverage of the squares along `a`.
-    in_squares_a: f64,
+    in_squares_a: Vec<f64>,
     /// The box-filtered square wave along `a`.
-    wave_a: f64,
+    wave_a: Vec<f64>,
+    /// Depth of the plane along world `y`, m (the same for every column).
+    depth_y: f64,
+    /// `cos(theta)`.
+    cos_theta: f64,
 }
 
 /// Renders one target for one camera.
@@ -54,14 +59,20 @@ pub struct Renderer {
 /// start (tens of microseconds) would cost more than it saves.
 const PARALLEL_MIN_PIXELS: usize = 20_000;
 
-/// `floor(y)` for `|y| < 2^63` without a library call (x86-64's baseline has no
-/// rounding instruction): truncate, then step down for negative fractions.
+/// `floor(y)` without a library call or a conversion to an integer (x86-64's
+/// baseline has no rounding instruction and no vector conversion of `f64` to `i64`),
+/// so that a row's loop of it vectorises. Adding and subtracting `2^52` rounds to the
+/// nearest integer; the result steps down where that rounded up. `|y| >= 2^52` is an
+/// integer already.
 fn floor_fast(y: f64) -> f64 {
-    let t = (y as i64) as f64;
-    if t > y {
-        t - 1.0
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let shift = TWO_52.copysign(y);
+    let r = (y + shift) - shift;
+    let floor = if r > y { r - 1.0 } else { r };
+    if y.abs() >= TWO_52 {
+        y
     } else {
-        t
+        floor
     }
 }
 
@@ -79,7 +90,21 @@ fn filtered_square_wave(p: f64, w: f64, inv_w: f64) -> f64 {
 
 /// Fraction of `[p - w/2, p + w/2]` inside `[lo, hi]`, with `inv_w = 1 / w`.
 fn coverage(p: f64, w: f64, inv_w: f64, lo: f64, hi: f64) -> f64 {
-    ((p + 0.5 * w).min(hi) - (p - 0.5 * w).max(lo)).clamp(0.0, w) * inv_w
+    // `max(0).min(w)` is `clamp(0, w)` for `w >= 0`, without `clamp`'s check of its
+    // bounds (a branch in a row's loop).
+    ((p + 0.5 * w).min(hi) - (p - 0.5 * w).max(lo))
+        .max(0.0)
+        .min(w)
+        * inv_w
+}
+
+/// A gray level as a byte, rounded half up and clamped to `[0, 255]`: equal to
+/// `g.round().clamp(0.0, 255.0) as u8` for every `g` that is not within one ulp below
+/// a half (the reference test checks the images bit for bit), without `round`'s
+/// library call (x86-64's baseline has no rounding instruction). `as u8` saturates,
+/// and sends NaN to 0.
+fn gray_u8(g: f64) -> u8 {
+    (g + 0.5) as u8
 }
 
 /// A footprint width, at least `1e-6`, and its reciprocal.
@@ -120,60 +145,85 @@ impl Renderer {
         )
     }
 
-    /// What a pixel's gray level needs of its column (normalised ray `rx`): where its
-    /// rays meet the board's plane, and the board axis `a`, which the column fixes
-    /// (the plane is vertical and the camera level). `None`: the plane is behind the
-    /// camera along this column.
-    fn column(&self, pose: &Pose2, rx: f64) -> Option<Column> {
+    /// What a pixel's gray level needs of each column `u0..u1`: where its rays meet
+    /// the board's plane, and the board axis `a`, which the column fixes (the plane
+    /// is vertical and the camera level).
+    fn columns(&self, pose: &Pose2, u0: usize, u1: usize) -> Columns {
         let (s, c) = pose.theta_rad.sin_cos();
         let board = &self.target;
-        // World ray: rx * right + ry * down + forward, with right = (s, -c, 0),
-        // down = (0, 0, -1), forward = (c, s, 0).
-        let dir_x = rx * s + c;
-        let dir_y = -rx * c + s;
         let depth_y = board.centre_m[1] - pose.y_m;
-        let t = depth_y / dir_y;
-        if !(t.is_finite() && t > 0.0) {
-            return None;
-        }
         let sq = board.square_m;
         let w_sq = f64::from(board.squares_across());
-        let a = (pose.x_m + t * dir_x - board.centre_m[0]) / sq + w_sq / 2.0;
-        // Footprint of one pixel on the board, squares (derivatives of a and b).
         let (fx, fy) = (self.camera.fx_px, self.camera.fy_px);
-        let da_du = depth_y / (dir_y * dir_y * fx * sq);
-        let (wa, inv_wa) = footprint(da_du.abs());
         let m = board.margin_squares;
-        Some(Column {
-            t,
-            depth_y_c: (depth_y, c),
-            inv_db_du_den: 1.0 / (dir_y * dir_y * fx * sq),
-            db_dv: depth_y / (dir_y * fy * sq),
-            on_board_a: coverage(a, wa, inv_wa, -m, w_sq + m),
-            in_squares_a: coverage(a, wa, inv_wa, 0.0, w_sq),
-            wave_a: filtered_square_wave(a, wa, inv_wa),
-        })
+        let mut cols = Columns {
+            depth_y,
+            cos_theta: c,
+            ..Columns::default()
+        };
+        for &rx in &self.ray_x[u0..u1] {
+            // World ray: rx * right + ry * down + forward, with right = (s, -c, 0),
+            // down = (0, 0, -1), forward = (c, s, 0).
+            let dir_x = rx * s + c;
+            let dir_y = -rx * c + s;
+            let t = depth_y / dir_y;
+            if !(t.is_finite() && t > 0.0) {
+                for v in [
+                    &mut cols.t,
+                    &mut cols.inv_db_du_den,
+                    &mut cols.db_dv_abs,
+                    &mut cols.on_board_a,
+                    &mut cols.in_squares_a,
+                    &mut cols.wave_a,
+                ] {
+                    v.push(0.0);
+                }
+                continue;
+            }
+            let a = (pose.x_m + t * dir_x - board.centre_m[0]) / sq + w_sq / 2.0;
+            // Footprint of one pixel on the board, squares (derivatives of a and b).
+            let da_du = depth_y / (dir_y * dir_y * fx * sq);
+            let (wa, inv_wa) = footprint(da_du.abs());
+            cols.t.push(t);
+            cols.inv_db_du_den.push(1.0 / (dir_y * dir_y * fx * sq));
+            cols.db_dv_abs.push((depth_y / (dir_y * fy * sq)).abs());
+            cols.on_board_a.push(coverage(a, wa, inv_wa, -m, w_sq + m));
+            cols.in_squares_a.push(coverage(a, wa, inv_wa, 0.0, w_sq));
+            cols.wave_a.push(filtered_square_wave(a, wa, inv_wa));
+        }
+        cols
     }
 
-    /// Gray level of the pixel of column `col` whose normalised ray has `ry`.
-    fn shade(&self, col: &Column, ry: f64) -> f64 {
+    /// Gray levels of one row's pixels over the columns of `cols` (normalised ray
+    /// `ry`), into `grays`. No branch: a pixel off the board has zero coverage and
+    /// comes out as the background exactly.
+    fn shade_row(&self, cols: &Columns, ry: f64, grays: &mut [f64]) {
         let board = &self.target;
         let sq = board.square_m;
         let h_sq = f64::from(board.squares_down());
-        let b = (board.centre_m[2] + col.t * ry) / sq + h_sq / 2.0;
-        let (depth_y, c) = col.depth_y_c;
-        let db_du = depth_y * ry * c * col.inv_db_du_den;
-        let (wb, inv_wb) = footprint(db_du.abs() + col.db_dv.abs());
         let m = board.margin_squares;
-        let on_board = col.on_board_a * coverage(b, wb, inv_wb, -m, h_sq + m);
-        if on_board == 0.0 {
-            return BACKGROUND_GRAY;
+        let depth_ry_c = cols.depth_y * ry * cols.cos_theta;
+        let per_column = cols
+            .t
+            .iter()
+            .zip(&cols.inv_db_du_den)
+            .zip(&cols.db_dv_abs)
+            .zip(&cols.on_board_a)
+            .zip(&cols.in_squares_a)
+            .zip(&cols.wave_a);
+        for (g, (((((t, inv_den), db_dv_abs), on_board_a), in_squares_a), wave_a)) in
+            grays.iter_mut().zip(per_column)
+        {
+            let b = (board.centre_m[2] + t * ry) / sq + h_sq / 2.0;
+            let db_du = depth_ry_c * inv_den;
+            let (wb, inv_wb) = footprint(db_du.abs() + db_dv_abs);
+            let on_board = on_board_a * coverage(b, wb, inv_wb, -m, h_sq + m);
+            let in_squares = in_squares_a * coverage(b, wb, inv_wb, 0.0, h_sq);
+            let checker = 0.5 - 0.5 * wave_a * filtered_square_wave(b, wb, inv_wb);
+            let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
+            let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
+            *g = on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY;
         }
-        let in_squares = col.in_squares_a * coverage(b, wb, inv_wb, 0.0, h_sq);
-        let checker = 0.5 - 0.5 * col.wave_a * filtered_square_wave(b, wb, inv_wb);
-        let squares = BLACK_GRAY + (WHITE_GRAY - BLACK_GRAY) * checker;
-        let board_gray = in_squares * squares + (1.0 - in_squares) * WHITE_GRAY;
-        on_board * board_gray + (1.0 - on_board) * BACKGROUND_GRAY
     }
 
     /// The pixel rectangle `[u0, u1) x [v0, v1)` outside which the image is all
@@ -217,7 +267,7 @@ impl Renderer {
     /// # Panics
     /// If `out` is not exactly `width * height` bytes.
     pub fn render_gray(&self, pose: &Pose2, out: &mut [u8]) {
-        self.render(pose, out, 1);
+        self.render::<1>(pose, out);
     }
 
     /// Renders RGB8 (equal channels) into `out` (`3 * width * height` bytes).
@@ -225,12 +275,14 @@ impl Renderer {
     /// # Panics
     /// If `out` is not exactly `3 * width * height` bytes.
     pub fn render_rgb(&self, pose: &Pose2, out: &mut [u8]) {
-        self.render(pose, out, 3);
+        self.render::<3>(pose, out);
     }
 
-    /// Renders `channels` equal channels per pixel: background everywhere, then the
-    /// board's rectangle pixel by pixel.
-    fn render(&self, pose: &Pose2, out: &mut [u8], channels: usize) {
+    /// Renders `CHANNELS` equal channels per pixel: background everywhere, then the
+    /// board's rectangle pixel by pixel. (A constant channel count lets each pixel's
+    /// bytes be written as one array, not a `memset` call of run-time length.)
+    fn render<const CHANNELS: usize>(&self, pose: &Pose2, out: &mut [u8]) {
+        let channels = CHANNELS;
         let (w, h) = self.size_px();
         assert_eq!(
             out.len(),
@@ -240,20 +292,16 @@ impl Renderer {
         out.fill(BACKGROUND_GRAY as u8);
         let (u0, u1, v0, v1) = self.board_rect(pose);
         // What depends on the column only is computed once per column.
-        let columns: Vec<Option<Column>> =
-            (u0..u1).map(|u| self.column(pose, self.ray_x[u])).collect();
+        let columns = self.columns(pose, u0, u1);
         let row_bytes = channels * w;
         let board_rows = &mut out[row_bytes * v0..row_bytes * v1.max(v0)];
         let shade_rows = |first_row: usize, rows: &mut [u8]| {
+            let mut grays = vec![0.0; u1 - u0];
             for (i, row) in rows.chunks_exact_mut(row_bytes).enumerate() {
-                let ry = self.ray_y[first_row + i];
-                for (u, col) in (u0..u1).zip(&columns) {
-                    let g = col
-                        .as_ref()
-                        .map_or(BACKGROUND_GRAY, |col| self.shade(col, ry))
-                        .round()
-                        .clamp(0.0, 255.0) as u8;
-                    row[channels * u..channels * (u + 1)].fill(g);
+                self.shade_row(&columns, self.ray_y[first_row + i], &mut grays);
+                let board_part = &mut row[channels * u0..channels * u1];
+                for (px, g) in board_part.chunks_exact_mut(CHANNELS).zip(&grays) {
+                    px.copy_from_slice(&[gray_u8(*g); CHANNELS]);
                 }
             }
         };
@@ -287,7 +335,18 @@ mod tests {
         assert_abs_diff_eq!(wave(1.1, 0.4), -0.5, epsilon = 1e-12);
         assert_abs_diff_eq!(wave(0.3, 4.0), 0.0, epsilon = 1e-12);
         assert_abs_diff_eq!(wave(-0.5, 0.2), -1.0, epsilon = 1e-12);
-        for y in [-3.5, -1.0, -0.25, 0.0, 0.7, 2.0, 1e6 + 0.5] {
+        for y in [
+            -3.5,
+            -1.0,
+            -0.25,
+            0.0,
+            0.7,
+            2.0,
+            1e6 + 0.5,
+            -2.5e15 - 0.5,
+            1e17,
+            -1e300,
+        ] {
             assert_eq!(floor_fast(y), y.floor(), "{y}");
         }
     }
