@@ -24,7 +24,6 @@ use nalgebra::{Matrix3, Vector3};
 use opencv::core::Mat;
 use std::path::Path;
 use vs_vision::calibration::{read_extrinsics, read_intrinsics, CameraCalibration};
-use vs_vision::chessboard::undistort;
 use vs_vision::epipolar_frame::{gray_of, ORB_FEATURES};
 use vs_vision::essential_pose::general_pose_with;
 use vs_vision::natural_scene::OrbMatcher;
@@ -33,7 +32,7 @@ use vs_vision::subpixel_match::SubpixelConfig;
 use vs_vision::turned_view::{camera_rotation, turned_view};
 use vs_vision::two_view::{direction_error_deg, rotation_error_deg};
 use vs_vision::two_view_points::{
-    pose_of_points, raw_correspondences, PointSource, REAL_IMAGE_THRESHOLD_PX,
+    pose_of_pair, raw_correspondences, PointSource, REAL_IMAGE_THRESHOLD_PX,
 };
 
 struct Score {
@@ -75,7 +74,13 @@ fn score_pair(
     label: &str,
 ) -> Result<Score, Box<dyn std::error::Error>> {
     let (r1, r2) = natural_correspondences(l, r)?;
-    let (x1, x2) = (undistort(&r1, &cals.0)?, undistort(&r2, &cals.1)?);
+    let (ours_view, (x1, x2)) = pose_of_pair(
+        &gray_of(l)?,
+        &gray_of(r)?,
+        (&cals.0, &cals.1),
+        (&r1, &r2),
+        PointSource::Natural,
+    )?;
     let (k1, k2) = (cals.0.k, cals.1.k);
     let err = |rm: &Matrix3<f64>, t: &Vector3<f64>| {
         (
@@ -83,7 +88,6 @@ fn score_pair(
             direction_error_deg(t, &truth.1),
         )
     };
-    let ours_view = pose_of_points(&x1, &x2, &k1, &k2);
     let ours = match (ours_view.rotation, ours_view.translation_dir) {
         (Some(rm), Some(t)) => Some(err(
             &Matrix3::from_row_slice(&rm.concat()),

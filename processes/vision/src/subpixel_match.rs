@@ -88,6 +88,41 @@ impl<'a> Gray<'a> {
     }
 }
 
+/// Normalised cross-correlation of the `(2 r + 1)`-square patches around `desired` in
+/// `desired_image` and around `current` in `current_image` (8-bit gray, bilinear
+/// samples): 1 for patches equal up to gain and offset. `None` at the border or for a
+/// patch without contrast.
+pub fn patch_ncc(
+    desired_image: &Mat,
+    current_image: &Mat,
+    desired: &Point2<f64>,
+    current: &Point2<f64>,
+    half_window_px: i32,
+) -> Option<f64> {
+    let (d_img, c_img) = (Gray::of(desired_image)?, Gray::of(current_image)?);
+    let r = half_window_px.max(1);
+    let (mut sd, mut sc, mut sdd, mut scc, mut sdc, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let (ox, oy) = (f64::from(dx), f64::from(dy));
+            let a = d_img.sample(desired.x + ox, desired.y + oy)?;
+            let b = c_img.sample(current.x + ox, current.y + oy)?;
+            (sd, sc, sdd, scc, sdc, n) = (
+                sd + a,
+                sc + b,
+                sdd + a * a,
+                scc + b * b,
+                sdc + a * b,
+                n + 1.0,
+            );
+        }
+    }
+    let var_d = sdd - sd * sd / n;
+    let var_c = scc - sc * sc / n;
+    let cov = sdc - sd * sc / n;
+    (var_d > 1e-9 && var_c > 1e-9).then(|| cov / (var_d * var_c).sqrt())
+}
+
 /// Refines `current[i]` so that the patch around it in `current_image` matches the
 /// patch around `desired[i]` in `desired_image` (both 8-bit gray). Points that do not
 /// lock on are left as they were. Returns how many were refined.

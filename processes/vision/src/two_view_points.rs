@@ -14,6 +14,7 @@ use crate::essential_pose::general_pose;
 use crate::frame::NoMeasurement;
 use crate::marker_target::{correspondences, detect};
 use crate::natural_scene::OrbMatcher;
+use crate::plane_repeats::{PairView, PlaneRepeatCheck};
 use crate::robust::Correspondences;
 use crate::two_view::{pixel, rotation_rows, TwoView};
 use nalgebra::{Matrix3, Point2};
@@ -161,6 +162,58 @@ fn plane_view(
     }
 }
 
+/// The pose of a pair from its raw (distorted) correspondences: undistorted, then
+/// [`pose_of_points`]. For ORB matches (`source` natural) that give `F`, the matches
+/// off the dominant plane that the plane explains by their appearance are dropped
+/// ([`crate::plane_repeats`]: mismatches on a repeated pattern) and the pose is taken
+/// again. Returns the view and the undistorted correspondences it used.
+pub fn pose_of_pair(
+    left_gray: &Mat,
+    right_gray: &Mat,
+    cals: (&CameraCalibration, &CameraCalibration),
+    raw: (&[Point2<f64>], &[Point2<f64>]),
+    source: PointSource,
+) -> Result<(TwoView, Correspondences), NoMeasurement> {
+    let bad = |e: opencv::Error| NoMeasurement::BadFrame(format!("undistortion: {e}"));
+    let (cal_left, cal_right) = cals;
+    let (x1, x2) = (
+        undistort(raw.0, cal_left).map_err(bad)?,
+        undistort(raw.1, cal_right).map_err(bad)?,
+    );
+    let view = pose_of_points(&x1, &x2, &cal_left.k, &cal_right.k);
+    if source != PointSource::Natural || view.method.as_deref() != Some("fundamental") {
+        return Ok((view, (x1, x2)));
+    }
+    let Some(plane) = fit_plane(&x1, &x2) else {
+        return Ok((view, (x1, x2)));
+    };
+    let pair = PairView {
+        left: left_gray,
+        right: right_gray,
+        cal_left,
+        cal_right,
+        raw,
+        undistorted: (&x1, &x2),
+    };
+    let repeats = PlaneRepeatCheck::default()
+        .repeats(&pair, &plane)
+        .map_err(|e| NoMeasurement::BadFrame(format!("plane check: {e}")))?;
+    if !repeats.contains(&true) {
+        return Ok((view, (x1, x2)));
+    }
+    let kept: Correspondences = x1
+        .iter()
+        .zip(&x2)
+        .zip(&repeats)
+        .filter(|(_, r)| !**r)
+        .map(|((a, b), _)| (*a, *b))
+        .unzip();
+    Ok((
+        pose_of_points(&kept.0, &kept.1, &cal_left.k, &cal_right.k),
+        kept,
+    ))
+}
+
 /// Estimates the relative pose of a pair of a non-planar scene.
 pub fn points_pair(
     left: &Mat,
@@ -173,14 +226,15 @@ pub fn points_pair(
         Ok(x) => x,
         Err(e) => return failed(&e, None, 0),
     };
-    let (Ok(x1), Ok(x2)) = (undistort(&r1, cal_left), undistort(&r2, cal_right)) else {
-        return failed(
-            &NoMeasurement::BadFrame("undistortion failed".into()),
-            None,
-            0,
-        );
+    let grays = gray_of(left).and_then(|l| Ok((l, gray_of(right)?)));
+    let (l, r) = match grays {
+        Ok(g) => g,
+        Err(e) => return failed(&e, None, 0),
     };
-    pose_of_points(&x1, &x2, &cal_left.k, &cal_right.k)
+    match pose_of_pair(&l, &r, (cal_left, cal_right), (&r1, &r2), source) {
+        Ok((view, _)) => view,
+        Err(e) => failed(&e, None, 0),
+    }
 }
 
 #[cfg(test)]

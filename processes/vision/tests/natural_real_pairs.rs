@@ -10,11 +10,33 @@
 
 use nalgebra::{Matrix3, Vector3};
 use vs_vision::calibration::{read_extrinsics, read_intrinsics};
-use vs_vision::chessboard::undistort;
 use vs_vision::opencv_reference::opencv_pose;
 use vs_vision::turned_view::{camera_rotation, turned_view};
 use vs_vision::two_view::{direction_error_deg, rotation_error_deg};
-use vs_vision::two_view_points::{pose_of_points, raw_correspondences, PointSource};
+use vs_vision::two_view_points::{pose_of_pair, raw_correspondences, PointSource};
+
+/// The natural path's view of a pair, and the undistorted matches it used (OpenCV is
+/// given the same).
+fn natural_pose(
+    left: &opencv::core::Mat,
+    right: &opencv::core::Mat,
+    cal1: &vs_vision::calibration::CameraCalibration,
+    cal2: &vs_vision::calibration::CameraCalibration,
+) -> (
+    vs_vision::two_view::TwoView,
+    vs_vision::robust::Correspondences,
+) {
+    let (a, b) = raw_correspondences(left, right, PointSource::Natural).unwrap();
+    let gray = |m: &opencv::core::Mat| vs_vision::epipolar_frame::gray_of(m).unwrap();
+    pose_of_pair(
+        &gray(left),
+        &gray(right),
+        (cal1, cal2),
+        (&a, &b),
+        PointSource::Natural,
+    )
+    .unwrap()
+}
 
 #[test]
 fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs() {
@@ -36,9 +58,7 @@ fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs(
         let r_w = camera_rotation(yaw, pitch, roll);
         let view = turned_view(&right, &cal2.k, &r_w).unwrap();
         let (truth_r, truth_t) = (r_w * r_true, r_w * t_true);
-        let (a, b) = raw_correspondences(&left, &view, PointSource::Natural).unwrap();
-        let (x1, x2) = (undistort(&a, &cal1).unwrap(), undistort(&b, &cal2).unwrap());
-        let ours = pose_of_points(&x1, &x2, &cal1.k, &cal2.k);
+        let (ours, (x1, x2)) = natural_pose(&left, &view, &cal1, &cal2);
         assert_eq!(ours.method.as_deref(), Some("fundamental"), "{ours:?}");
         let r = Matrix3::from_row_slice(&ours.rotation.expect("a rotation").concat());
         let t = Vector3::from(ours.translation_dir.expect("a translation"));
@@ -71,10 +91,12 @@ fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs(
 /// The 25 real stereo-chessboard pairs through the natural path: the board fills the
 /// view and its squares repeat, so `F` rests on a few points off the board and on
 /// mismatches by one square. The neighbourhood filter drops most such mismatches
-/// ([`vs_vision::neighbour_support`]); the plane then explains the matches as well as
-/// `F`, and its homography gives the pose ([`vs_vision::dominant_plane`]). Measured:
-/// 21 of 25 by the homography, median 0.37 / 2.06 deg against OpenCV's 5.75 / 29.2
-/// on the same matches (`docs/RESULTS.md`).
+/// ([`vs_vision::neighbour_support`]), the plane check those the plane explains by
+/// their appearance ([`vs_vision::plane_repeats`]); the plane then explains the
+/// matches as well as `F`, and its homography gives the pose
+/// ([`vs_vision::dominant_plane`]). Measured: 24 of 25 by the homography, median
+/// 0.37 / 2.06 deg against OpenCV's 6.61 / 39.2 on the same matches
+/// (`docs/RESULTS.md`).
 #[test]
 fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
     let dir = vs_vision::repo_data::data_dir().join("stereo-chessboard");
@@ -90,9 +112,7 @@ fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
             read(format!("left{i:02}.jpg")),
             read(format!("right{i:02}.jpg")),
         );
-        let (a, b) = raw_correspondences(&left, &right, PointSource::Natural).unwrap();
-        let (x1, x2) = (undistort(&a, &cal1).unwrap(), undistort(&b, &cal2).unwrap());
-        let view = pose_of_points(&x1, &x2, &cal1.k, &cal2.k);
+        let (view, (x1, x2)) = natural_pose(&left, &right, &cal1, &cal2);
         by_plane += usize::from(view.method.as_deref() == Some("homography"));
         let r = Matrix3::from_row_slice(&view.rotation.expect("a rotation").concat());
         let t = Vector3::from(view.translation_dir.expect("a translation"));
@@ -118,7 +138,7 @@ fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
     eprintln!(
         "25 board pairs: {by_plane} by the homography; median ours {our_rot:.3} / {our_dir:.3} deg, OpenCV {cv_rot:.3} / {cv_dir:.3} deg"
     );
-    assert!(by_plane >= 20, "{by_plane} of 25 by the homography");
+    assert!(by_plane >= 22, "{by_plane} of 25 by the homography");
     assert!(our_rot <= 0.5 && our_dir <= 2.5, "{our_rot} {our_dir}");
     assert!(
         our_rot <= cv_rot && our_dir <= cv_dir,
