@@ -4,7 +4,8 @@
 //! the summary counts the methods, the report plots them, and the lossless (PNG)
 //! replay reproduces vision and control exactly. (A JPEG replay of this scene is
 //! not held to its tolerances here: on 16 December 2026 control on the replayed
-//! measurements missed step 1's handover in 6 of 12 runs, after one frame's heading
+//! measurements missed step 1's handover in 6 of 12 runs (with this stop's camera
+//! and the previous one's), after one frame's heading
 //! came out 0.07 rad off its recorded value; `tests/pipeline.rs` holds the JPEG
 //! replay of the chessboard.)
 
