@@ -83,9 +83,20 @@ pub fn pose_of_points(
     k_left: &Matrix3<f64>,
     k_right: &Matrix3<f64>,
 ) -> TwoView {
+    pose_and_plane(x1, x2, k_left, k_right).0
+}
+
+/// [`pose_of_points`], with the dominant plane it fitted (`None` when `F` failed
+/// before a plane was fitted, or no plane was found).
+fn pose_and_plane(
+    x1: &[Point2<f64>],
+    x2: &[Point2<f64>],
+    k_left: &Matrix3<f64>,
+    k_right: &Matrix3<f64>,
+) -> (TwoView, Option<PlaneFit>) {
     let pose = match general_pose(x1, x2, k_left, k_right, REAL_IMAGE_THRESHOLD_PX) {
         Ok(p) => p,
-        Err(e) => return failed(&e, None, 0),
+        Err(e) => return (failed(&e, None, 0), None),
     };
     let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
     let plane = fit_plane(x1, x2);
@@ -94,12 +105,13 @@ pub fn pose_of_points(
         .and_then(|p| model_scores(x1, x2, &f, &pose.inliers, p, pose.rms_px.max(0.1)));
     if let (Some(plane), Some(scores)) = (&plane, scores) {
         if scores.plane_wins() {
-            return plane_view(plane, &scores, x1, k_left, k_right);
+            let view = plane_view(plane, &scores, x1, k_left, k_right);
+            return (view, Some(plane.clone()));
         }
     }
     let (r, t) = (pose.r, pose.t);
     let centre_right_in_left = -(r.transpose() * t);
-    TwoView {
+    let view = TwoView {
         detected: true,
         method: Some("fundamental".into()),
         rotation: Some(rotation_rows(&r)),
@@ -109,7 +121,8 @@ pub fn pose_of_points(
         inliers: pose.inlier_count,
         rms_px: Some(pose.rms_px),
         reason: None,
-    }
+    };
+    (view, plane)
 }
 
 /// The pair as the plane gives it, once GRIC has chosen the plane.
@@ -180,11 +193,12 @@ pub fn pose_of_pair(
         undistort(raw.0, cal_left).map_err(bad)?,
         undistort(raw.1, cal_right).map_err(bad)?,
     );
-    let view = pose_of_points(&x1, &x2, &cal_left.k, &cal_right.k);
+    let (view, plane) = pose_and_plane(&x1, &x2, &cal_left.k, &cal_right.k);
     if source != PointSource::Natural || view.method.as_deref() != Some("fundamental") {
         return Ok((view, (x1, x2)));
     }
-    let Some(plane) = fit_plane(&x1, &x2) else {
+    // The plane that F won against.
+    let Some(plane) = plane else {
         return Ok((view, (x1, x2)));
     };
     let pair = PairView {
