@@ -82,6 +82,18 @@ fn read_matrix(
 
 fn open(path: &Path) -> Result<(FileStorage, String), CalibrationError> {
     let p = path.display().to_string();
+    // OpenCV names neither a missing file nor a directory plainly ("Assertion failed:
+    // buf"), so both are told here.
+    let unreadable = match std::fs::metadata(path) {
+        Err(e) => Some(e.to_string()),
+        Ok(m) if m.is_dir() => {
+            Some("a directory, not a calibration file (OpenCV FileStorage YAML or XML)".into())
+        }
+        Ok(_) => None,
+    };
+    if let Some(reason) = unreadable {
+        return Err(CalibrationError::Open { path: p, reason });
+    }
     let fs = FileStorage::new(&p, FileStorage_Mode::READ as i32, "").map_err(|e| {
         CalibrationError::Open {
             path: p.clone(),
@@ -304,5 +316,7 @@ mod tests {
         std::fs::write(&junk, "%YAML:1.0\n---\nM1: [ unterminated\n").unwrap();
         let err = read_camera(&junk).unwrap_err().to_string();
         assert!(err.contains("junk.yml"), "{err}");
+        let err = read_camera(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("a directory"), "{err}");
     }
 }

@@ -71,11 +71,11 @@ pub struct AlignmentTemplate {
     normalise: Matrix3<f64>,
 }
 
-/// Whether `p` lies inside the convex quadrilateral `q` (either orientation).
-fn inside_quad(q: &[Point2<f64>; 4], p: Point2<f64>) -> bool {
+/// Whether `p` lies inside the convex polygon `q` (either orientation).
+fn inside_convex(q: &[Point2<f64>], p: Point2<f64>) -> bool {
     let mut sign = 0.0;
-    for i in 0..4 {
-        let (a, b) = (q[i], q[(i + 1) % 4]);
+    for i in 0..q.len() {
+        let (a, b) = (q[i], q[(i + 1) % q.len()]);
         let cross = (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
         if cross != 0.0 {
             if sign == 0.0 {
@@ -94,10 +94,14 @@ fn apply(h: &Matrix3<f64>, p: &Point2<f64>) -> Option<Point2<f64>> {
 }
 
 impl AlignmentTemplate {
-    /// The pixels of `desired` inside `region` (the board's squares, as a convex
-    /// quadrilateral in image pixels) whose gradient is not negligible. `None` if
-    /// fewer than 64 remain.
-    pub fn new(desired: GrayImage<'_>, region: [Point2<f64>; 4]) -> Option<Self> {
+    /// The pixels of `desired` inside `region` (a convex polygon in image pixels: the
+    /// board's squares as a quadrilateral, or a plane's matches' hull) whose gradient
+    /// is not negligible. `None` if fewer than 64 remain or `region` has fewer than
+    /// three vertices.
+    pub fn new(desired: GrayImage<'_>, region: &[Point2<f64>]) -> Option<Self> {
+        if region.len() < 3 {
+            return None;
+        }
         let (lo_x, hi_x) = region
             .iter()
             .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.x), h.max(p.x)));
@@ -125,7 +129,7 @@ impl AlignmentTemplate {
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let p = Point2::new(x as f64, y as f64);
-                if !inside_quad(&region, p) {
+                if !inside_convex(region, p) {
                     continue;
                 }
                 let gx = 0.5 * (desired.at(x + 1, y) - desired.at(x - 1, y));
@@ -278,7 +282,7 @@ mod tests {
                 width: w,
                 height: h,
             },
-            region,
+            &region,
         )
         .unwrap();
         let (hm, _) = template
@@ -313,6 +317,6 @@ mod tests {
             Point2::new(45.0, 45.0),
             Point2::new(5.0, 45.0),
         ];
-        assert!(AlignmentTemplate::new(img, region).is_none());
+        assert!(AlignmentTemplate::new(img, &region).is_none());
     }
 }

@@ -289,7 +289,7 @@ fn alignment_template(
         width: smooth.cols() as usize,
         height: smooth.rows() as usize,
     };
-    AlignmentTemplate::new(image, quad)
+    AlignmentTemplate::new(image, &quad)
         .ok_or_else(|| NoMeasurement::Degenerate("desired board has no edges to align".into()))
 }
 

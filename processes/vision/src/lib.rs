@@ -30,6 +30,7 @@ pub mod opencv_reference;
 pub mod planar_homography;
 pub mod planar_motion;
 pub mod planar_refine;
+pub mod plane_alignment;
 pub mod plane_repeats;
 pub mod process_config;
 pub mod repo_data;

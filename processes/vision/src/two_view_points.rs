@@ -14,6 +14,7 @@ use crate::essential_pose::general_pose;
 use crate::frame::NoMeasurement;
 use crate::marker_target::{correspondences, detect};
 use crate::natural_scene::OrbMatcher;
+use crate::plane_alignment::align_plane;
 use crate::plane_repeats::{PairView, PlaneRepeatCheck};
 use crate::robust::Correspondences;
 use crate::two_view::{pixel, rotation_rows, TwoView};
@@ -83,20 +84,34 @@ pub fn pose_of_points(
     k_left: &Matrix3<f64>,
     k_right: &Matrix3<f64>,
 ) -> TwoView {
-    pose_and_plane(x1, x2, k_left, k_right).0
+    pose_and_plane(x1, x2, k_left, k_right).view
 }
 
-/// [`pose_of_points`], with the dominant plane it fitted (`None` when `F` failed
-/// before a plane was fitted, or no plane was found).
+/// [`pose_of_points`]'s view, with the dominant plane it fitted and the two models'
+/// scores.
+struct PoseAndPlane {
+    view: TwoView,
+    /// `None` when `F` failed before a plane was fitted, or no plane was found.
+    plane: Option<PlaneFit>,
+    /// `Some` when the plane won (the view is the plane's).
+    plane_scores: Option<ModelScores>,
+}
+
 fn pose_and_plane(
     x1: &[Point2<f64>],
     x2: &[Point2<f64>],
     k_left: &Matrix3<f64>,
     k_right: &Matrix3<f64>,
-) -> (TwoView, Option<PlaneFit>) {
+) -> PoseAndPlane {
     let pose = match general_pose(x1, x2, k_left, k_right, REAL_IMAGE_THRESHOLD_PX) {
         Ok(p) => p,
-        Err(e) => return (failed(&e, None, 0), None),
+        Err(e) => {
+            return PoseAndPlane {
+                view: failed(&e, None, 0),
+                plane: None,
+                plane_scores: None,
+            }
+        }
     };
     let f = crate::essential_pose::fundamental_of_pose(&pose, k_left, k_right);
     let plane = fit_plane(x1, x2);
@@ -105,8 +120,11 @@ fn pose_and_plane(
         .and_then(|p| model_scores(x1, x2, &f, &pose.inliers, p, pose.rms_px.max(0.1)));
     if let (Some(plane), Some(scores)) = (&plane, scores) {
         if scores.plane_wins() {
-            let view = plane_view(plane, &scores, x1, k_left, k_right);
-            return (view, Some(plane.clone()));
+            return PoseAndPlane {
+                view: plane_view(plane, &scores, x1, k_left, k_right),
+                plane: Some(plane.clone()),
+                plane_scores: Some(scores),
+            };
         }
     }
     let (r, t) = (pose.r, pose.t);
@@ -122,7 +140,11 @@ fn pose_and_plane(
         rms_px: Some(pose.rms_px),
         reason: None,
     };
-    (view, plane)
+    PoseAndPlane {
+        view,
+        plane,
+        plane_scores: None,
+    }
 }
 
 /// The pair as the plane gives it, once GRIC has chosen the plane.
@@ -179,7 +201,9 @@ fn plane_view(
 /// [`pose_of_points`]. For ORB matches (`source` natural) that give `F`, the matches
 /// off the dominant plane that the plane explains by their appearance are dropped
 /// ([`crate::plane_repeats`]: mismatches on a repeated pattern) and the pose is taken
-/// again. Returns the view and the undistorted correspondences it used.
+/// again. Where the plane is the model, its homography is refined on the images
+/// ([`crate::plane_alignment`]) before it is decomposed. Returns the view and the
+/// undistorted correspondences it used.
 pub fn pose_of_pair(
     left_gray: &Mat,
     right_gray: &Mat,
@@ -193,39 +217,57 @@ pub fn pose_of_pair(
         undistort(raw.0, cal_left).map_err(bad)?,
         undistort(raw.1, cal_right).map_err(bad)?,
     );
-    let (view, plane) = pose_and_plane(&x1, &x2, &cal_left.k, &cal_right.k);
-    if source != PointSource::Natural || view.method.as_deref() != Some("fundamental") {
-        return Ok((view, (x1, x2)));
-    }
-    // The plane that F won against.
-    let Some(plane) = plane else {
-        return Ok((view, (x1, x2)));
+    let first = pose_and_plane(&x1, &x2, &cal_left.k, &cal_right.k);
+    let (result, used) = match (&first.plane, source, first.plane_scores) {
+        // F won over the plane, on ORB matches: drop the plane's repeats, if any.
+        (Some(plane), PointSource::Natural, None)
+            if first.view.method.as_deref() == Some("fundamental") =>
+        {
+            let pair = PairView {
+                left: left_gray,
+                right: right_gray,
+                cal_left,
+                cal_right,
+                raw,
+                undistorted: (&x1, &x2),
+            };
+            let repeats = PlaneRepeatCheck::default()
+                .repeats(&pair, plane)
+                .map_err(|e| NoMeasurement::BadFrame(format!("plane check: {e}")))?;
+            if repeats.contains(&true) {
+                let kept: Correspondences = x1
+                    .iter()
+                    .zip(&x2)
+                    .zip(&repeats)
+                    .filter(|(_, r)| !**r)
+                    .map(|((a, b), _)| (*a, *b))
+                    .unzip();
+                (
+                    pose_and_plane(&kept.0, &kept.1, &cal_left.k, &cal_right.k),
+                    kept,
+                )
+            } else {
+                (first, (x1, x2))
+            }
+        }
+        _ => (first, (x1, x2)),
     };
-    let pair = PairView {
-        left: left_gray,
-        right: right_gray,
-        cal_left,
-        cal_right,
-        raw,
-        undistorted: (&x1, &x2),
+    let (Some(plane), Some(scores)) = (&result.plane, result.plane_scores) else {
+        return Ok((result.view, used));
     };
-    let repeats = PlaneRepeatCheck::default()
-        .repeats(&pair, &plane)
-        .map_err(|e| NoMeasurement::BadFrame(format!("plane check: {e}")))?;
-    if !repeats.contains(&true) {
-        return Ok((view, (x1, x2)));
+    let aligned = align_plane(left_gray, right_gray, cals, plane, (&used.0, &used.1))
+        .map_err(|e| NoMeasurement::BadFrame(format!("plane alignment: {e}")))?;
+    let Some(aligned) = aligned else {
+        return Ok((result.view, used));
+    };
+    let mut view = plane_view(&aligned.plane, &scores, &used.0, &cal_left.k, &cal_right.k);
+    if let Some(reason) = view.reason.as_mut() {
+        reason.push_str(&format!(
+            "; the homography refined on {} pixels of the images (gray RMS {:.1})",
+            aligned.pixels, aligned.gray_rms
+        ));
     }
-    let kept: Correspondences = x1
-        .iter()
-        .zip(&x2)
-        .zip(&repeats)
-        .filter(|(_, r)| !**r)
-        .map(|((a, b), _)| (*a, *b))
-        .unzip();
-    Ok((
-        pose_of_points(&kept.0, &kept.1, &cal_left.k, &cal_right.k),
-        kept,
-    ))
+    Ok((view, used))
 }
 
 /// Estimates the relative pose of a pair of a non-planar scene.

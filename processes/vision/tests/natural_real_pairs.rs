@@ -93,9 +93,10 @@ fn the_natural_path_is_within_the_bounds_and_no_worse_than_opencv_on_real_pairs(
 /// mismatches by one square. The neighbourhood filter drops most such mismatches
 /// ([`vs_vision::neighbour_support`]), the plane check those the plane explains by
 /// their appearance ([`vs_vision::plane_repeats`]); the plane then explains the
-/// matches as well as `F`, and its homography gives the pose
-/// ([`vs_vision::dominant_plane`]). Measured: 24 of 25 by the homography, median
-/// 0.37 / 2.06 deg against OpenCV's 6.61 / 39.2 on the same matches
+/// matches as well as `F`, and its homography, refined on the images
+/// ([`vs_vision::plane_alignment`]), gives the pose ([`vs_vision::dominant_plane`]).
+/// Measured: 24 of 25 by the homography, 22 of them within 0.5 / 2 deg, median
+/// 0.22 / 0.86 deg against OpenCV's 6.61 / 39.2 on the same matches
 /// (`docs/RESULTS.md`).
 #[test]
 fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
@@ -106,7 +107,7 @@ fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
     let read = |name: String| {
         vs_vision::repo_data::read_image(&dir.join(name), opencv::imgcodecs::IMREAD_COLOR).unwrap()
     };
-    let (mut ours, mut cv, mut by_plane) = (vec![], vec![], 0);
+    let (mut ours, mut cv, mut by_plane, mut within) = (vec![], vec![], 0, 0);
     for i in 1..=25 {
         let (left, right) = (
             read(format!("left{i:02}.jpg")),
@@ -116,10 +117,12 @@ fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
         by_plane += usize::from(view.method.as_deref() == Some("homography"));
         let r = Matrix3::from_row_slice(&view.rotation.expect("a rotation").concat());
         let t = Vector3::from(view.translation_dir.expect("a translation"));
-        ours.push((
+        let err = (
             rotation_error_deg(&r, &r_true),
             direction_error_deg(&t, &t_true),
-        ));
+        );
+        within += usize::from(err.0 <= 0.5 && err.1 <= 2.0);
+        ours.push(err);
         let (cv_r, cv_t, _) = opencv_pose(&x1, &x2, &cal1.k, &cal2.k)
             .unwrap()
             .expect("OpenCV finds a pose");
@@ -136,10 +139,11 @@ fn on_real_board_pairs_the_natural_path_takes_the_plane_and_beats_opencv() {
     let (our_rot, our_dir) = (median(&ours, |e| e.0), median(&ours, |e| e.1));
     let (cv_rot, cv_dir) = (median(&cv, |e| e.0), median(&cv, |e| e.1));
     eprintln!(
-        "25 board pairs: {by_plane} by the homography; median ours {our_rot:.3} / {our_dir:.3} deg, OpenCV {cv_rot:.3} / {cv_dir:.3} deg"
+        "25 board pairs: {by_plane} by the homography, {within} within 0.5 / 2 deg; median ours {our_rot:.3} / {our_dir:.3} deg, OpenCV {cv_rot:.3} / {cv_dir:.3} deg"
     );
     assert!(by_plane >= 22, "{by_plane} of 25 by the homography");
-    assert!(our_rot <= 0.5 && our_dir <= 2.5, "{our_rot} {our_dir}");
+    assert!(within >= 20, "{within} of 25 within 0.5 / 2 deg");
+    assert!(our_rot <= 0.35 && our_dir <= 1.25, "{our_rot} {our_dir}");
     assert!(
         our_rot <= cv_rot && our_dir <= cv_dir,
         "ours {our_rot} / {our_dir}, OpenCV {cv_rot} / {cv_dir}"
