@@ -38,6 +38,18 @@ pub struct GrayImage<'a> {
     pub height: usize,
 }
 
+impl<'a> GrayImage<'a> {
+    /// The pixels of an 8-bit single-channel, continuous `Mat`, borrowed.
+    pub fn of_mat(m: &'a opencv::core::Mat) -> opencv::Result<Self> {
+        use opencv::prelude::*;
+        Ok(Self {
+            pixels: m.data_bytes()?,
+            width: m.cols() as usize,
+            height: m.rows() as usize,
+        })
+    }
+}
+
 impl GrayImage<'_> {
     fn at(&self, x: usize, y: usize) -> f32 {
         f32::from(self.pixels[y * self.width + x])

@@ -281,14 +281,7 @@ fn alignment_template(
         Point2::new(p.x / p.z, p.y / p.z)
     });
     let smooth = blurred(gray).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-    let bytes = smooth
-        .data_bytes()
-        .map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
-    let image = GrayImage {
-        pixels: bytes,
-        width: smooth.cols() as usize,
-        height: smooth.rows() as usize,
-    };
+    let image = GrayImage::of_mat(&smooth).map_err(|e| NoMeasurement::BadFrame(e.to_string()))?;
     AlignmentTemplate::new(image, &quad)
         .ok_or_else(|| NoMeasurement::Degenerate("desired board has no edges to align".into()))
 }
@@ -429,12 +422,7 @@ impl FrameProcessor {
             }
             let roi = Mat::roi(gray, opencv::core::Rect::new(x0, y0, x1 - x0, y1 - y0)).ok()?;
             let blurred = blurred(&roi).ok()?;
-            let bytes = blurred.data_bytes().ok()?;
-            let image = GrayImage {
-                pixels: bytes,
-                width: blurred.cols() as usize,
-                height: blurred.rows() as usize,
-            };
+            let image = GrayImage::of_mat(&blurred).ok()?;
             let (ox, oy) = (f64::from(x0), f64::from(y0));
             let to_roi = Matrix3::new(1.0, 0.0, -ox, 0.0, 1.0, -oy, 0.0, 0.0, 1.0);
             let from_roi = Matrix3::new(1.0, 0.0, ox, 0.0, 1.0, oy, 0.0, 0.0, 1.0);

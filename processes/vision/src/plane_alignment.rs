@@ -20,7 +20,6 @@ use crate::homography::transfer_error_sq;
 use nalgebra::{Matrix3, Point2};
 use opencv::calib3d;
 use opencv::core::Mat;
-use opencv::prelude::*;
 
 /// The refined homography must transfer the plane's inliers to their matches within
 /// this median (per-image transfer error), pixels.
@@ -60,7 +59,7 @@ pub fn align_plane(
         return Ok(None);
     }
     let (l, r) = (prepared(left, cals.0)?, prepared(right, cals.1)?);
-    let (l_img, r_img) = (gray_image(&l)?, gray_image(&r)?);
+    let (l_img, r_img) = (GrayImage::of_mat(&l)?, GrayImage::of_mat(&r)?);
     let Some(template) = AlignmentTemplate::new(l_img, &hull) else {
         return Ok(None);
     };
@@ -106,14 +105,6 @@ fn prepared(gray: &Mat, cal: &CameraCalibration) -> opencv::Result<Mat> {
     let mut undistorted = Mat::default();
     calib3d::undistort(gray, &mut undistorted, &k, &cal.distortion_mat()?, &k)?;
     Ok(undistorted)
-}
-
-fn gray_image(m: &Mat) -> opencv::Result<GrayImage<'_>> {
-    Ok(GrayImage {
-        pixels: m.data_bytes()?,
-        width: m.cols() as usize,
-        height: m.rows() as usize,
-    })
 }
 
 /// The convex hull of `points`, counter-clockwise in image coordinates (Andrew's
