@@ -15,15 +15,15 @@
 
 mod support;
 
-#[path = "../tests/support/foxglove_client.rs"]
-mod foxglove_client;
+use vs_test_support::foxglove_client;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use support::{arg, free_port, median, vservo};
+use support::{arg, median};
+use vs_test_support::{bin, free_port};
 
 /// One run's figures from its summary.
 struct RunFigures {
@@ -60,7 +60,7 @@ fn run(k: usize, live: bool, config: &Path, initial: &str, out: &Path) -> Option
     let name = format!("{}-{k}", if live { "viewer" } else { "none" });
     let json = out.join(format!("{name}.json"));
     let _ = std::fs::remove_file(&json);
-    let mut cmd = Command::new(vservo());
+    let mut cmd = Command::new(bin("vservo"));
     cmd.args(["run", "--until-converged", "--initial", initial, "--config"])
         .arg(config)
         .arg("--json")

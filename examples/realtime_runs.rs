@@ -20,7 +20,8 @@ use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use support::{arg, vservo};
+use support::arg;
+use vs_test_support::bin;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -51,7 +52,7 @@ fn main() {
             })
         })
         .collect();
-    let vservo = vservo();
+    let vservo = bin("vservo");
     println!(
         "config {} | hogs {hogs} | realtime {realtime}\n",
         config.display()

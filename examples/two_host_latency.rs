@@ -19,7 +19,8 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use support::{arg, free_port, median, vservo};
+use support::{arg, median};
+use vs_test_support::{bin, free_port};
 
 /// The split's two deployment files in `dir`, beside the `sim.toml` they extend, on
 /// loopback port `port`.
@@ -38,7 +39,7 @@ fn two_host_configs(dir: &Path, port: u16) -> (PathBuf, PathBuf) {
 }
 
 fn start(config: &Path, initial: &str, dir: &Path, name: &str) -> Child {
-    Command::new(vservo())
+    Command::new(bin("vservo"))
         .args(["run", "--until-converged", "--initial", initial, "--config"])
         .arg(config)
         .arg("--json")

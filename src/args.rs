@@ -1,34 +1,10 @@
 //! Parsing of command-line values.
 
 use anyhow::{bail, Result};
-use vs_geometry::Pose2;
-
-/// Parses `X,Y,THETA` (metres, metres, radians); THETA may carry a `pi` suffix.
-pub fn parse_pose(s: &str) -> Result<Pose2, String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [x, y, theta] = parts.as_slice() else {
-        return Err(format!("expected X,Y,THETA, got `{s}`"));
-    };
-    let num = |name: &str, v: &str| -> Result<f64, String> {
-        let (body, scale) = match v.strip_suffix("pi") {
-            Some(b) if name == "THETA" => {
-                (if b.is_empty() { "1" } else { b }, std::f64::consts::PI)
-            }
-            _ => (v, 1.0),
-        };
-        let x: f64 = body
-            .parse()
-            .map_err(|_| format!("{name} is not a number: `{v}`"))?;
-        if !x.is_finite() {
-            return Err(format!("{name} must be finite: `{v}`"));
-        }
-        Ok(x * scale)
-    };
-    Ok(Pose2::new(num("X", x)?, num("Y", y)?, num("THETA", theta)?))
-}
+pub use vs_geometry::parse_pose;
 
 /// Parses a chessboard inner-corner count `COLUMNSxROWS`, e.g. `9x6`.
-pub fn parse_board(s: &str) -> Result<vs_vision::chessboard::BoardSize, String> {
+pub fn parse_board(s: &str) -> Result<vs_features::board::chessboard::BoardSize, String> {
     let (c, r) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected COLUMNSxROWS such as 9x6, got `{s}`"))?;
@@ -39,7 +15,7 @@ pub fn parse_board(s: &str) -> Result<vs_vision::chessboard::BoardSize, String> 
             .filter(|n| (2..=64).contains(n))
             .ok_or_else(|| format!("board dimension `{v}` must be a whole number from 2 to 64"))
     };
-    Ok(vs_vision::chessboard::BoardSize {
+    Ok(vs_features::board::chessboard::BoardSize {
         columns: parse(c)?,
         rows: parse(r)?,
     })
@@ -64,6 +40,7 @@ pub fn parse_positive_hz(s: &str) -> Result<f64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use vs_geometry::Pose2;
 
     #[test]
     fn poses_parse_with_and_without_pi() {
@@ -77,7 +54,7 @@ mod tests {
         assert!(parse_pose("1,2,nan").is_err());
         assert_eq!(
             parse_board("9x6").unwrap(),
-            vs_vision::chessboard::BoardSize {
+            vs_features::board::chessboard::BoardSize {
                 columns: 9,
                 rows: 6
             }

@@ -7,6 +7,7 @@
 //! - `vservo soak --minutes N`: the pipeline through cycle after cycle, watching for leaks.
 
 mod args;
+mod latency;
 mod plots;
 mod rearm;
 mod recording;
@@ -22,7 +23,7 @@ mod two_view_cmd;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
-use vs_control::Strategy;
+use vs_laws::Strategy;
 
 #[derive(Parser)]
 #[command(
@@ -78,7 +79,7 @@ enum Command {
         calib: PathBuf,
         /// Inner-corner count `COLUMNSxROWS`.
         #[arg(long, default_value = "9x6", value_parser = args::parse_board)]
-        board: vs_vision::chessboard::BoardSize,
+        board: vs_features::board::chessboard::BoardSize,
         /// Where to write the result.
         #[arg(long)]
         json: PathBuf,

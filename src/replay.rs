@@ -32,11 +32,11 @@ use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use vs_control::{Controller, HoldReason, Measurement};
+use vs_imaging::calibration::CameraCalibration;
 use vs_ipc_types::{
     EpipoleMeasurement, HoldSource, ImageFrame, MeasurementStatus, VelocityCommand,
 };
-use vs_vision::calibration::CameraCalibration;
+use vs_laws::{Controller, HoldReason};
 use vs_vision::frame_message::FrameMeasurer;
 
 /// What `vservo replay` was asked to do.
@@ -258,7 +258,7 @@ fn replay_control(
             // consumption, feed just that one.
             let from = fed.map_or(last, |f| f + 1);
             for m in &measurements[from.min(last + 1)..=last] {
-                match Measurement::from_wire_in_view(m, &file.scene.camera) {
+                match vs_control::measurement_from_wire_in_view(m, &file.scene.camera) {
                     Some(x) => controller.on_measurement(x),
                     None => controller.on_invalid_measurement(),
                 }
@@ -267,7 +267,7 @@ fn replay_control(
         }
         // The live control measured the measurement's age at the tick's clock reading,
         // which it stamped as the command's `control_out_ns`.
-        let age_s = vs_control::measurement_age_s(
+        let age_s = vs_laws::measurement_age_s(
             cmd.header.stamps.capture_ns,
             cmd.header.stamps.control_out_ns,
         );

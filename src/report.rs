@@ -2,15 +2,49 @@
 //! (also written by `vservo run --record` at the end of the run).
 
 use crate::plots::{chart, Series, PALETTE};
+use crate::recording::Recording;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
 use vs_ipc_types::{EpipoleMeasurement, MeasurementMethod, MeasurementStatus, VelocityCommand};
 
 /// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
+
+/// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
 pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let rec = crate::recording::read(mcap_path, false)?;
     std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
+    let valid: Vec<&(f64, EpipoleMeasurement)> = rec
+        .measurements
+        .iter()
+        .filter(|(_, m)| m.status == MeasurementStatus::Valid)
+        .collect();
+    plot_trajectory(&rec, out)?;
+    plot_epipoles(&valid, out)?;
+    plot_methods(&rec, out)?;
+    plot_commands(&rec, out)?;
+    plot_feature_error(&valid, out)?;
+    plot_feature_tracks(&valid, out)?;
+    let latency = plot_latency(&rec, out)?;
+    let md = markdown(mcap_path, &rec, valid.len(), &latency);
+    std::fs::write(out.join("report.md"), &md)
+        .with_context(|| format!("write {}", out.join("report.md").display()))?;
+    Ok(md)
+}
+
+/// The measurements vision marked valid, with their times.
+type Valid<'a> = [&'a (f64, EpipoleMeasurement)];
+
+/// The model of a measurement: `None` unless valid.
+fn method_of(m: &EpipoleMeasurement) -> MeasurementMethod {
+    match (m.status.get(), m.method.get()) {
+        (Some(MeasurementStatus::Valid), Some(method)) => method,
+        _ => MeasurementMethod::None,
+    }
+}
+
+/// `trajectory.png`: the drive's true pose on the floor, coloured by step.
+fn plot_trajectory(rec: &Recording, out: &Path) -> Result<()> {
     // The step of each drive state: that of the latest command before it.
     let mut steps = Vec::with_capacity(rec.states.len());
     let mut k = 0;
@@ -42,11 +76,11 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         true,
         false,
     )?;
-    let valid: Vec<&(f64, EpipoleMeasurement)> = rec
-        .measurements
-        .iter()
-        .filter(|(_, m)| m.status == MeasurementStatus::Valid)
-        .collect();
+    Ok(())
+}
+
+/// `epipoles.png`: both epipoles over time.
+fn plot_epipoles(valid: &Valid<'_>, out: &Path) -> Result<()> {
     let epi = |f: fn(&EpipoleMeasurement) -> f64| {
         valid
             .iter()
@@ -66,12 +100,13 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         false,
     )?;
+    Ok(())
+}
+
+/// `method.png`: the model of every measurement over time.
+fn plot_methods(rec: &Recording, out: &Path) -> Result<()> {
     // The model of every measurement over time, one row per method (0 none, 1
     // fundamental, 2 homography, 3 pure rotation: the wire order).
-    let method_of = |m: &EpipoleMeasurement| match (m.status.get(), m.method.get()) {
-        (Some(MeasurementStatus::Valid), Some(method)) => method,
-        _ => MeasurementMethod::None,
-    };
     let mut methods: Vec<Series> = MeasurementMethod::ALL
         .iter()
         .enumerate()
@@ -101,6 +136,11 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         false,
     )?;
+    Ok(())
+}
+
+/// `velocity.png`: the commands over time.
+fn plot_commands(rec: &Recording, out: &Path) -> Result<()> {
     let cmd = |f: fn(&VelocityCommand) -> f64| {
         rec.commands
             .iter()
@@ -119,6 +159,11 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         false,
     )?;
+    Ok(())
+}
+
+/// `feature_error.png`: step 3's `D`, relative to the desired features' norm.
+fn plot_feature_error(valid: &Valid<'_>, out: &Path) -> Result<()> {
     let d: Vec<(f64, f64)> = valid
         .iter()
         .filter(|(_, m)| m.feature_error_defined.is_true() && m.desired_norm_sq_m2 > 0.0)
@@ -133,6 +178,11 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         false,
     )?;
+    Ok(())
+}
+
+/// `features.png`: the feature tracks in the image, every fifth frame.
+fn plot_feature_tracks(valid: &Valid<'_>, out: &Path) -> Result<()> {
     let mut tracks = Vec::new();
     for (i, (_, m)) in valid.iter().enumerate().step_by(5) {
         let pts = m.features_px[..m.feature_count as usize]
@@ -158,7 +208,12 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         true,
     )?;
-    let mut latency = crate::run::StageLatency::new();
+    Ok(())
+}
+
+/// `latency.png`: the end-to-end latency histogram; the per-stage latency.
+fn plot_latency(rec: &Recording, out: &Path) -> Result<crate::latency::StageLatency> {
+    let mut latency = crate::latency::StageLatency::new();
     let mut e2e_ms = Vec::new();
     let mut last_capture = 0;
     for (_, s) in &rec.states {
@@ -194,7 +249,16 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         false,
         false,
     )?;
+    Ok(latency)
+}
 
+/// `report.md`: the run's figures and the plots.
+fn markdown(
+    mcap_path: &Path,
+    rec: &Recording,
+    valid_count: usize,
+    latency: &crate::latency::StageLatency,
+) -> String {
     let last = rec
         .states
         .last()
@@ -203,9 +267,9 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let duration = rec.states.last().map_or(0.0, |(t, _)| *t);
     let mut md = String::new();
     let _ = writeln!(md, "# Run report: {}\n", mcap_path.display());
-    let _ = writeln!(md, "- duration {duration:.1} s; {} frames, {} measurements ({} valid), {} commands, {} drive states", rec.frame_count, rec.measurements.len(), valid.len(), rec.commands.len(), rec.states.len());
+    let _ = writeln!(md, "- duration {duration:.1} s; {} frames, {} measurements ({} valid), {} commands, {} drive states", rec.frame_count, rec.measurements.len(), valid_count, rec.commands.len(), rec.states.len());
     let _ = writeln!(md, "- final pose ({:.3} m, {:.3} m, {:.2} deg): {:.1} cm from the goal, heading error {:.3} deg", last.x_m, last.y_m, last.theta_rad.to_degrees(), last.x_m.hypot(last.y_m) * 100.0, (last.theta_rad.to_degrees() - 90.0).abs());
-    match crate::rest_time::rest_to_convergence(&rec) {
+    match crate::rest_time::rest_to_convergence(rec) {
         Some((rest_s, converged_s)) => {
             let _ = writeln!(md, "- at rest within {:.0} cm and {:.0} deg of the goal, convergence declared {:.2} s later", 100.0 * crate::rest_time::REST_POSITION_TOLERANCE_M, crate::rest_time::REST_HEADING_TOLERANCE_DEG, converged_s - rest_s);
         }
@@ -243,7 +307,7 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         md,
         "\nEach stage runs between two stamps of the first command computed from each frame:\n\n| stage | from | to | holds |\n|---|---|---|---|"
     );
-    for stage in &crate::run::STAGES {
+    for stage in &crate::latency::STAGES {
         let _ = writeln!(
             md,
             "| {} | `{}` | `{}` | {} |",
@@ -251,7 +315,5 @@ pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
         );
     }
     let _ = writeln!(md, "\n![trajectory](trajectory.png)\n![epipoles](epipoles.png)\n![method](method.png)\n![velocity](velocity.png)\n![feature error](feature_error.png)\n![features](features.png)\n![latency](latency.png)");
-    std::fs::write(out.join("report.md"), &md)
-        .with_context(|| format!("write {}", out.join("report.md").display()))?;
-    Ok(md)
+    md
 }

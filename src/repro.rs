@@ -5,8 +5,8 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-use vs_control::{CosSignSource, Strategy};
 use vs_geometry::{Pose2, DESIRED_POSE};
+use vs_laws::{CosSignSource, Strategy};
 use vs_sim::{simulate, RunResult, RunSummary, Scenario, TABLE1_STARTS};
 
 /// The paper's Table 1: final configuration and time per start, ([6], three-step).
@@ -84,7 +84,7 @@ struct Results<'a> {
     scene_region_m: vs_geometry::scene::Region,
     scene_seed: u64,
     /// The controller of each strategy (the paper's gains, the tuned laws, ref. [6]).
-    controls: Vec<vs_control::ControlConfig>,
+    controls: Vec<vs_laws::ControlConfig>,
     table1: Vec<&'a RunSummary>,
     table2: Vec<Table2Row>,
     table2_initial_position_m: [f64; 2],
@@ -131,7 +131,7 @@ pub fn run(out: &Path) -> Result<()> {
         scene_seed: vs_sim::PAPER_SCENE_SEED,
         controls: TABLE1_STRATEGIES
             .iter()
-            .map(|s| vs_control::ControlConfig::for_strategy(*s))
+            .map(|s| vs_laws::ControlConfig::for_strategy(*s))
             .collect(),
         table1: table1_runs.iter().map(|r| &r.summary).collect(),
         table2,
@@ -286,19 +286,48 @@ fn step_color(step: u8) -> plotters::style::RGBColor {
 }
 
 fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
-    let three: Vec<&RunResult> = runs
-        .iter()
-        .filter(|r| r.summary.strategy == Strategy::ThreeStep)
-        .collect();
-    let base: Vec<&RunResult> = runs
-        .iter()
-        .filter(|r| r.summary.strategy == Strategy::Baseline)
-        .collect();
-    let paper_gains: Vec<&RunResult> = runs
-        .iter()
-        .filter(|r| r.summary.strategy == Strategy::ThreeStepPaperGains)
-        .collect();
-    // Figs 6, 8, 10: trajectories, coloured by step.
+    let by = |s: Strategy| -> Vec<&RunResult> {
+        runs.iter().filter(|r| r.summary.strategy == s).collect()
+    };
+    let f = FigureRuns {
+        all: runs,
+        three: by(Strategy::ThreeStep),
+        base: by(Strategy::Baseline),
+        paper_gains: by(Strategy::ThreeStepPaperGains),
+        scenario,
+    };
+    fig_trajectories(out, &f)?;
+    fig_reverse_trajectories(out, &f)?;
+    fig_step1_omega(out, &f)?;
+    fig_step2_epipoles_and_velocities(out, &f)?;
+    fig_step3_distance(out, &f)?;
+    fig_against_baseline(out, &f)?;
+    fig_feature_motion(out, &f)?;
+    Ok(())
+}
+
+/// The runs the figures compare, by strategy.
+struct FigureRuns<'a> {
+    all: &'a [RunResult],
+    three: Vec<&'a RunResult>,
+    base: Vec<&'a RunResult>,
+    paper_gains: Vec<&'a RunResult>,
+    scenario: &'a Scenario,
+}
+
+impl FigureRuns<'_> {
+    /// The three-step run from the second Table 1 start, (2, 1, 0.3 pi).
+    fn second_start(&self) -> Result<&RunResult> {
+        self.three
+            .get(1)
+            .copied()
+            .context("three-step run from the second start")
+    }
+}
+
+/// Figs 6, 8, 10: trajectories, coloured by step.
+fn fig_trajectories(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let three = &f.three;
     let mut series = step_dots(three.iter().copied());
     series.push(Series::dots(
         "starts",
@@ -319,7 +348,12 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         true,
         false,
     )?;
-    // The reversing step 2 from the same starts.
+    Ok(())
+}
+
+/// The reversing step 2 from the same starts.
+fn fig_reverse_trajectories(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let runs = f.all;
     let mut series = step_dots(
         runs.iter()
             .filter(|r| r.summary.strategy == Strategy::ThreeStepReverse),
@@ -338,7 +372,12 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         true,
         false,
     )?;
-    // Fig 7: omega during step 1.
+    Ok(())
+}
+
+/// Fig 7: omega during step 1.
+fn fig_step1_omega(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let three = &f.three;
     let series: Vec<Series> = three
         .iter()
         .enumerate()
@@ -363,10 +402,12 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         false,
         false,
     )?;
-    // Fig 9: epipoles and velocities during step 2, start (2, 1, 0.3pi).
-    let r = three
-        .get(1)
-        .context("three-step run from the second start")?;
+    Ok(())
+}
+
+/// Fig 9: epipoles and velocities during step 2, start (2, 1, 0.3pi).
+fn fig_step2_epipoles_and_velocities(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let r = f.second_start()?;
     let step2: Vec<_> = r
         .trajectory
         .iter()
@@ -413,7 +454,12 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         false,
         false,
     )?;
-    // Fig 11: distance to the goal during step 3.
+    Ok(())
+}
+
+/// Fig 11: distance to the goal during step 3.
+fn fig_step3_distance(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let three = &f.three;
     let series: Vec<Series> = three
         .iter()
         .enumerate()
@@ -438,7 +484,14 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         false,
         false,
     )?;
-    // Figs 12-13: three-step against the baseline from (2, 1, 0.3pi).
+    Ok(())
+}
+
+/// Figs 12-13: three-step against the baseline from (2, 1, 0.3pi).
+fn fig_against_baseline(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let r = f.second_start()?;
+    let base = &f.base;
+    let paper_gains = &f.paper_gains;
     let b = base.get(1).context("baseline run from the second start")?;
     let p = paper_gains
         .get(1)
@@ -482,7 +535,13 @@ fn figures(out: &Path, runs: &[RunResult], scenario: &Scenario) -> Result<()> {
         false,
         false,
     )?;
-    // Figs 14-15: feature motion in the image.
+    Ok(())
+}
+
+/// Figs 14-15: feature motion in the image.
+fn fig_feature_motion(out: &Path, f: &FigureRuns<'_>) -> Result<()> {
+    let r = f.second_start()?;
+    let scenario = f.scenario;
     let cam = &scenario.camera;
     let mut series = Vec::new();
     for step in 1..=3u8 {

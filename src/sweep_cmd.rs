@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
-use vs_control::Strategy;
+use vs_laws::Strategy;
 use vs_sim::{sweep, Scenario, SweepConfig};
 
 /// Runs every strategy from the same random starts, prints the table and every failure

@@ -3,10 +3,10 @@
 use anyhow::{bail, Context, Result};
 use opencv::core::MatTraitConst;
 use std::path::Path;
-use vs_vision::calibration::read_intrinsics;
-use vs_vision::chessboard::BoardSize;
-use vs_vision::two_view::chessboard_pair;
-use vs_vision::two_view_points::{points_pair, PointSource};
+use vs_features::board::chessboard::BoardSize;
+use vs_features::two_view::chessboard_pair::chessboard_pair;
+use vs_features::two_view::point_pairs::{points_pair, PointSource};
+use vs_imaging::calibration::read_intrinsics;
 
 /// What the pair shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -51,6 +51,17 @@ pub struct ChessboardTarget {
 }
 
 impl ChessboardTarget {
+    /// The deployment files' default board (`[scene] target`, `configs/sim.toml`): 7x5
+    /// inner corners, 0.65 m squares with half a square of margin, 14 m ahead of the
+    /// goal. The simulator uses it to simulate the pipeline's scene.
+    pub const DEFAULT_BOARD: Self = Self {
+        inner_columns: 7,
+        inner_rows: 5,
+        square_m: 0.65,
+        margin_squares: 0.5,
+        centre_m: [0.0, 14.0, 0.0],
+    };
+
     /// Checks the description.
     pub fn validate(&self) -> Result<(), ChessboardError> {
         if self.inner_columns < 3 || self.inner_rows < 3 {

@@ -1,5 +1,6 @@
-//! Frames, pinhole camera, epipoles and scenes: the geometry that the simulator, the
-//! controller's tests and the vision library share.
+//! Frames, pinhole camera, epipoles, scenes, step 3's feature error and the robot model
+//! (twist, limits, actuator, unicycle): the bottom layer that the laws, the estimators,
+//! imaging, the simulator and every process share.
 //!
 //! # Conventions (see also `ARCHITECTURE.md`)
 //! - The world is the floor plane `(x, y)` plus height `z` up. A robot pose is
@@ -26,15 +27,19 @@
 pub mod camera;
 pub mod chessboard_target;
 pub mod epipoles;
+pub mod feature_error;
 pub mod marker_scene;
 pub mod pose;
+pub mod robot;
 pub mod scene;
 
 pub use camera::{CameraError, PinholeCamera};
 pub use chessboard_target::{ChessboardError, ChessboardTarget};
 pub use epipoles::{Epipoles, EpipolesUndefined};
+pub use feature_error::{FeatureError, FeatureNorm};
 pub use marker_scene::{Marker, MarkerScene, MarkerSceneError, MarkerWall};
-pub use pose::{wrap_angle, Pose2, DESIRED_POSE};
+pub use pose::{parse_pose, wrap_angle, Pose2, DESIRED_POSE};
+pub use robot::{unicycle, Actuator, ActuatorConfig, LimitsConfig, Twist};
 pub use scene::{Region, Scene, SceneError};
 
 /// A 3D point in the world frame, metres.

@@ -76,6 +76,31 @@ pub fn wrap_angle(a_rad: f64) -> f64 {
     }
 }
 
+/// Parses `X,Y,THETA` (metres, metres, radians) as the command lines take a pose;
+/// THETA may carry a `pi` suffix (`0.3pi`). Every component must be finite.
+pub fn parse_pose(s: &str) -> Result<Pose2, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, y, theta] = parts.as_slice() else {
+        return Err(format!("expected X,Y,THETA, got `{s}`"));
+    };
+    let num = |name: &str, v: &str| -> Result<f64, String> {
+        let (body, scale) = match v.strip_suffix("pi") {
+            Some(b) if name == "THETA" => {
+                (if b.is_empty() { "1" } else { b }, std::f64::consts::PI)
+            }
+            _ => (v, 1.0),
+        };
+        let x: f64 = body
+            .parse()
+            .map_err(|_| format!("{name} is not a number: `{v}`"))?;
+        if !x.is_finite() {
+            return Err(format!("{name} must be finite: `{v}`"));
+        }
+        Ok(x * scale)
+    };
+    Ok(Pose2::new(num("X", x)?, num("Y", y)?, num("THETA", theta)?))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

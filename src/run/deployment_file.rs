@@ -8,7 +8,7 @@ use vs_camera::{CameraBackend, CameraConfig};
 use vs_control::ControlProcessConfig;
 use vs_deployment::{check_range, IceoryxConfig, InvalidKey, LinkConfig, SceneConfig, Validate};
 use vs_drive::DriveConfig;
-use vs_vision::process_config::VisionConfig;
+use vs_vision::config::VisionConfig;
 
 /// `[supervisor]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -209,7 +209,7 @@ impl Validate for DeploymentFile {
         }
         // The simulated camera renders one scene; vision must measure that one.
         if self.camera.backend == CameraBackend::Sim {
-            use vs_vision::process_config::VisionTarget;
+            use vs_vision::config::VisionTarget;
             match (self.scene.markers.is_some(), self.vision.target) {
                 (false, VisionTarget::Markers | VisionTarget::Natural) => {
                     return Err(InvalidKey::new(
@@ -302,7 +302,7 @@ mod tests {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml");
         let f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
         let law = f.control.law;
-        assert_eq!(law.strategy, vs_control::Strategy::ThreeStep);
+        assert_eq!(law.strategy, vs_laws::Strategy::ThreeStep);
         assert!(
             law.step3.depth_normalised && law.step3.lateral_correction,
             "the tuned laws"
@@ -390,7 +390,7 @@ mod tests {
             env!("CARGO_MANIFEST_DIR"),
             "/configs/kinect-calibration.yml"
         );
-        let cal = vs_vision::calibration::read_camera(std::path::Path::new(kinect)).unwrap();
+        let cal = vs_imaging::calibration::read_camera(std::path::Path::new(kinect)).unwrap();
         let paper = vs_geometry::PinholeCamera::paper_kinect();
         assert_eq!(
             (cal.k[(0, 0)], cal.k[(0, 2)], cal.k[(1, 2)]),

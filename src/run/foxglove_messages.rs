@@ -112,9 +112,9 @@ pub fn message_schemas() -> Result<[TopicSchema; 4]> {
     ])
 }
 
-/// The schema of [`LATENCY_TOPIC`]: a number per stage of `super::STAGES`.
+/// The schema of [`LATENCY_TOPIC`]: a number per stage of `crate::latency::STAGES`.
 pub fn latency_schema() -> TopicSchema {
-    let sample: serde_json::Map<String, serde_json::Value> = super::STAGES
+    let sample: serde_json::Map<String, serde_json::Value> = crate::latency::STAGES
         .iter()
         .map(|s| (format!("{}_ms", s.name), serde_json::json!(0.5)))
         .collect();
@@ -129,9 +129,9 @@ pub fn latency_schema() -> TopicSchema {
     }
 }
 
-/// One frame's latency per stage (ms, in `super::STAGES`' order) as its JSON message.
+/// One frame's latency per stage (ms, in `crate::latency::STAGES`' order) as its JSON message.
 pub fn latency_json(stage_ms: &[f64]) -> Vec<u8> {
-    let m: serde_json::Map<String, serde_json::Value> = super::STAGES
+    let m: serde_json::Map<String, serde_json::Value> = crate::latency::STAGES
         .iter()
         .zip(stage_ms)
         .map(|(s, ms)| (format!("{}_ms", s.name), serde_json::json!(ms)))

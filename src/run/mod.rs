@@ -9,10 +9,8 @@ pub mod deployment_file;
 mod deployment_file_fuzz;
 pub mod foxglove_messages;
 pub mod host_processes;
-mod latency;
 mod link_watch;
 pub mod live_view;
-pub use latency::{StageLatency, STAGES};
 mod liveness;
 mod method_counts;
 mod monitor;
@@ -21,9 +19,9 @@ pub mod recorder;
 mod recorder_thread;
 pub mod supervisor;
 
+use crate::latency::StageFigures;
 use anyhow::{Context, Result};
 use deployment_file::DeploymentFile;
-use latency::StageFigures;
 use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -177,12 +175,16 @@ impl RunSummary {
 /// Renders the desired view of the simulated scene to `path`, blurred as the camera
 /// blurs (without its noise: a desired image is usually an average of many frames).
 fn render_desired(file: &DeploymentFile, path: &Path) -> Result<()> {
-    let r = vs_camera::SimView::for_scene(&file.scene);
+    let r = vs_imaging::SimView::new(
+        file.scene.camera,
+        file.scene.target,
+        file.scene.markers.as_ref(),
+    );
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
     r.render_gray(&DESIRED_POSE, &mut px)?;
     if file.camera.blur_sigma_px > 0.0 {
-        vs_camera::sensor::blur_gray(&mut px, w, h, file.camera.blur_sigma_px)
+        vs_imaging::sensor::blur_gray(&mut px, w, h, file.camera.blur_sigma_px)
             .context("blur the desired view")?;
     }
     let m = opencv::core::Mat::from_slice(&px)?

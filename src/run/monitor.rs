@@ -2,11 +2,11 @@
 //! commands and the measurements, tracks the step timeline and the latency, and
 //! formats the progress line.
 
-use super::latency::StageLatency;
 use super::live_view::{LiveView, LiveViewSummary};
 use super::method_counts::MethodCounts;
 use super::recorder::{RawFrame, Recorder};
 use super::recorder_thread::RecorderThread;
+use crate::latency::StageLatency;
 use anyhow::{anyhow, Result};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;

@@ -114,7 +114,7 @@ impl Plan {
         // A calibration with a wrong shape or NaNs is refused before anything starts,
         // not by a camera process in a restart loop.
         if let Some(cal) = &file.scene.calibration_file {
-            vs_vision::calibration::read_camera(cal).context("[scene] calibration_file")?;
+            vs_imaging::calibration::read_camera(cal).context("[scene] calibration_file")?;
         }
         let log_dir = opts.out.join("logs");
         std::fs::create_dir_all(&log_dir)

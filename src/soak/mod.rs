@@ -13,8 +13,9 @@
 pub mod report;
 pub mod resources;
 
+use crate::run::recorder::ImageEncoding;
 use crate::run::supervisor::{remove_prefix_resources, Plan, Supervisor};
-use crate::run::{recorder::ImageEncoding, RunOptions};
+use crate::run::RunOptions;
 use anyhow::{anyhow, Context, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -10,9 +10,9 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
-use vs_camera::sensor::PixelNoise;
-use vs_camera::Renderer;
 use vs_deployment::SceneConfig;
+use vs_imaging::sensor::PixelNoise;
+use vs_imaging::Renderer;
 use vs_ipc_types::ImageFrame;
 
 /// The noise before: one table entry per byte at an odd stride (not vectorised).
@@ -36,7 +36,7 @@ fn main() {
     let s = SceneConfig::default();
     let r = Renderer::new(s.camera, s.target);
     let (w, h) = r.size_px();
-    let mut sc = vs_sim::Scenario::paper(vs_control::Strategy::ThreeStep).expect("scenario");
+    let mut sc = vs_sim::Scenario::paper(vs_laws::Strategy::ThreeStep).expect("scenario");
     sc.scene = s.target.scene();
     sc.control.step3.g_t = 3000.0;
     let run = vs_sim::simulate(&sc, s.initial_pose.pose()).expect("run");

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+use vs_deployment::{check_range, InvalidKey, ProcessFile, SceneConfig, Section};
 
 /// Where images come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -180,24 +180,13 @@ impl CameraConfig {
     }
 }
 
-/// What the camera process reads from the deployment file: the shared sections and
-/// `[camera]`; the other processes' sections are theirs to check.
-#[derive(Debug, Clone, Default, Deserialize)]
-pub struct CameraFile {
-    /// `[iceoryx]`.
-    #[serde(default)]
-    pub iceoryx: IceoryxConfig,
-    /// `[scene]`.
-    #[serde(default)]
-    pub scene: SceneConfig,
-    /// `[camera]`.
-    #[serde(default)]
-    pub camera: CameraConfig,
-}
+/// The `camera` process's view of the deployment file: `[iceoryx]`, `[scene]` and
+/// `[camera]`.
+pub type CameraFile = ProcessFile<CameraConfig>;
 
-impl Validate for CameraFile {
-    fn validate(&self) -> Result<(), InvalidKey> {
-        self.scene.validate()?;
-        self.camera.validate()
+impl Section for CameraConfig {
+    const KEY: &'static str = "camera";
+    fn validate_in(&self, _scene: &SceneConfig) -> Result<(), InvalidKey> {
+        self.validate()
     }
 }

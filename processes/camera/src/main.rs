@@ -13,18 +13,19 @@ use std::time::{Duration, Instant};
 use vs_camera::capture::Capture;
 use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
 use vs_camera::frame_fill::fill_frame;
-use vs_camera::sensor::{blur_gray, PixelNoise};
 use vs_camera::video_out::VideoOut;
-use vs_camera::{CameraFile, SimView};
+use vs_camera::CameraFile;
 use vs_deployment::{announce_ready, init_logging, SceneConfig};
 use vs_geometry::Pose2;
+use vs_imaging::calibration::CameraCalibration;
+use vs_imaging::sensor::{blur_gray, PixelNoise};
+use vs_imaging::SimView;
 use vs_ipc_types::services::{
     open_drive_state, open_epipole_measurements, open_frame_events, open_image_frames, process_node,
 };
 use vs_ipc_types::{
     monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, PixelFormat, ProcessRole, TickCounts,
 };
-use vs_vision::calibration::CameraCalibration;
 
 #[derive(Parser)]
 #[command(
@@ -136,10 +137,10 @@ fn main() -> Result<()> {
         initialised_slots: Default::default(),
         heartbeat,
     };
-    match file.camera.backend {
-        CameraBackend::Sim => run_sim(&node, &mut out, &file.scene, &file.camera),
+    match file.section.backend {
+        CameraBackend::Sim => run_sim(&node, &mut out, &file.scene, &file.section),
         CameraBackend::Device | CameraBackend::File => {
-            run_capture(&node, &mut out, &file.scene, &file.camera)
+            run_capture(&node, &mut out, &file.scene, &file.section)
         }
     }
 }
@@ -165,7 +166,7 @@ fn run_sim(
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
-    let renderer = SimView::for_scene(scene);
+    let renderer = SimView::new(scene.camera, scene.target, scene.markers.as_ref());
     let (width, height) = renderer.size_px();
     let mut noise = PixelNoise::new(cfg.noise_std_gray, cfg.seed);
     let mut gray = vec![

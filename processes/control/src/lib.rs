@@ -1,57 +1,14 @@
-//! Three-step epipolar visual servoing for a nonholonomic robot (Y. Xu, J. Peng, W. Yu,
-//! Y. Fang, W. Liu, "Three-Step Epipolar-Based Visual Servoing for Nonholonomic Robot
-//! with FOV Constraint", J. Applied Mathematics 2014, article 638539,
-//! doi:10.1155/2014/638539), and the scheme of its ref. [6] as a baseline.
-//!
-//! A pure library: no IPC, no clock. The control process feeds it measurements and
-//! calls [`Controller::tick`] with the elapsed time.
-//!
-//! - [`laws`]: the control laws of each step, one function per equation, with every
-//!   departure from the paper documented where it is made.
-//! - [`shaped_laws`]: the tuned laws (the default): the same outputs on a braking
-//!   curve instead of an exponential.
-//! - [`epipole_kinematics`]: eqs. (19)-(22) and the predictor used between frames.
-//! - [`Controller`]: the state machine and its fail-safe holds.
-//!
-//! ```
-//! use vs_control::{Controller, ControlConfig, Measurement, Phase};
-//! use vs_geometry::{epipoles, Pose2};
-//!
-//! let mut ctl = Controller::new(ControlConfig::default()).unwrap();
-//! let pose = Pose2::new(2.0, 1.0, 0.3 * std::f64::consts::PI);
-//! ctl.on_measurement(Measurement {
-//!     epipoles: epipoles::by_projection(&pose, 0.04).ok(),
-//!     ..Measurement::default()
-//! });
-//! let out = ctl.tick(0.005);
-//! assert_eq!(out.phase, Phase::OrientEpipolar);
-//! assert!(out.command.omega_rad_s > 0.0 && out.command.v_m_s == 0.0);
-//! ```
+//! The control process's adapter around [`vs_laws`]: `[control]` of the deployment file
+//! ([`config`]), the measurement on the wire as the laws' input
+//! ([`measurement_wire`]), and the handlers of each input ([`control_node`]). `src/main.rs` wires them to iceoryx2.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod approach_filter;
 pub mod config;
-pub mod controller;
-pub mod epipole_kinematics;
-pub mod laws;
-pub mod limits;
-pub mod measurement;
-pub mod phase;
-pub mod process_config;
-pub mod reverse;
-pub mod shaped_laws;
-pub mod twist;
-pub mod view_guard;
-pub mod window_mean;
+pub mod control_node;
+pub mod measurement_wire;
 
-pub use config::{
-    ConfigError, ControlConfig, CosSignSource, LimitsConfig, Step1Config, Step2Config, Step3Config,
-    Strategy,
-};
-pub use controller::{ControlOutput, Controller};
-pub use measurement::{measurement_age_s, FeatureError, FeatureNorm, Measurement};
-pub use phase::{HoldReason, Phase};
-pub use process_config::{ControlFile, ControlProcessConfig};
-pub use twist::Twist;
+pub use config::{ControlFile, ControlProcessConfig};
+pub use control_node::{strategy_law, ControlNode};
+pub use measurement_wire::{measurement_from_wire, measurement_from_wire_in_view};

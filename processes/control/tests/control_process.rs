@@ -4,22 +4,14 @@
 //! applies the commands it receives.
 
 use iceoryx2::prelude::*;
-use std::process::{Child, Command};
+use std::process::Command;
 use std::time::{Duration, Instant};
 use vs_geometry::{epipoles, Pose2};
 use vs_ipc_types::services::{open_drive_state, open_epipole_measurements, open_velocity_commands};
 use vs_ipc_types::{
     monotonic_ns, DriveState, EpipoleMeasurement, MeasurementStatus, MessageHeader, VelocityCommand,
 };
-
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use vs_test_support::{bin, ChildGuard};
 
 fn measurement(pose: &Pose2, seq: u64) -> EpipoleMeasurement {
     let mut m = EpipoleMeasurement {
@@ -47,22 +39,10 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
         .config(&cfg)
         .create::<ipc::Service>()
         .unwrap();
-    let meas_tx = open_epipole_measurements(&node)
-        .unwrap()
-        .publisher_builder()
-        .create()
-        .unwrap();
-    let cmd_rx = open_velocity_commands(&node)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
+    let meas_tx = vs_test_support::publisher(open_epipole_measurements(&node));
+    let cmd_rx = vs_test_support::subscriber(open_velocity_commands(&node));
     // The drive's heartbeat, as far as control is concerned: its state.
-    let state_tx = open_drive_state(&node)
-        .unwrap()
-        .publisher_builder()
-        .create()
-        .unwrap();
+    let state_tx = vs_test_support::publisher(open_drive_state(&node));
     let drive_alive = || {
         state_tx
             .send_copy(DriveState {
@@ -71,8 +51,8 @@ fn the_control_process_servos_holds_on_silence_and_stops_on_sigterm() {
             })
             .unwrap();
     };
-    let mut child = Killed(
-        Command::new(env!("CARGO_BIN_EXE_vs-control"))
+    let mut child = ChildGuard(
+        Command::new(bin("vs-control"))
             .args(["--prefix", &prefix])
             .spawn()
             .unwrap(),

@@ -2,8 +2,8 @@
 
 use crate::config::{DriveBackend, DriveConfig};
 use crate::{DriveSim, RearmRefused, SerialBase, Verdict};
-use vs_control::Twist;
 use vs_geometry::Pose2;
+use vs_geometry::Twist;
 use vs_ipc_types::DriveFault;
 
 /// A simulated or a real base, behind one interface.

@@ -6,9 +6,9 @@
 //! shared `CLOCK_MONOTONIC`), not its arrival: a command that waited in a queue while
 //! the drive was frozen is as old as it is, and one older than the deadline is refused.
 
-use vs_control::{LimitsConfig, Twist};
+use vs_geometry::Actuator;
+use vs_geometry::{LimitsConfig, Twist};
 use vs_ipc_types::DriveFault;
-use vs_sim::Actuator;
 
 /// What the gate did with a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

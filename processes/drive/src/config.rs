@@ -1,8 +1,8 @@
 //! `[drive]` of the deployment file.
 
 use serde::{Deserialize, Serialize};
-use vs_control::LimitsConfig;
-use vs_deployment::{check_range, IceoryxConfig, InvalidKey, SceneConfig, Validate};
+use vs_deployment::{check_range, InvalidKey, ProcessFile, SceneConfig, Section};
+use vs_geometry::LimitsConfig;
 
 /// Which base the drive controls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -117,23 +117,13 @@ impl DriveConfig {
     }
 }
 
-/// What the drive process reads from the deployment file.
-#[derive(Debug, Clone, Default, Deserialize)]
-pub struct DriveFile {
-    /// `[iceoryx]`.
-    #[serde(default)]
-    pub iceoryx: IceoryxConfig,
-    /// `[scene]` (the simulated base starts at `scene.initial_pose`).
-    #[serde(default)]
-    pub scene: SceneConfig,
-    /// `[drive]`.
-    #[serde(default)]
-    pub drive: DriveConfig,
-}
+/// The `drive` process's view of the deployment file: `[iceoryx]`, `[scene]` and
+/// `[drive]`.
+pub type DriveFile = ProcessFile<DriveConfig>;
 
-impl Validate for DriveFile {
-    fn validate(&self) -> Result<(), InvalidKey> {
-        self.scene.validate()?;
-        self.drive.validate()
+impl Section for DriveConfig {
+    const KEY: &'static str = "drive";
+    fn validate_in(&self, _scene: &SceneConfig) -> Result<(), InvalidKey> {
+        self.validate()
     }
 }

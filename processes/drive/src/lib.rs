@@ -10,14 +10,16 @@ pub mod config;
 pub use config::{DriveBackend, DriveConfig, DriveFile};
 pub mod backend;
 pub mod command_gate;
+pub mod drive_node;
 pub mod serial;
 
 pub use backend::Backend;
 pub use command_gate::{CommandGate, RearmRefused, Verdict};
+pub use drive_node::{DriveNode, PublisherWatch, Refused};
 pub use serial::SerialBase;
 
-use vs_control::{LimitsConfig, Twist};
 use vs_geometry::Pose2;
+use vs_geometry::{LimitsConfig, Twist};
 use vs_ipc_types::DriveFault;
 
 /// The simulated drive: the [`CommandGate`] and an exactly integrated unicycle.
@@ -56,7 +58,8 @@ impl DriveSim {
     /// Advances the base by `dt_s` at time `now_ns`; returns the applied velocity.
     pub fn step(&mut self, dt_s: f64, now_ns: u64) -> Twist {
         let applied = self.gate.step(dt_s, now_ns);
-        self.pose = vs_sim::unicycle::step(&self.pose, applied.v_m_s, applied.omega_rad_s, dt_s);
+        self.pose =
+            vs_geometry::unicycle::step(&self.pose, applied.v_m_s, applied.omega_rad_s, dt_s);
         applied
     }
 

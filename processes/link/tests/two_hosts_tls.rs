@@ -12,6 +12,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use vs_deployment::{CrossingService, LinkConfig, LinkTls};
 use vs_link::session_config::zenoh_config;
+use vs_test_support::assert_success;
+use vs_test_support::free_port;
 use zenoh::Wait;
 
 fn openssl(dir: &Path, args: &[&str]) {
@@ -20,11 +22,7 @@ fn openssl(dir: &Path, args: &[&str]) {
         .current_dir(dir)
         .output()
         .expect("run openssl (scripts/install-deps.sh installs it)");
-    assert!(
-        out.status.success(),
-        "openssl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out, &format!("openssl {args:?}"));
 }
 
 /// A certificate authority `NAME-ca.pem` (key `NAME-ca.key`) in `dir`.
@@ -135,14 +133,6 @@ fn link(listen: Vec<String>, connect: Vec<String>, tls: LinkTls) -> LinkConfig {
         clock_probe_ms: 200,
         tls: Some(tls),
     }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 const KEY: &str = "vs/link/v1/test/tls";

@@ -14,11 +14,11 @@ use opencv::core::{Mat, Ptr, Vector};
 use opencv::prelude::*;
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
+use vs_features::epipolar_frame::EpipolarFrames;
 use vs_geometry::{Pose2, DESIRED_POSE};
-use vs_vision::calibration::CameraCalibration;
-use vs_vision::epipolar_frame::EpipolarFrames;
-use vs_vision::marker_target::MarkerTarget;
-use vs_vision::process_config::VisionFile;
+use vs_imaging::calibration::CameraCalibration;
+use vs_imaging::marker_render::MarkerTarget;
+use vs_vision::config::VisionFile;
 
 fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
@@ -59,7 +59,7 @@ fn main() {
     let mut frames_of = EpipolarFrames::markers(
         CameraCalibration::ideal(&cam),
         &desired,
-        file.vision.epipolar_config(&file.scene),
+        file.section.epipolar_config(&file.scene),
     )
     .expect("desired markers");
     // Poses along the run: start, step 2's end, the goal (linear in between).

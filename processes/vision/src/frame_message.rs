@@ -1,18 +1,19 @@
 //! From a camera frame on the wire to the measurement on the wire: what the vision
 //! process does to every frame, and what `vservo replay` does again to recorded ones.
 
-use crate::calibration::CameraCalibration;
-use crate::chessboard::BoardSize;
-use crate::epipolar_frame::EpipolarFrames;
-use crate::frame::{image_from_buffer, FrameProcessor, NoMeasurement};
-use crate::process_config::{VisionConfig, VisionTarget};
+use crate::config::{VisionConfig, VisionTarget};
 use crate::wire::{epipolar_to_wire, status_of, to_wire};
 use anyhow::{anyhow, Context, Result};
 use opencv::prelude::*;
 use std::path::Path;
-use vs_control::FeatureNorm;
 use vs_deployment::SceneConfig;
+use vs_estimators::no_measurement::NoMeasurement;
+use vs_features::board::chessboard::BoardSize;
+use vs_features::board::frame_processor::{image_from_buffer, FrameProcessor};
+use vs_features::epipolar_frame::EpipolarFrames;
+use vs_geometry::FeatureNorm;
 use vs_geometry::PinholeCamera;
+use vs_imaging::calibration::CameraCalibration;
 use vs_ipc_types::{EpipoleMeasurement, ImageFrame, MeasurementStatus, MessageHeader, PixelFormat};
 
 /// The processor of the configured target.

@@ -1,10 +1,11 @@
 //! From a per-frame result to the message the controller receives.
 
-use crate::epipolar_frame::EpipolarFrame;
-use crate::epipolar_measurement::EpipolarModel;
-use crate::frame::{FrameMeasurement, NoMeasurement};
-use vs_control::{FeatureError, FeatureNorm};
+use vs_estimators::epipolar_measurement::EpipolarModel;
+use vs_estimators::no_measurement::NoMeasurement;
+use vs_features::board::frame_processor::FrameMeasurement;
+use vs_features::epipolar_frame::EpipolarFrame;
 use vs_geometry::PinholeCamera;
+use vs_geometry::{FeatureError, FeatureNorm};
 use vs_ipc_types::{
     EpipoleMeasurement, MeasurementMethod, MeasurementStatus, MessageHeader, MAX_FEATURES,
 };
@@ -135,7 +136,7 @@ pub fn epipolar_to_wire(
             .e_au_m
             .zip(e.e_du_m)
             .map(|(a, d)| (a, d, e.desired_centre_behind)),
-        rotation: crate::two_view::rotation_rows(&e.rotation),
+        rotation: vs_estimators::pose_error::rotation_rows(&e.rotation),
         heading_error_rad: e.heading_error_rad,
         current_px: &current_px,
         desired_px: &desired_px,

@@ -2,8 +2,8 @@
 //! counts back to odometry.
 
 use serde::{Deserialize, Serialize};
-use vs_control::Twist;
 use vs_geometry::Pose2;
+use vs_geometry::Twist;
 
 /// The base's geometry.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -71,7 +71,7 @@ mod tests {
         assert_abs_diff_eq!((r - l) * 0.05 / 0.3, 0.8, epsilon = 1e-12);
         // One second at constant speeds: the arc of the unicycle.
         let p = BASE.integrate(&Pose2::new(1.0, 2.0, 0.3), l * 0.05, r * 0.05);
-        let exact = vs_sim::unicycle::step(&Pose2::new(1.0, 2.0, 0.3), 0.4, 0.8, 1.0);
+        let exact = vs_geometry::unicycle::step(&Pose2::new(1.0, 2.0, 0.3), 0.4, 0.8, 1.0);
         assert_abs_diff_eq!(p.x_m, exact.x_m, epsilon = 1e-9);
         assert_abs_diff_eq!(p.y_m, exact.y_m, epsilon = 1e-9);
         assert_abs_diff_eq!(p.theta_rad, exact.theta_rad, epsilon = 1e-12);

@@ -20,8 +20,8 @@ use kinematics::DiffDrive;
 use link::{LinkConfig, LinkCounters, SerialLink};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
-use vs_control::{LimitsConfig, Twist};
 use vs_geometry::Pose2;
+use vs_geometry::{LimitsConfig, Twist};
 use vs_ipc_types::DriveFault;
 
 /// `[drive.serial]`.
@@ -69,7 +69,7 @@ impl SerialBase {
     /// Connects (or keeps retrying) and starts odometry at `pose`.
     ///
     /// The limits' dead zone is not applied: it describes how the simulated motors
-    /// lose small commands (`vs_sim::Actuator`), and control already pre-compensates
+    /// lose small commands (`vs_geometry::Actuator`), and control already pre-compensates
     /// for it. Subtracting it here as well cancelled that compensation on real
     /// hardware, and the robot could stall short of the goal.
     pub fn new(cfg: SerialConfig, limits: LimitsConfig, pose: Pose2, deadline_ns: u64) -> Self {
@@ -165,7 +165,7 @@ impl SerialBase {
         };
         // Judged again just before the write, on the time this step has taken: a
         // freeze during the poll (SIGSTOP, a stall) must not send a command that went
-        // stale meanwhile (the freeze test in `tests/safety.rs` saw one such frame in
+        // stale meanwhile (the freeze test in `tests/integration/safety.rs` saw one such frame in
         // about six runs). What remains is the few instructions before the write; the
         // board's own watchdog covers those.
         let send_ns = now_ns.saturating_add(entered.elapsed().as_nanos() as u64);

@@ -1,0 +1,29 @@
+//! What the workspace's tests and examples share, so that no test file carries a copy:
+//! - [`binaries`]: the repository's root and the workspace's built binaries;
+//! - [`child`]: a child process stopped (SIGTERM, then SIGKILL) and reaped on drop;
+//! - [`exit`]: "the command succeeded, else show its stderr";
+//! - [`ports`]: iceoryx2 under a test's own prefix, and what it leaves behind;
+//! - [`net`]: a free loopback port;
+//! - [`pipeline`]: `vservo run` in the background, the test's probe of it, process
+//!   lookup and `vservo replay`;
+//! - [`foxglove_client`]: a real WebSocket client of the live view.
+//!
+//! A dev-dependency only: no library or process depends on it.
+#![warn(missing_docs)]
+
+pub mod binaries;
+pub mod child;
+pub mod exit;
+pub mod foxglove_client;
+pub mod net;
+pub mod pipeline;
+pub mod ports;
+
+pub use binaries::{bin, repo};
+pub use child::ChildGuard;
+pub use exit::{assert_failure, assert_success, output_ok};
+pub use net::free_port;
+pub use pipeline::{
+    config, config_from, kill, moving, pids_of, replay, stopped, Probe, Run, SERIAL,
+};
+pub use ports::{iceoryx_config, leftovers, listener, node, notifier, publisher, subscriber};

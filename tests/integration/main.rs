@@ -1,0 +1,20 @@
+//! End-to-end tests of the `vservo` binary and of the whole pipeline through the real processes.
+//!
+//! One test binary for the crate (each file a module): the workspace links OpenCV,
+//! iceoryx2 and Zenoh once per binary, not once per file.
+
+mod cli;
+mod deploy;
+mod epipolar_vision;
+mod file_camera;
+mod fresh_clone;
+mod layering;
+mod live_view;
+mod other_uid;
+mod pipeline;
+mod pipeline_3d;
+mod realtime;
+mod safety;
+mod soak;
+mod two_hosts;
+mod vision_burst;
