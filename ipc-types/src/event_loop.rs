@@ -32,6 +32,24 @@ pub fn run_until_signal(
     }
 }
 
+/// [`run_until_signal`] with a callback that can fail: the first error stops the loop
+/// and comes back as `Ok(Err(error))`; SIGINT or SIGTERM as `Ok(Ok(LoopEnd::Signal))`.
+/// What every process's `main` runs, so that its wake-up is one fallible closure.
+pub fn run_until_signal_or_error<E>(
+    waitset: &WaitSet<ipc::Service>,
+    mut on_event: impl FnMut(WaitSetAttachmentId<ipc::Service>) -> Result<(), E>,
+) -> Result<Result<LoopEnd, E>, WaitSetRunError> {
+    let mut failure = None;
+    let end = run_until_signal(waitset, |id| match on_event(id) {
+        Ok(()) => CallbackProgression::Continue,
+        Err(e) => {
+            failure = Some(e);
+            CallbackProgression::Stop
+        }
+    })?;
+    Ok(failure.map_or(Ok(end), Err))
+}
+
 /// Files in shared memory (`/dev/shm`) and iceoryx2's directory (`/tmp/iceoryx2`)
 /// whose names carry `prefix`: what a deployment left behind.
 pub fn resources_with_prefix(prefix: &str) -> Vec<String> {

@@ -10,6 +10,7 @@ pub mod capture;
 pub mod config;
 pub mod frame_fill;
 pub mod image_folder;
+pub mod sim_camera;
 pub mod video_out;
 
 pub use config::{CameraBackend, CameraConfig, CameraFile};

@@ -13,18 +13,16 @@ use std::time::{Duration, Instant};
 use vs_camera::capture::Capture;
 use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
 use vs_camera::frame_fill::fill_frame;
-use vs_camera::video_out::VideoOut;
+use vs_camera::sim_camera::{FillTimes, SimCamera};
 use vs_camera::CameraFile;
 use vs_deployment::{announce_ready, init_logging, SceneConfig};
 use vs_geometry::Pose2;
 use vs_imaging::calibration::CameraCalibration;
-use vs_imaging::sensor::{blur_gray, PixelNoise};
-use vs_imaging::SimView;
 use vs_ipc_types::services::{
     open_drive_state, open_epipole_measurements, open_frame_events, open_image_frames, process_node,
 };
 use vs_ipc_types::{
-    monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, PixelFormat, ProcessRole, TickCounts,
+    monotonic_ns, HeartbeatSender, ImageFrame, MessageHeader, ProcessRole, TickCounts,
 };
 
 #[derive(Parser)]
@@ -166,22 +164,7 @@ fn run_sim(
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
-    let renderer = SimView::new(scene.camera, scene.target, scene.markers.as_ref());
-    let (width, height) = renderer.size_px();
-    let mut noise = PixelNoise::new(cfg.noise_std_gray, cfg.seed);
-    let mut gray = vec![
-        0u8;
-        if cfg.blur_sigma_px > 0.0 {
-            width * height
-        } else {
-            0
-        }
-    ];
-    let mut video = cfg
-        .video_out
-        .as_deref()
-        .map(|p| VideoOut::create(p, cfg.rate_hz, width, height))
-        .transpose()?;
+    let mut camera = SimCamera::new(scene, cfg)?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut pose: Option<Pose2> = None;
     let mut next = Instant::now();
@@ -193,46 +176,23 @@ fn run_sim(
             .receive()
             .map_err(|e| anyhow!("receive drive state: {e:?}"))?
         {
-            pose = Some(Pose2::new(
-                state.true_pose.x_m,
-                state.true_pose.y_m,
-                state.true_pose.theta_rad,
-            ));
+            let p = state.true_pose;
+            pose = Some(Pose2::new(p.x_m, p.y_m, p.theta_rad));
         }
         if let Some(pose) = pose {
             let _span = tracing::debug_span!("frame", sequence = out.sequence).entered();
-            let (mut fill_start_ns, mut render_end_ns, mut noise_end_ns) = (0, 0, 0);
+            let mut times = FillTimes::default();
             let capture_ns = out.publish(monotonic_ns(), |frame| {
-                fill_start_ns = monotonic_ns();
-                (frame.width_px, frame.height_px, frame.format) =
-                    (width as u32, height as u32, PixelFormat::Rgb8.into());
-                let pixels = &mut frame.pixels[..3 * width * height];
-                if gray.is_empty() {
-                    renderer.render_rgb(&pose, pixels)?;
-                } else {
-                    renderer.render_gray(&pose, &mut gray)?;
-                    blur_gray(&mut gray, width, height, cfg.blur_sigma_px).context("blur")?;
-                    for (rgb, g) in pixels.chunks_exact_mut(3).zip(&gray) {
-                        rgb.copy_from_slice(&[*g, *g, *g]);
-                    }
-                }
-                render_end_ns = monotonic_ns();
-                if let Some(noise) = noise.as_mut() {
-                    noise.apply(pixels);
-                }
-                noise_end_ns = monotonic_ns();
-                match video.as_mut() {
-                    Some(v) => v.write_rgb(pixels),
-                    None => Ok(()),
-                }
+                times = camera.fill(&pose, frame, monotonic_ns)?;
+                Ok(())
             })?;
             let ms = |from: u64, to: u64| to.saturating_sub(from) as f64 * 1e-6;
             let end_ns = monotonic_ns();
             tracing::debug!(
-                loan_ms = ms(capture_ns, fill_start_ns),
-                render_ms = ms(fill_start_ns, render_end_ns),
-                noise_ms = ms(render_end_ns, noise_end_ns),
-                send_ms = ms(noise_end_ns, end_ns),
+                loan_ms = ms(capture_ns, times.fill_start_ns),
+                render_ms = ms(times.fill_start_ns, times.render_end_ns),
+                noise_ms = ms(times.render_end_ns, times.noise_end_ns),
+                send_ms = ms(times.noise_end_ns, end_ns),
                 total_ms = ms(capture_ns, end_ns),
                 "frame published"
             );
@@ -242,7 +202,7 @@ fn run_sim(
             break;
         }
     }
-    video.map_or(Ok(()), VideoOut::finish)
+    camera.finish()
 }
 
 /// Backends `device` and `file`.

@@ -22,7 +22,7 @@ use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use vs_control::{strategy_law, ControlFile, ControlNode};
 use vs_deployment::{announce_ready, init_logging, Validate};
-use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use vs_ipc_types::event_loop::{run_until_signal_or_error, LoopEnd};
 use vs_ipc_types::services::{
     open_command_events, open_drive_state, open_epipole_measurements, open_measurement_events,
     open_servo_cycles, open_velocity_commands, process_node,
@@ -92,11 +92,8 @@ impl Ports {
     }
 }
 
-fn main() -> Result<()> {
-    let args = Args::parse();
-    init_logging(args.log_json);
-    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
-    vs_ipc_types::shutdown::install()?;
+/// The deployment file with the command line's overrides, checked.
+fn deployment(args: &Args) -> Result<ControlFile> {
     let mut file: ControlFile = vs_deployment::load_or_default(args.config.as_deref())?;
     file.section.rate_hz = args.rate_hz.unwrap_or(file.section.rate_hz);
     if let Some(name) = args.strategy.as_deref() {
@@ -104,6 +101,15 @@ fn main() -> Result<()> {
     }
     file.validate()
         .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    Ok(file)
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    init_logging(args.log_json);
+    // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
+    vs_ipc_types::shutdown::install()?;
+    let file = deployment(&args)?;
     let session_token = vs_ipc_types::session::token_from_env().map_err(|e| anyhow!(e))?;
     let cfg = file.section;
     let mut control =
@@ -127,65 +133,54 @@ fn main() -> Result<()> {
         .attach_notification(&timer)
         .map_err(|e| anyhow!("attach control timer: {e:?}"))?;
     let mut ticks = TickCounter::new(period.as_nanos() as u64, timer.first_expiry_ns());
-    let mut failure: Option<anyhow::Error> = None;
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, strategy = %cfg.law.strategy, session = session_token != 0, "control ready");
-    let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
+    let end = run_until_signal_or_error(&waitset, |id| -> Result<()> {
         let ticked = id.has_event_from(&tick_guard) && timer.take_expirations() > 0;
         if !(ticked || id.has_event_from(&measurement_guard)) {
-            return CallbackProgression::Continue;
+            return Ok(());
         }
-        let mut wake = || -> Result<()> {
-            if ticked && ticks.on_tick(monotonic_ns()) > 0 {
-                tracing::debug!(counts = ?ticks.counts(), "control tick late");
-            }
-            heartbeat
-                .beat_if_due(ticks.counts())
-                .map_err(|e| anyhow!(e))?;
-            let now = monotonic_ns();
-            while let Some(r) = ports
-                .cycles
-                .receive()
-                .map_err(|e| anyhow!("receive servo cycle: {e:?}"))?
-            {
-                control
-                    .on_cycle_request(&r, now)
-                    .context("control config")?;
-            }
-            // Consume the notifications, then every queued measurement.
-            let _ = ports.measurement_events.try_wait(|_| {});
-            while let Some(m) = ports
-                .measurements
-                .receive()
-                .map_err(|e| anyhow!("receive measurement: {e:?}"))?
-            {
-                control.on_measurement(&m, monotonic_ns());
-            }
-            while let Some(s) = ports
-                .drive_states
-                .receive()
-                .map_err(|e| anyhow!("receive drive state: {e:?}"))?
-            {
-                control.on_drive_state(&s);
-            }
-            ports.send(control.command(monotonic_ns()))
-        };
-        match wake() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
+        if ticked && ticks.on_tick(monotonic_ns()) > 0 {
+            tracing::debug!(counts = ?ticks.counts(), "control tick late");
         }
-    };
-    let end = run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"));
-    if matches!(end, Ok(LoopEnd::Signal)) {
+        heartbeat
+            .beat_if_due(ticks.counts())
+            .map_err(|e| anyhow!(e))?;
+        let now = monotonic_ns();
+        while let Some(r) = ports
+            .cycles
+            .receive()
+            .map_err(|e| anyhow!("receive servo cycle: {e:?}"))?
+        {
+            control
+                .on_cycle_request(&r, now)
+                .context("control config")?;
+        }
+        // Consume the notifications, then every queued measurement.
+        let _ = ports.measurement_events.try_wait(|_| {});
+        while let Some(m) = ports
+            .measurements
+            .receive()
+            .map_err(|e| anyhow!("receive measurement: {e:?}"))?
+        {
+            control.on_measurement(&m, monotonic_ns());
+        }
+        while let Some(s) = ports
+            .drive_states
+            .receive()
+            .map_err(|e| anyhow!("receive drive state: {e:?}"))?
+        {
+            control.on_drive_state(&s);
+        }
+        ports.send(control.command(monotonic_ns()))
+    });
+    if matches!(end, Ok(Ok(LoopEnd::Signal))) {
         tracing::info!(signal = ?vs_ipc_types::shutdown::signal(), "signal received, control stopping");
     }
     tracing::info!(counts = ?ticks.counts(), "control ticks");
     // Stop the robot first, whatever ended the loop: a last zero command, flagged as
     // holding.
     let stop = ports.send(control.stop_command(monotonic_ns()));
-    end?;
-    failure.map_or(stop, Err)
+    end.map_err(|e| anyhow!("waitset: {e:?}"))??;
+    stop
 }

@@ -16,7 +16,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 use vs_deployment::{announce_ready, init_logging, Validate};
 use vs_drive::{DriveFile, DriveNode, PublisherWatch};
-use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use vs_ipc_types::event_loop::{run_until_signal_or_error, LoopEnd};
 use vs_ipc_types::services::{
     open_command_events, open_drive_state, open_rearm_requests, open_servo_cycles,
     open_velocity_commands, process_node,
@@ -83,6 +83,14 @@ impl Ports {
                 .map_err(|e| anyhow!("publish drive state: {e:?}"))?,
         })
     }
+
+    /// Publishes the drive's state now.
+    fn publish_state(&self, drive: &mut DriveNode) -> Result<()> {
+        self.state
+            .send_copy(drive.next_state(monotonic_ns()))
+            .map_err(|e| anyhow!("send drive state: {e:?}"))?;
+        Ok(())
+    }
 }
 
 /// Receives every sample waiting on `sub` and hands each to `each`; the first
@@ -101,15 +109,21 @@ fn drain<T: std::fmt::Debug + ZeroCopySend>(
     Ok(())
 }
 
+/// The deployment file with the command line's overrides, checked.
+fn deployment(args: &Args) -> Result<DriveFile> {
+    let mut file: DriveFile = vs_deployment::load_or_default(args.config.as_deref())?;
+    file.section.deadline_ms = args.deadline_ms.unwrap_or(file.section.deadline_ms);
+    file.validate()
+        .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    Ok(file)
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
     // Only SIGINT and SIGTERM stop the process; SIGHUP is ignored.
     vs_ipc_types::shutdown::install()?;
-    let mut file: DriveFile = vs_deployment::load_or_default(args.config.as_deref())?;
-    file.section.deadline_ms = args.deadline_ms.unwrap_or(file.section.deadline_ms);
-    file.validate()
-        .map_err(|e| anyhow!("`{}` {}", e.key, e.reason))?;
+    let file = deployment(&args)?;
     let session_token = vs_ipc_types::session::token_from_env().map_err(|e| anyhow!(e))?;
     let (cfg, initial) = (
         file.section,
@@ -138,68 +152,51 @@ fn main() -> Result<()> {
     let mut ticks = TickCounter::new(period.as_nanos() as u64, timer.first_expiry_ns());
     let mut drive = DriveNode::new(cfg.clone(), initial, session_token, monotonic_ns());
     // Publish the initial pose at once, so the simulated camera can render.
-    ports
-        .state
-        .send_copy(drive.next_state(monotonic_ns()))
-        .map_err(|e| anyhow!("send drive state: {e:?}"))?;
+    ports.publish_state(&mut drive)?;
     announce_ready();
     tracing::info!(%prefix, rate_hz = cfg.rate_hz, deadline_ms = cfg.deadline_ms, ?initial, session = session_token != 0, "drive ready");
-    let mut failure: Option<anyhow::Error> = None;
     let mut publishers = PublisherWatch::default();
-    let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
-        let mut wake = || -> Result<()> {
-            if id.has_event_from(&command_guard) {
-                let _ = ports.command_events.try_wait(|_| {});
-                // Newest command wins; older ones queued since are superseded.
-                while let Some(cmd) = ports
-                    .commands
-                    .receive()
-                    .map_err(|e| anyhow!("receive command: {e:?}"))?
-                {
-                    publishers.note(cmd.header().publisher_id());
-                    drive.on_command(&cmd, monotonic_ns());
-                }
-            } else if id.has_missed_deadline(&command_guard) {
-                drive.on_deadline_missed();
+    let end = run_until_signal_or_error(&waitset, |id| -> Result<()> {
+        if id.has_event_from(&command_guard) {
+            let _ = ports.command_events.try_wait(|_| {});
+            // Newest command wins; older ones queued since are superseded.
+            while let Some(cmd) = ports
+                .commands
+                .receive()
+                .map_err(|e| anyhow!("receive command: {e:?}"))?
+            {
+                publishers.note(cmd.header().publisher_id());
+                drive.on_command(&cmd, monotonic_ns());
             }
-            if id.has_event_from(&tick_guard) && timer.take_expirations() > 0 {
-                let now = monotonic_ns();
-                ticks.on_tick(now);
-                heartbeat
-                    .beat_if_due(ticks.counts())
-                    .map_err(|e| anyhow!(e))?;
-                drain(&ports.cycles, "servo cycle", |r| {
-                    drive.on_cycle_request(r, now)
-                })?;
-                drain(&ports.rearm_requests, "re-arm request", |r| {
-                    drive.on_rearm_request(r, now)
-                })?;
-                if drive.step(monotonic_ns(), period.as_secs_f64()) {
-                    ports
-                        .state
-                        .send_copy(drive.next_state(monotonic_ns()))
-                        .map_err(|e| anyhow!("send drive state: {e:?}"))?;
-                }
-            }
-            Ok(())
-        };
-        match wake() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
+        } else if id.has_missed_deadline(&command_guard) {
+            drive.on_deadline_missed();
+        }
+        if id.has_event_from(&tick_guard) && timer.take_expirations() > 0 {
+            let now = monotonic_ns();
+            ticks.on_tick(now);
+            heartbeat
+                .beat_if_due(ticks.counts())
+                .map_err(|e| anyhow!(e))?;
+            drain(&ports.cycles, "servo cycle", |r| {
+                drive.on_cycle_request(r, now)
+            })?;
+            drain(&ports.rearm_requests, "re-arm request", |r| {
+                drive.on_rearm_request(r, now)
+            })?;
+            if drive.step(monotonic_ns(), period.as_secs_f64()) {
+                ports.publish_state(&mut drive)?;
             }
         }
-    };
-    let end = run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"));
+        Ok(())
+    });
     // Whatever ended the loop: zero to the motors first, then say so.
     drive.stop_now();
-    let _ = ports.state.send_copy(drive.next_state(monotonic_ns()));
-    if matches!(end, Ok(LoopEnd::Signal)) {
+    let _ = ports.publish_state(&mut drive);
+    if matches!(end, Ok(Ok(LoopEnd::Signal))) {
         tracing::info!(signal = ?vs_ipc_types::shutdown::signal(), "signal received, drive stopped");
     }
     tracing::info!(counts = ?ticks.counts(), "drive ticks");
     drive.log_counts();
-    end?;
-    failure.map_or(Ok(()), Err)
+    end.map_err(|e| anyhow!("waitset: {e:?}"))??;
+    Ok(())
 }

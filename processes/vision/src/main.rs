@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use std::time::Duration;
 use vs_deployment::{announce_ready, init_logging};
-use vs_ipc_types::event_loop::{run_until_signal, LoopEnd};
+use vs_ipc_types::event_loop::{run_until_signal_or_error, LoopEnd};
 use vs_ipc_types::services::{
     open_epipole_measurements, open_frame_events, open_image_frames, open_measurement_events,
     process_node,
@@ -95,10 +95,8 @@ fn main() -> Result<()> {
     let Some(desired_path) = args.desired.or(cfg.desired_image.clone()) else {
         bail!("no desired image: pass --desired or set [vision] desired_image")
     };
-    let mut vision = VisionNode::new(
-        FrameMeasurer::new(&file.scene, &cfg, &desired_path)?,
-        cfg.frame_deadline_ms,
-    );
+    let measurer = FrameMeasurer::new(&file.scene, &cfg, &desired_path)?;
+    let mut vision = VisionNode::new(measurer, cfg.frame_deadline_ms);
     let prefix = args.prefix.unwrap_or(file.iceoryx.prefix);
     let node = process_node(&prefix).context("join the deployment's shared memory")?;
     let ports = Ports::open(&node)?;
@@ -118,62 +116,51 @@ fn main() -> Result<()> {
     let heartbeat_guard = waitset
         .attach_interval(Duration::from_millis(HEARTBEAT_PERIOD_MS))
         .map_err(|e| anyhow!("attach heartbeat interval: {e:?}"))?;
-    let mut failure: Option<anyhow::Error> = None;
     announce_ready();
     tracing::info!(%prefix, desired = %desired_path.display(), "vision ready");
-    let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
-        let mut wake = || -> Result<()> {
-            // Every wake-up beats (at most every HEARTBEAT_PERIOD_MS); the interval
-            // makes sure there are wake-ups.
-            heartbeat
-                .beat_if_due(TickCounts::default())
-                .map_err(|e| anyhow!(e))?;
-            if id.has_event_from(&heartbeat_guard) {
-                return Ok(());
-            }
-            if id.has_event_from(&stats_guard) {
-                vision.counts().log("frame counts");
-                return Ok(());
-            }
-            if id.has_missed_deadline(&frame_guard) {
-                // The camera is silent: say so, so that control holds the robot now.
-                return ports.publish(vision.on_missed_deadline(monotonic_ns()));
-            }
-            if !id.has_event_from(&frame_guard) {
-                return Ok(());
-            }
-            // Consume the notifications, then take the newest frame.
-            let _ = ports.frame_events.try_wait(|_| {});
-            let mut newest = None;
-            while let Some(frame) = ports
-                .frames
-                .receive()
-                .map_err(|e| anyhow!("receive frame: {e:?}"))?
-            {
-                let sequence = frame.header.sequence;
-                let superseded = newest.replace(frame).is_some();
-                vision.on_frame_received(sequence, superseded);
-            }
-            let Some(frame) = newest else { return Ok(()) };
-            let _span = tracing::debug_span!("frame", sequence = frame.header.sequence).entered();
-            let mut message = vision.measure(&frame, monotonic_ns());
-            drop(frame); // release the shared-memory frame before publishing
-            vision.published(&mut message, monotonic_ns());
-            ports.publish(message)
-        };
-        match wake() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
+    let end = run_until_signal_or_error(&waitset, |id| -> Result<()> {
+        // Every wake-up beats (at most every HEARTBEAT_PERIOD_MS); the interval makes
+        // sure there are wake-ups.
+        heartbeat
+            .beat_if_due(TickCounts::default())
+            .map_err(|e| anyhow!(e))?;
+        if id.has_event_from(&heartbeat_guard) {
+            return Ok(());
         }
-    };
-    if run_until_signal(&waitset, &mut on_event).map_err(|e| anyhow!("waitset: {e:?}"))?
-        == LoopEnd::Signal
-    {
+        if id.has_event_from(&stats_guard) {
+            vision.counts().log("frame counts");
+            return Ok(());
+        }
+        if id.has_missed_deadline(&frame_guard) {
+            // The camera is silent: say so, so that control holds the robot now.
+            return ports.publish(vision.on_missed_deadline(monotonic_ns()));
+        }
+        if !id.has_event_from(&frame_guard) {
+            return Ok(());
+        }
+        // Consume the notifications, then take the newest frame.
+        let _ = ports.frame_events.try_wait(|_| {});
+        let mut newest = None;
+        while let Some(frame) = ports
+            .frames
+            .receive()
+            .map_err(|e| anyhow!("receive frame: {e:?}"))?
+        {
+            let sequence = frame.header.sequence;
+            let superseded = newest.replace(frame).is_some();
+            vision.on_frame_received(sequence, superseded);
+        }
+        let Some(frame) = newest else { return Ok(()) };
+        let _span = tracing::debug_span!("frame", sequence = frame.header.sequence).entered();
+        let mut message = vision.measure(&frame, monotonic_ns());
+        drop(frame); // release the shared-memory frame before publishing
+        vision.published(&mut message, monotonic_ns());
+        ports.publish(message)
+    });
+    if matches!(end, Ok(Ok(LoopEnd::Signal))) {
         tracing::info!("signal received, vision stopping");
     }
     vision.counts().log("vision stopped");
-    failure.map_or(Ok(()), Err)
+    end.map_err(|e| anyhow!("waitset: {e:?}"))??;
+    Ok(())
 }
