@@ -389,3 +389,73 @@ fn the_circle_finder_finds_a_circle() {
     files.sort();
     assert_eq!(files, ["a.rs", "b.rs"]);
 }
+
+/// The lines of each top-level or method `fn` in `text`, by name (braces counted
+/// outside comments and string literals).
+fn function_lengths(text: &str) -> Vec<(String, usize)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = vec![];
+    for (i, line) in lines.iter().enumerate() {
+        let t = line.trim_start();
+        let t = t.strip_prefix("pub ").unwrap_or(t);
+        let Some(rest) = t.strip_prefix("fn ") else {
+            continue;
+        };
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        let (mut depth, mut opened) = (0i64, false);
+        for (j, l) in lines.iter().enumerate().skip(i) {
+            let mut in_str = false;
+            let mut prev = ' ';
+            for c in l.split("//").next().unwrap_or("").chars() {
+                match c {
+                    '"' if prev != '\\' => in_str = !in_str,
+                    '{' if !in_str => (depth, opened) = (depth + 1, true),
+                    '}' if !in_str => depth -= 1,
+                    _ => {}
+                }
+                prev = c;
+            }
+            if opened && depth <= 0 {
+                out.push((name.clone(), j - i + 1));
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// A process's `main.rs` wires ports to its library's handlers: its `main` stays
+/// short enough to read at once (the handlers live in `DriveNode`, `ControlNode`,
+/// `VisionNode` and the camera's backends).
+#[test]
+fn every_process_main_wires_and_does_not_work() {
+    const MAX_MAIN_LINES: usize = 90;
+    let mut long = vec![];
+    for process in ["camera", "vision", "control", "drive", "link"] {
+        let path = repo().join("processes").join(process).join("src/main.rs");
+        let text = std::fs::read_to_string(&path).unwrap();
+        for (name, n) in function_lengths(&text) {
+            println!("processes/{process}/src/main.rs {name}: {n} lines");
+            if name == "main" && n > MAX_MAIN_LINES {
+                long.push(format!("processes/{process}/src/main.rs main: {n} lines"));
+            }
+        }
+    }
+    assert!(
+        long.is_empty(),
+        "mains over {MAX_MAIN_LINES} lines:\n{}",
+        long.join("\n")
+    );
+}
+
+#[test]
+fn function_lengths_count_a_function_from_its_line_to_its_closing_brace() {
+    let text = "fn a() {\n    let s = \"}\";\n}\n\nfn b() -> u8 { 1 }\n";
+    assert_eq!(
+        function_lengths(text),
+        [("a".to_string(), 3), ("b".to_string(), 1)]
+    );
+}

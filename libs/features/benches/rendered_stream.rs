@@ -7,7 +7,6 @@
 //!
 //! `cargo bench -p vs-features --bench rendered_stream`
 
-use nalgebra::Matrix3;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
 use opencv::{calib3d, imgproc};
@@ -58,10 +57,7 @@ fn main() {
         })
         .collect();
     let c = s.camera;
-    let cal = CameraCalibration {
-        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
-        distortion: vec![0.0; 5],
-    };
+    let cal = CameraCalibration::ideal(&c);
     let board = BoardSize {
         columns: s.target.inner_columns,
         rows: s.target.inner_rows,

@@ -4,7 +4,6 @@
 //!
 //! `cargo run --release -p vs-features --example estimate_along_path -- [X Y THETA_OVER_PI]`
 
-use nalgebra::Matrix3;
 use opencv::prelude::*;
 use vs_deployment::SceneConfig;
 use vs_features::board::chessboard::BoardSize;
@@ -41,10 +40,7 @@ fn main() {
     let run = vs_sim::simulate(&sc, start).unwrap();
     let r = Renderer::new(s.camera, s.target);
     let c = s.camera;
-    let cal = CameraCalibration {
-        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
-        distortion: vec![0.0; 5],
-    };
+    let cal = CameraCalibration::ideal(&c);
     let board = BoardSize {
         columns: s.target.inner_columns,
         rows: s.target.inner_rows,

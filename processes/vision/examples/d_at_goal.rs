@@ -4,7 +4,6 @@
 //!
 //! `cargo run --release -p vs-vision --example d_at_goal`
 
-use nalgebra::Matrix3;
 use opencv::prelude::*;
 use vs_deployment::SceneConfig;
 use vs_features::board::chessboard::BoardSize;
@@ -29,10 +28,7 @@ fn main() {
     let s = SceneConfig::default();
     let r = Renderer::new(s.camera, s.target);
     let c = s.camera;
-    let cal = CameraCalibration {
-        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
-        distortion: vec![0.0; 5],
-    };
+    let cal = CameraCalibration::ideal(&c);
     let cfg = FrameConfig {
         detection_downscale: 1,
         tracking_rms_px: 0.0,
@@ -54,7 +50,7 @@ fn main() {
     ] {
         match fp.process(&image(&r, &Pose2::new(x, y, f64::to_radians(heading_deg)))) {
             Ok(m) => {
-                let w = vs_vision::wire::to_wire(
+                let w = vs_vision::measurement_message::to_wire(
                     vs_ipc_types::MessageHeader::new(0),
                     &m,
                     &desired,

@@ -8,7 +8,6 @@
 //! `BLUR`: blur both images by this sigma, px; `NOISE`: gray levels.
 //!
 //! `X=0.04 YEND=0 cargo run --release -p vs-vision --example d_bias_along_axis`
-use nalgebra::Matrix3;
 use opencv::prelude::*;
 use vs_deployment::SceneConfig;
 use vs_features::board::chessboard::BoardSize;
@@ -47,10 +46,7 @@ fn main() {
     let s = SceneConfig::default();
     let r = Renderer::new(s.camera, s.target);
     let c = s.camera;
-    let cal = CameraCalibration {
-        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
-        distortion: vec![0.0; 5],
-    };
+    let cal = CameraCalibration::ideal(&c);
     let board = BoardSize {
         columns: s.target.inner_columns,
         rows: s.target.inner_rows,
@@ -109,7 +105,7 @@ fn main() {
             println!("{k} no measurement");
             continue;
         };
-        let w = vs_vision::wire::to_wire(
+        let w = vs_vision::measurement_message::to_wire(
             vs_ipc_types::MessageHeader::new(0),
             &m,
             &desired,

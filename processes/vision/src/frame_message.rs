@@ -2,7 +2,7 @@
 //! process does to every frame, and what `vservo replay` does again to recorded ones.
 
 use crate::config::{VisionConfig, VisionTarget};
-use crate::wire::{epipolar_to_wire, status_of, to_wire};
+use crate::measurement_message::{epipolar_to_wire, status_of, to_wire};
 use anyhow::{anyhow, Context, Result};
 use opencv::prelude::*;
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! The vision process's adapter around [`vs_features`]: `[vision]` of the deployment
 //! file ([`config`]), the processor of the configured target run on a frame from shared
-//! memory ([`frame_message`]), its result as the message control reads ([`wire`]), and
+//! memory ([`frame_message`]), its result as the message control reads ([`measurement_message`]), and
 //! the handlers of each input ([`vision_node`]).
 //! `src/main.rs` wires them to iceoryx2.
 #![warn(missing_docs)]
@@ -9,7 +9,7 @@
 
 pub mod config;
 pub mod frame_message;
+pub mod measurement_message;
 pub mod vision_node;
-pub mod wire;
 
 pub use vision_node::{FrameCounts, VisionNode};

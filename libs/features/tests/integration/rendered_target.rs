@@ -1,7 +1,6 @@
 //! The simulated camera's images, checked with the vision library: the board is found
 //! where the geometry projects it, and the per-frame pipeline recovers the pose.
 
-use nalgebra::Matrix3;
 use opencv::core::{Mat, CV_8UC1};
 use opencv::prelude::*;
 use vs_deployment::SceneConfig;
@@ -30,11 +29,7 @@ fn scene() -> SceneConfig {
 }
 
 fn calibration(s: &SceneConfig) -> CameraCalibration {
-    let c = s.camera;
-    CameraCalibration {
-        k: Matrix3::new(c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0),
-        distortion: vec![0.0; 5],
-    }
+    CameraCalibration::ideal(&s.camera)
 }
 
 /// The renderer and a full-resolution per-frame processor against the desired view.

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 /// How to reach the board.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LinkConfig {
+pub struct SerialLinkConfig {
     /// The serial device, for example `/dev/ttyACM0`.
     pub path: PathBuf,
     /// Baud rate.
@@ -84,7 +84,7 @@ const SENT_WINDOW: usize = 64;
 
 /// The link.
 pub struct SerialLink {
-    cfg: LinkConfig,
+    cfg: SerialLinkConfig,
     port: Option<SerialPort>,
     parser: Parser,
     next_sequence: u8,
@@ -100,7 +100,7 @@ pub struct SerialLink {
 
 impl SerialLink {
     /// Opens the port; if that fails the link starts down and retries.
-    pub fn new(cfg: LinkConfig) -> Self {
+    pub fn new(cfg: SerialLinkConfig) -> Self {
         let port = SerialPort::open(&cfg.path, cfg.baud).ok();
         Self {
             cfg,

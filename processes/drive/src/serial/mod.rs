@@ -17,7 +17,7 @@ pub mod port;
 use crate::command_gate::{CommandGate, RearmRefused, Verdict};
 use frame::StatusFlags;
 use kinematics::DiffDrive;
-use link::{LinkConfig, LinkCounters, SerialLink};
+use link::{LinkCounters, SerialLink, SerialLinkConfig};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 use vs_geometry::Pose2;
@@ -29,7 +29,7 @@ use vs_ipc_types::DriveFault;
 #[serde(deny_unknown_fields)]
 pub struct SerialConfig {
     /// The port (`[drive.serial.link]`).
-    pub link: LinkConfig,
+    pub link: SerialLinkConfig,
     /// The base's geometry (`[drive.serial.base]`).
     pub base: DiffDrive,
 }

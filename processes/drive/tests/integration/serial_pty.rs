@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use vs_drive::serial::board_sim::{BoardMode, Pty, SimBoard};
 use vs_drive::serial::frame::StatusFlags;
 use vs_drive::serial::kinematics::DiffDrive;
-use vs_drive::serial::link::LinkConfig;
+use vs_drive::serial::link::SerialLinkConfig;
 use vs_drive::serial::{SerialBase, SerialConfig};
 use vs_geometry::Pose2;
 use vs_geometry::{LimitsConfig, Twist};
@@ -45,7 +45,7 @@ fn serial_base(path: PathBuf) -> SerialBase {
 
 fn serial_base_with(path: PathBuf, limits: LimitsConfig) -> SerialBase {
     let cfg = SerialConfig {
-        link: LinkConfig {
+        link: SerialLinkConfig {
             path,
             baud: 115_200,
             status_timeout_ms: 50,
