@@ -171,3 +171,28 @@ fn named_paths_are_the_repository_paths_a_text_names() {
         ["configs/sim.toml", "data/stereo-chessboard/left01.jpg"]
     );
 }
+
+/// CI runs `.ci/run` on a fresh machine, where nothing was built before. The
+/// pipeline tests start the process binaries, and `cargo test` builds the binaries
+/// only of the packages that have integration tests (the camera and vision have
+/// none), so the test command must build every binary before it tests.
+#[test]
+fn ci_runs_exactly_the_readmes_test_command_and_it_builds_every_binary_first() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let ci = std::fs::read_to_string(repo().join(".ci/run")).unwrap();
+    let ci_command = ci
+        .lines()
+        .rfind(|l| !l.trim().is_empty())
+        .expect(".ci/run has a command");
+    let test_command = readme
+        .lines()
+        .find(|l| l.contains("cargo test"))
+        .expect("the README shows the test command");
+    assert_eq!(ci_command, test_command, ".ci/run must run the README's test command");
+    let build = test_command.find("cargo build --release --workspace --bins");
+    let test = test_command.find("cargo test --workspace --release");
+    assert!(
+        matches!((build, test), (Some(b), Some(t)) if b < t),
+        "the test command must build every binary before `cargo test`: {test_command}"
+    );
+}
