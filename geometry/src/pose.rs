@@ -64,6 +64,27 @@ impl Pose2 {
     pub fn heading_error_rad(&self) -> f64 {
         wrap_angle(self.theta_rad - DESIRED_POSE.theta_rad)
     }
+
+    /// `self` followed by `local`, a motion in `self`'s frame (SE(2) composition).
+    pub fn compose(&self, local: &Pose2) -> Pose2 {
+        let (s, c) = self.theta_rad.sin_cos();
+        Pose2::new(
+            self.x_m + c * local.x_m - s * local.y_m,
+            self.y_m + s * local.x_m + c * local.y_m,
+            wrap_angle(self.theta_rad + local.theta_rad),
+        )
+    }
+
+    /// `other` seen from `self`: the motion `m` with `self.compose(&m) == other`.
+    pub fn relative(&self, other: &Pose2) -> Pose2 {
+        let (s, c) = self.theta_rad.sin_cos();
+        let (dx, dy) = (other.x_m - self.x_m, other.y_m - self.y_m);
+        Pose2::new(
+            c * dx + s * dy,
+            -s * dx + c * dy,
+            wrap_angle(other.theta_rad - self.theta_rad),
+        )
+    }
 }
 
 /// Wraps an angle to `(-pi, pi]`.
@@ -105,6 +126,21 @@ pub fn parse_pose(s: &str) -> Result<Pose2, String> {
 mod tests {
     use super::*;
     use approx::assert_abs_diff_eq;
+
+    #[test]
+    fn relative_undoes_compose() {
+        let a = Pose2::new(1.0, -2.0, 2.5);
+        let b = Pose2::new(-0.5, 0.7, -2.9);
+        let m = a.relative(&b);
+        let back = a.compose(&m);
+        assert_abs_diff_eq!(back.x_m, b.x_m, epsilon = 1e-12);
+        assert_abs_diff_eq!(back.y_m, b.y_m, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            wrap_angle(back.theta_rad - b.theta_rad),
+            0.0,
+            epsilon = 1e-12
+        );
+    }
 
     #[test]
     fn wrap_angle_maps_into_half_open_interval() {

@@ -25,12 +25,14 @@ pub enum ProcessRole {
     Drive,
     /// `vs-link`: the Zenoh link to another host.
     Link,
+    /// `vs-ros2-robot`: the simulated robot on the ROS 2 graph.
+    Ros2Robot,
 }
 
 crate::wire_code!(
     ProcessRole,
     "vs::ProcessRole",
-    [Camera, Vision, Control, Drive, Link]
+    [Camera, Vision, Control, Drive, Link, Ros2Robot]
 );
 
 impl ProcessRole {
@@ -42,6 +44,7 @@ impl ProcessRole {
             Self::Control => "control",
             Self::Drive => "drive",
             Self::Link => "link",
+            Self::Ros2Robot => "ros2-robot",
         }
     }
 }

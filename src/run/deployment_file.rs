@@ -185,6 +185,9 @@ pub struct DeploymentFile {
     /// `[link]`: to another host, for a pipeline split across two.
     #[serde(default)]
     pub link: Option<LinkConfig>,
+    /// `[ros2_robot]`: the simulated ROS 2 robot, where `ros2-robot` runs.
+    #[serde(default)]
+    pub ros2_robot: vs_ros2_robot::Ros2RobotConfig,
 }
 
 impl Validate for DeploymentFile {
@@ -203,6 +206,16 @@ impl Validate for DeploymentFile {
                 return Err(InvalidKey::new(
                     "vision.desired_image",
                     "a real camera needs the image taken at the goal pose",
+                ));
+            }
+            // A ROS 2 camera is a real one, unless it is the simulated ROS 2 robot's.
+            CameraBackend::Ros2
+                if self.vision.desired_image.is_none()
+                    && !self.supervisor.processes.runs("ros2-robot") =>
+            {
+                return Err(InvalidKey::new(
+                    "vision.desired_image",
+                    "a ROS 2 camera needs the image taken at the goal pose (or run the simulated ros2-robot)",
                 ));
             }
             _ => {}
@@ -241,6 +254,10 @@ impl Validate for DeploymentFile {
             ));
         }
         self.supervisor.validate()?;
+        if self.supervisor.processes.runs("ros2-robot") {
+            use vs_deployment::Section;
+            self.ros2_robot.validate_in(&self.scene)?;
+        }
         self.validate_hosts()
     }
 }
@@ -311,6 +328,53 @@ mod tests {
             law.step1.braking_gain_per_s, 4.0,
             "the rotation gain for its vision"
         );
+    }
+
+    #[test]
+    fn the_ros2_configs_are_valid_and_name_their_backends() {
+        let load = |name: &str| -> DeploymentFile {
+            let path = format!("{}/configs/{name}", env!("CARGO_MANIFEST_DIR"));
+            vs_deployment::load(std::path::Path::new(&path))
+                .unwrap_or_else(|e| panic!("{name}: {e}"))
+        };
+        let sim = load("ros2-sim.toml");
+        assert!(sim.supervisor.processes.runs("ros2-robot"));
+        assert_eq!(sim.camera.backend, CameraBackend::Ros2);
+        assert_eq!(sim.drive.backend, vs_drive::DriveBackend::Ros2);
+        // The shipped simulated robot sends nothing to any interface but loopback.
+        let lo: Vec<std::net::IpAddr> = vec!["127.0.0.1".parse().unwrap()];
+        assert_eq!(
+            (
+                &sim.ros2_robot.interfaces,
+                &sim.drive.ros2.interfaces,
+                &sim.camera.ros2.interfaces
+            ),
+            (&lo, &lo, &lo)
+        );
+        // A real base against the simulated view, and the robots people have.
+        let base = load("ros2-base.toml");
+        assert_eq!(
+            (base.camera.backend, base.drive.backend),
+            (CameraBackend::Sim, vs_drive::DriveBackend::Ros2)
+        );
+        let tb4 = load("turtlebot4-jazzy.toml");
+        assert!(tb4.drive.ros2.stamped && tb4.camera.backend == CameraBackend::Ros2);
+        let gz = load("gazebo-ros-gz.toml");
+        assert!(!gz.drive.ros2.stamped);
+    }
+
+    #[test]
+    fn a_ros2_camera_with_the_simulated_drive_is_a_valid_deployment() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim.toml");
+        let mut f: DeploymentFile = vs_deployment::load(std::path::Path::new(path)).unwrap();
+        f.camera.backend = CameraBackend::Ros2;
+        assert_eq!(
+            f.validate().unwrap_err().key,
+            "vision.desired_image",
+            "a real camera needs the goal image"
+        );
+        f.vision.desired_image = Some("goal.png".into());
+        f.validate().unwrap();
     }
 
     #[test]

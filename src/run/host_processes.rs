@@ -5,8 +5,9 @@
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// Every process the supervisor can start, in the order it starts them (control last,
-/// the link before the processes whose services cross it).
-pub const START_ORDER: [&str; 5] = ["drive", "link", "camera", "vision", "control"];
+/// the link before the processes whose services cross it, the simulated ROS 2 robot
+/// first: it stands for the hardware).
+pub const START_ORDER: [&str; 6] = ["ros2-robot", "drive", "link", "camera", "vision", "control"];
 
 /// The processes of this host: a set of [`START_ORDER`]'s names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -159,6 +159,7 @@ impl Plan {
             }
         };
         let all = [
+            spec("ros2-robot", &[], Some(initial), &[], None),
             spec("drive", &[], Some(initial), &session, drive_rt),
             spec("link", &[], None, &[], None),
             spec("camera", &[], None, &[], None),
@@ -418,7 +419,7 @@ impl Supervisor {
         for c in self.children.iter_mut() {
             if let Some(status) = c.reap() {
                 let cleaned = remove_dead_nodes(&self.plan.ipc_config);
-                if c.spec.name == "drive" {
+                if c.spec.name == "drive" || c.spec.name == "ros2-robot" {
                     // Carry on from where the robot is, not from the run's start.
                     if let Some(p) = pose {
                         c.spec.initial = Some(p);
@@ -506,7 +507,7 @@ impl Supervisor {
                 );
             }
         }
-        for name in ["camera", "vision", "drive", "link"] {
+        for name in ["camera", "vision", "drive", "link", "ros2-robot"] {
             if let Some(c) = self.child(name) {
                 c.terminate();
             }

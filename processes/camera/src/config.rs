@@ -1,5 +1,6 @@
 //! `[camera]` of the deployment file.
 
+use crate::ros2::Ros2CameraConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use vs_deployment::{check_range, InvalidKey, ProcessFile, SceneConfig, Section};
@@ -14,6 +15,9 @@ pub enum CameraBackend {
     Device,
     /// A video file or a folder of images (`[camera.file]`).
     File,
+    /// A ROS 2 camera: `sensor_msgs/Image` or `CompressedImage`, and `CameraInfo`
+    /// (`[camera.ros2]`).
+    Ros2,
 }
 
 /// When the `file` backend sends the next frame.
@@ -113,6 +117,8 @@ pub struct CameraConfig {
     pub device: DeviceConfig,
     /// `[camera.file]`.
     pub file: FileConfig,
+    /// `[camera.ros2]`.
+    pub ros2: Ros2CameraConfig,
 }
 
 impl Default for CameraConfig {
@@ -126,6 +132,7 @@ impl Default for CameraConfig {
             video_out: None,
             device: DeviceConfig::default(),
             file: FileConfig::default(),
+            ros2: Ros2CameraConfig::default(),
         }
     }
 }
@@ -150,6 +157,7 @@ impl CameraConfig {
         }
         match self.backend {
             CameraBackend::Sim => Ok(()),
+            CameraBackend::Ros2 => self.ros2.validate(),
             CameraBackend::Device => {
                 if self.device.path.trim().is_empty() {
                     return Err(InvalidKey::new(

@@ -1,6 +1,7 @@
 //! `vs-camera`: the camera process. Backend `sim` follows the simulated drive's true
 //! pose and renders the target straight into a loaned shared-memory frame; `device`
-//! and `file` read images with OpenCV and convert them into the loaned frame. Each
+//! and `file` read images with OpenCV and convert them into the loaned frame; `ros2`
+//! takes a ROS 2 camera's images. Each
 //! frame is published and vision is woken with an event.
 
 use anyhow::{anyhow, Context, Result};
@@ -13,6 +14,7 @@ use std::time::{Duration, Instant};
 use vs_camera::capture::Capture;
 use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
 use vs_camera::frame_fill::fill_frame;
+use vs_camera::ros2::Ros2Camera;
 use vs_camera::sim_camera::{FillTimes, SimCamera};
 use vs_camera::CameraFile;
 use vs_deployment::{announce_ready, init_logging, SceneConfig};
@@ -140,6 +142,7 @@ fn main() -> Result<()> {
         CameraBackend::Device | CameraBackend::File => {
             run_capture(&node, &mut out, &file.scene, &file.section)
         }
+        CameraBackend::Ros2 => run_ros2(&node, &mut out, &file.scene, &file.section, cal),
     }
 }
 
@@ -203,6 +206,30 @@ fn run_sim(
         }
     }
     camera.finish()
+}
+
+/// Backend `ros2`: each usable frame as it arrives, stamped with its capture time.
+fn run_ros2(
+    node: &Node<ipc::Service>,
+    out: &mut FrameOut,
+    scene: &SceneConfig,
+    cfg: &CameraConfig,
+    cal: CameraCalibration,
+) -> Result<()> {
+    let size = (scene.camera.width_px, scene.camera.height_px);
+    let mut camera = Ros2Camera::new(&cfg.ros2, cal, size)?;
+    announce_ready();
+    loop {
+        if let Some(f) = camera.poll() {
+            out.publish(f.stamp.monotonic_ns, |frame| {
+                fill_frame(frame, &f.image, size)
+            })?;
+        }
+        if !out.sleep(node, Duration::from_millis(1))? {
+            tracing::info!(dropped = camera.dropped, "signal received, camera stopping");
+            return Ok(());
+        }
+    }
 }
 
 /// Backends `device` and `file`.

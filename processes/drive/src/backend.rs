@@ -1,7 +1,7 @@
 //! The drive process's backend, chosen by `[drive] backend`.
 
 use crate::config::{DriveBackend, DriveConfig};
-use crate::{DriveSim, RearmRefused, SerialBase, Verdict};
+use crate::{DriveSim, RearmRefused, Ros2Base, SerialBase, Verdict};
 use vs_geometry::Pose2;
 use vs_geometry::Twist;
 use vs_ipc_types::DriveFault;
@@ -12,23 +12,32 @@ pub enum Backend {
     Sim(DriveSim),
     /// The serial motor controller.
     Serial(Box<SerialBase>),
+    /// A ROS 2 base (`cmd_vel`, `odom`).
+    Ros2(Box<Ros2Base>),
 }
 
 impl Backend {
     /// The backend `cfg` asks for, starting at `initial` (the simulation's pose, the
     /// serial base's odometry origin).
-    pub fn new(cfg: &DriveConfig, initial: Pose2) -> Self {
+    /// A ROS 2 base that cannot join the graph is the error.
+    pub fn new(cfg: &DriveConfig, initial: Pose2) -> anyhow::Result<Self> {
         let deadline_ns = cfg.deadline_ms * 1_000_000;
-        match (cfg.backend, &cfg.serial) {
+        Ok(match (cfg.backend, &cfg.serial) {
             (DriveBackend::Serial, Some(s)) => Backend::Serial(Box::new(SerialBase::new(
                 s.clone(),
                 cfg.limits,
                 initial,
                 deadline_ns,
             ))),
+            (DriveBackend::Ros2, _) => Backend::Ros2(Box::new(Ros2Base::new(
+                cfg.ros2.clone(),
+                cfg.limits,
+                initial,
+                deadline_ns,
+            )?)),
             // Validation requires `[drive.serial]` with the serial backend.
             _ => Backend::Sim(DriveSim::new(cfg.limits, initial, deadline_ns)),
-        }
+        })
     }
 
     /// A command issued at `issued_ns` arrived at `now_ns`.
@@ -36,6 +45,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.on_command(cmd, issued_ns, now_ns),
             Backend::Serial(d) => d.on_command(cmd, issued_ns, now_ns),
+            Backend::Ros2(d) => d.on_command(cmd, issued_ns, now_ns),
         }
     }
 
@@ -44,6 +54,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.on_hold(issued_ns, now_ns),
             Backend::Serial(d) => d.on_hold(issued_ns, now_ns),
+            Backend::Ros2(d) => d.on_hold(issued_ns, now_ns),
         }
     }
 
@@ -52,6 +63,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.rearm(),
             Backend::Serial(d) => d.rearm(),
+            Backend::Ros2(d) => d.rearm(),
         }
     }
 
@@ -61,6 +73,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.stop_now(),
             Backend::Serial(d) => d.stop_now(),
+            Backend::Ros2(d) => d.stop_now(),
         }
     }
 
@@ -72,7 +85,9 @@ impl Backend {
                 d.place_at_rest(pose);
                 Ok(())
             }
-            Backend::Serial(_) => Err("a real base cannot be placed at a new start"),
+            Backend::Serial(_) | Backend::Ros2(_) => {
+                Err("a real base cannot be placed at a new start")
+            }
         }
     }
 
@@ -81,6 +96,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.step(dt_s, now_ns),
             Backend::Serial(d) => d.step(dt_s, now_ns),
+            Backend::Ros2(d) => d.step(dt_s, now_ns),
         }
     }
 
@@ -89,6 +105,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.pose(),
             Backend::Serial(d) => d.odometry(),
+            Backend::Ros2(d) => d.odometry(),
         }
     }
 
@@ -102,6 +119,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.command(),
             Backend::Serial(d) => d.command(),
+            Backend::Ros2(d) => d.command(),
         }
     }
 
@@ -110,6 +128,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.applied(),
             Backend::Serial(d) => d.applied(),
+            Backend::Ros2(d) => d.applied(),
         }
     }
 
@@ -118,6 +137,7 @@ impl Backend {
         match self {
             Backend::Sim(d) => d.fault(),
             Backend::Serial(d) => d.fault(),
+            Backend::Ros2(d) => d.fault(),
         }
     }
 }

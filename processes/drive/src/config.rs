@@ -12,6 +12,8 @@ pub enum DriveBackend {
     Sim,
     /// A motor-controller board on a serial port (`[drive.serial]`).
     Serial,
+    /// A ROS 2 base: `cmd_vel` out, `odom` in (`[drive.ros2]`).
+    Ros2,
 }
 
 /// `[drive]`.
@@ -30,6 +32,8 @@ pub struct DriveConfig {
     pub limits: LimitsConfig,
     /// The serial backend's port and base; required with `backend = "serial"`.
     pub serial: Option<crate::serial::SerialConfig>,
+    /// The ROS 2 backend's topics and participant (`[drive.ros2]`).
+    pub ros2: crate::ros2::Ros2DriveConfig,
 }
 
 impl Default for DriveConfig {
@@ -41,6 +45,7 @@ impl Default for DriveConfig {
             publish_every: 10,
             limits: LimitsConfig::default(),
             serial: None,
+            ros2: Default::default(),
         }
     }
 }
@@ -75,6 +80,9 @@ impl DriveConfig {
             0.0,
             1.0,
         )?;
+        if self.backend == DriveBackend::Ros2 {
+            self.ros2.validate(self.deadline_ms)?;
+        }
         match (&self.backend, &self.serial) {
             (DriveBackend::Serial, None) => Err(InvalidKey::new(
                 "drive.serial",
@@ -112,7 +120,7 @@ impl DriveConfig {
                     1e9,
                 )
             }
-            (DriveBackend::Sim, None) => Ok(()),
+            (DriveBackend::Sim | DriveBackend::Ros2, None) => Ok(()),
         }
     }
 }

@@ -57,10 +57,16 @@ pub struct DriveNode {
 impl DriveNode {
     /// The configured backend at `initial`, at rest; `now_ns` starts the integration.
     /// From here on the backend exists: every way out ends in [`DriveNode::stop_now`]
-    /// or, on a panic, in the serial backend's `Drop`.
-    pub fn new(cfg: DriveConfig, initial: Pose2, session_token: u64, now_ns: u64) -> Self {
-        Self {
-            drive: Backend::new(&cfg, initial),
+    /// or, on a panic, in the serial and ROS 2 backends' `Drop`. A ROS 2 base that
+    /// cannot join the graph is the error.
+    pub fn new(
+        cfg: DriveConfig,
+        initial: Pose2,
+        session_token: u64,
+        now_ns: u64,
+    ) -> anyhow::Result<Self> {
+        Ok(Self {
+            drive: Backend::new(&cfg, initial)?,
             cfg,
             session_token,
             header: MessageHeader::new(0),
@@ -69,7 +75,7 @@ impl DriveNode {
             steps: 0,
             last_step_ns: now_ns,
             deadline_misses: 0,
-        }
+        })
     }
 
     /// The backend.
@@ -247,7 +253,9 @@ fn log_fault_change(before: DriveFault, fault: DriveFault) {
         DriveFault::AwaitingRearm => {
             tracing::error!(was = ?before, "the board fault cleared; the drive stays stopped until re-armed (`vservo rearm`)")
         }
-        DriveFault::LinkDown => tracing::warn!("no valid status from the motor board: stopped"),
+        DriveFault::LinkDown => {
+            tracing::warn!("the base is silent (no valid board status, or no odometry): stopped")
+        }
         _ if before.blocks_commands() => {
             tracing::warn!(?fault, was = ?before, "the motor board is ready again")
         }

@@ -11,11 +11,13 @@ pub use config::{DriveBackend, DriveConfig, DriveFile};
 pub mod backend;
 pub mod command_gate;
 pub mod drive_node;
+pub mod ros2;
 pub mod serial;
 
 pub use backend::Backend;
 pub use command_gate::{CommandGate, RearmRefused, Verdict};
 pub use drive_node::{DriveNode, PublisherWatch, Refused};
+pub use ros2::Ros2Base;
 pub use serial::SerialBase;
 
 use vs_geometry::Pose2;

@@ -1,9 +1,9 @@
-//! `vs-drive`: the motor-driver process (backend `sim` or `serial`). Wires iceoryx2 to
+//! `vs-drive`: the motor-driver process (backend `sim`, `serial` or `ros2`). Wires iceoryx2 to
 //! [`vs_drive::DriveNode`], whose handlers do the work: a WaitSet with a timer at the
 //! integration rate and the command events attached with the command deadline, so a
 //! silent controller is noticed by the WaitSet itself. Publishes the drive state.
 //!
-//! Every way out (a signal, an error, a panic: the serial backend's `Drop`) ends with
+//! Every way out (a signal, an error, a panic: the serial and ROS 2 backends' `Drop`) ends with
 //! the motors commanded to zero.
 
 use anyhow::{anyhow, Context, Result};
@@ -150,7 +150,7 @@ fn main() -> Result<()> {
         .attach_notification(&timer)
         .map_err(|e| anyhow!("attach integration timer: {e:?}"))?;
     let mut ticks = TickCounter::new(period.as_nanos() as u64, timer.first_expiry_ns());
-    let mut drive = DriveNode::new(cfg.clone(), initial, session_token, monotonic_ns());
+    let mut drive = DriveNode::new(cfg.clone(), initial, session_token, monotonic_ns())?;
     // Publish the initial pose at once, so the simulated camera can render.
     ports.publish_state(&mut drive)?;
     announce_ready();
