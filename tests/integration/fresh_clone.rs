@@ -188,7 +188,10 @@ fn ci_runs_exactly_the_readmes_test_command_and_it_builds_every_binary_first() {
         .lines()
         .find(|l| l.contains("cargo test"))
         .expect("the README shows the test command");
-    assert_eq!(ci_command, test_command, ".ci/run must run the README's test command");
+    assert_eq!(
+        ci_command, test_command,
+        ".ci/run must run the README's test command"
+    );
     let build = test_command.find("cargo build --release --workspace --bins");
     let test = test_command.find("cargo test --workspace --release");
     assert!(

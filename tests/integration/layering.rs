@@ -27,16 +27,35 @@ const ALLOWED: &[(&str, &str, &[&str])] = &[
         &["vs-geometry", "vs-estimators", "vs-imaging"],
     ),
     ("vs-sim", "library", &["vs-geometry", "vs-laws"]),
+    // ROS 2 messages, participant, QoS and stamps: none of the project's types.
+    ("vs-ros2", "library", &[]),
     ("vs-test-support", "test support", &["vs-ipc-types"]),
     (
         "vs-camera",
         "process",
-        &["vs-geometry", "vs-ipc-types", "vs-deployment", "vs-imaging"],
+        &[
+            "vs-geometry",
+            "vs-ipc-types",
+            "vs-deployment",
+            "vs-imaging",
+            "vs-ros2",
+        ],
     ),
     (
         "vs-drive",
         "process",
-        &["vs-geometry", "vs-ipc-types", "vs-deployment"],
+        &["vs-geometry", "vs-ipc-types", "vs-deployment", "vs-ros2"],
+    ),
+    (
+        "vs-ros2-robot",
+        "process",
+        &[
+            "vs-geometry",
+            "vs-ipc-types",
+            "vs-deployment",
+            "vs-imaging",
+            "vs-ros2",
+        ],
     ),
     (
         "vs-control",
@@ -70,8 +89,10 @@ const ALLOWED: &[(&str, &str, &[&str])] = &[
             "vs-sim",
             "vs-camera",
             "vs-drive",
+            "vs-ros2-robot",
             "vs-control",
             "vs-vision",
+            "vs-ros2",
         ],
     ),
 ];

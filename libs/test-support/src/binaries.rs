@@ -17,7 +17,8 @@ pub fn repo() -> &'static Path {
 /// The built binary `name` (`vservo`, `vs-drive`, ...) of the profile the caller was
 /// built with: a test runs from `target/PROFILE/deps/`, an example from
 /// `target/PROFILE/examples/`, and the binaries sit in `target/PROFILE/`.
-/// `cargo test --workspace` builds every binary before it runs a test.
+/// `cargo test` builds the binaries only of the packages that have integration tests,
+/// so the README's test command runs `cargo build --release --workspace --bins` first.
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_else(|e| panic!("this test's path: {e}"));
     let profile_dir = exe

@@ -4,6 +4,8 @@
 //! - [`exit`]: "the command succeeded, else show its stderr";
 //! - [`ports`]: iceoryx2 under a test's own prefix, and what it leaves behind;
 //! - [`net`]: a free loopback port;
+//! - [`netns`]: a network namespace of the test's own, for DDS;
+//! - [`ros2_peer`]: the Cyclone DDS peer of the ROS 2 tests;
 //! - [`pipeline`]: `vservo run` in the background, the test's probe of it, process
 //!   lookup and `vservo replay`;
 //! - [`foxglove_client`]: a real WebSocket client of the live view.
@@ -16,14 +18,18 @@ pub mod child;
 pub mod exit;
 pub mod foxglove_client;
 pub mod net;
+pub mod netns;
 pub mod pipeline;
 pub mod ports;
+pub mod ros2_peer;
 
 pub use binaries::{bin, repo};
 pub use child::ChildGuard;
 pub use exit::{assert_failure, assert_success, output_ok};
 pub use net::free_port;
+pub use netns::{namespace_or_skip, NetNamespace};
 pub use pipeline::{
     config, config_from, kill, moving, pids_of, replay, stopped, Probe, Run, SERIAL,
 };
 pub use ports::{iceoryx_config, leftovers, listener, node, notifier, publisher, subscriber};
+pub use ros2_peer::{peer_python, Peer};

@@ -23,8 +23,28 @@ pub fn config(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
 }
 
 /// The repository's deployment file `base` with `edit` applied, written into `dir`.
+/// A file it `extends` is named by its absolute path, since the copy is elsewhere.
 pub fn config_from(dir: &Path, base: &str, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(repo().join(base)).unwrap();
+    let base_path = repo().join(base);
+    let base_dir = base_path.parent().expect("a file has a folder");
+    let text = std::fs::read_to_string(&base_path)
+        .unwrap()
+        .lines()
+        .map(|l| match l.strip_prefix("extends = \"") {
+            Some(rest) if !rest.starts_with('/') => {
+                format!(
+                    "extends = {:?}",
+                    base_dir
+                        .join(rest.trim_end_matches('"'))
+                        .display()
+                        .to_string()
+                )
+            }
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n";
     let path = dir.join("deployment.toml");
     std::fs::write(&path, edit(text)).unwrap();
     path
@@ -101,11 +121,27 @@ impl Run {
         edit: impl Fn(String) -> String,
         extra: impl Fn(&Path) -> Vec<String>,
     ) -> Self {
+        Self::start_in(None, base, name, until_converged, edit, extra)
+    }
+
+    /// As `start_from`, inside the network namespace `ns` if one is given (a
+    /// pipeline with ROS 2 backends: DDS must not multicast off the machine).
+    pub fn start_in(
+        ns: Option<&crate::netns::NetNamespace>,
+        base: &str,
+        name: &str,
+        until_converged: bool,
+        edit: impl Fn(String) -> String,
+        extra: impl Fn(&Path) -> Vec<String>,
+    ) -> Self {
         let dir = tempfile::tempdir().unwrap();
         let prefix = format!("vs_pipe_{name}_{}_", std::process::id());
         let cfg = config_from(dir.path(), base, edit);
         let json = dir.path().join("summary.json");
-        let mut cmd = Command::new(bin("vservo"));
+        let mut cmd = match ns {
+            Some(ns) => ns.command(bin("vservo")),
+            None => Command::new(bin("vservo")),
+        };
         cmd.args(["run", "--config"])
             .arg(&cfg)
             .args(["--prefix", &prefix, "--json"])
