@@ -16,5 +16,5 @@ pub mod participant;
 pub mod qos;
 pub mod stamps;
 
-pub use participant::{ParticipantConfig, Ros2Node};
+pub use participant::{domain_problem, topic_problem, ParticipantConfig, Ros2Node};
 pub use ros2_client::{MessageInfo, Publisher, Subscription};

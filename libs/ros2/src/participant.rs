@@ -65,6 +65,22 @@ fn topic_name(topic: &str) -> Result<Name> {
     Name::new(ns, base).map_err(|e| anyhow!("topic {topic:?} is not a ROS 2 name: {e:?}"))
 }
 
+/// Why `topic` is not a ROS 2 topic name (`/camera/image_raw`), if it is not: for the
+/// configuration's checks, which name the key.
+pub fn topic_problem(topic: &str) -> Option<String> {
+    if topic.trim().is_empty() || topic.contains(char::is_whitespace) {
+        return Some(format!("{topic:?} is not a topic"));
+    }
+    topic_name(topic).err().map(|e| e.to_string())
+}
+
+/// Why `domain_id` cannot be a DDS domain, if it cannot.
+pub fn domain_problem(domain_id: Option<u16>) -> Option<String> {
+    domain_id
+        .filter(|d| *d > MAX_DOMAIN_ID)
+        .map(|d| format!("{d} is above {MAX_DOMAIN_ID}, the largest domain whose ports fit"))
+}
+
 /// Runs `f` with every blockable signal blocked in this thread, then restores the
 /// mask: threads that `f` starts never take a signal.
 fn with_signals_blocked<T>(f: impl FnOnce() -> T) -> T {
@@ -153,6 +169,12 @@ mod tests {
         assert_eq!(n.to_string(), "/camera/image_raw");
         assert_eq!(topic_name("cmd_vel").unwrap().to_string(), "/cmd_vel");
         assert!(topic_name("/bad topic").is_err());
+        assert!(topic_problem("/cmd_vel").is_none());
+        assert!(topic_problem("/bad topic").is_some() && topic_problem("").is_some());
+        assert!(
+            topic_problem("/9lives").is_some(),
+            "a ROS 2 name starts with a letter"
+        );
     }
 
     #[test]
@@ -162,5 +184,7 @@ mod tests {
             ..Default::default()
         };
         assert!(cfg.domain().unwrap_err().to_string().contains("232"));
+        assert!(domain_problem(Some(233)).unwrap().contains("232"));
+        assert!(domain_problem(Some(232)).is_none() && domain_problem(None).is_none());
     }
 }

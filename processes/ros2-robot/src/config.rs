@@ -116,13 +116,8 @@ pub type Ros2RobotFile = ProcessFile<Ros2RobotConfig>;
 impl Section for Ros2RobotConfig {
     const KEY: &'static str = "ros2_robot";
     fn validate_in(&self, _scene: &SceneConfig) -> Result<(), InvalidKey> {
-        if let Some(d) = self.domain_id {
-            check_range(
-                "ros2_robot.domain_id",
-                f64::from(d),
-                0.0,
-                f64::from(vs_ros2::participant::MAX_DOMAIN_ID),
-            )?;
+        if let Some(why) = vs_ros2::domain_problem(self.domain_id) {
+            return Err(InvalidKey::new("ros2_robot.domain_id", why));
         }
         check_range(
             "ros2_robot.jpeg_quality",
@@ -151,8 +146,8 @@ impl Section for Ros2RobotConfig {
             ("ros2_robot.image_topic", &self.image_topic),
             ("ros2_robot.camera_info_topic", &self.camera_info_topic),
         ] {
-            if topic.trim().is_empty() || topic.contains(char::is_whitespace) {
-                return Err(InvalidKey::new(key, format!("{topic:?} is not a topic")));
+            if let Some(why) = vs_ros2::topic_problem(topic) {
+                return Err(InvalidKey::new(key, why));
             }
         }
         Ok(())

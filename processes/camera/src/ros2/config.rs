@@ -76,26 +76,17 @@ impl Ros2CameraConfig {
 
     /// Checks the ranges and the names.
     pub fn validate(&self) -> Result<(), InvalidKey> {
-        if let Some(d) = self.domain_id {
-            check_range(
-                "camera.ros2.domain_id",
-                f64::from(d),
-                0.0,
-                f64::from(vs_ros2::participant::MAX_DOMAIN_ID),
-            )?;
+        if let Some(why) = vs_ros2::domain_problem(self.domain_id) {
+            return Err(InvalidKey::new("camera.ros2.domain_id", why));
         }
         check_range("camera.ros2.qos_depth", self.qos_depth as f64, 1.0, 100.0)?;
-        if self.image_topic.trim().is_empty() || self.image_topic.contains(char::is_whitespace) {
-            return Err(InvalidKey::new(
-                "camera.ros2.image_topic",
-                format!("{:?} is not a topic", self.image_topic),
-            ));
+        if let Some(why) = vs_ros2::topic_problem(&self.image_topic) {
+            return Err(InvalidKey::new("camera.ros2.image_topic", why));
         }
-        if self.camera_info_topic.contains(char::is_whitespace) {
-            return Err(InvalidKey::new(
-                "camera.ros2.camera_info_topic",
-                format!("{:?} is not a topic", self.camera_info_topic),
-            ));
+        if !self.camera_info_topic.is_empty() {
+            if let Some(why) = vs_ros2::topic_problem(&self.camera_info_topic) {
+                return Err(InvalidKey::new("camera.ros2.camera_info_topic", why));
+            }
         }
         Ok(())
     }

@@ -20,8 +20,8 @@ pub struct Ros2DriveConfig {
     pub cmd_vel_topic: String,
     /// `geometry_msgs/TwistStamped` (Jazzy's `diff_drive_controller`, Clearpath,
     /// Nav2) rather than `Twist` (TurtleBot 3, Create 3 on Humble). A subscriber of
-    /// the other type matches nothing, silently: the drive logs the subscribers it
-    /// matches. Default `true`.
+    /// the other type matches nothing, silently, and the drive cannot tell: check the
+    /// type with `ros2 topic info -v`. Default `true`.
     pub stamped: bool,
     /// `header.frame_id` of a stamped command. Default `base_link`.
     pub frame_id: String,
@@ -65,13 +65,8 @@ impl Ros2DriveConfig {
 
     /// Checks the ranges; `deadline_ms` is the drive's command deadline.
     pub fn validate(&self, deadline_ms: u64) -> Result<(), InvalidKey> {
-        if let Some(d) = self.domain_id {
-            check_range(
-                "drive.ros2.domain_id",
-                f64::from(d),
-                0.0,
-                f64::from(vs_ros2::participant::MAX_DOMAIN_ID),
-            )?;
+        if let Some(why) = vs_ros2::domain_problem(self.domain_id) {
+            return Err(InvalidKey::new("drive.ros2.domain_id", why));
         }
         check_range(
             "drive.ros2.odom_timeout_ms",
@@ -98,8 +93,8 @@ impl Ros2DriveConfig {
             ("drive.ros2.cmd_vel_topic", &self.cmd_vel_topic),
             ("drive.ros2.odom_topic", &self.odom_topic),
         ] {
-            if topic.trim().is_empty() || topic.contains(char::is_whitespace) {
-                return Err(InvalidKey::new(key, format!("{topic:?} is not a topic")));
+            if let Some(why) = vs_ros2::topic_problem(topic) {
+                return Err(InvalidKey::new(key, why));
             }
         }
         Ok(())
