@@ -26,9 +26,10 @@ pub struct ChildSpec {
     pub program: PathBuf,
     /// Its arguments, but for `--initial`.
     pub args: Vec<String>,
-    /// The pose it starts from (`--initial X,Y,THETA`), for the drive: the run's
-    /// initial pose at first, the last reported pose when it is restarted, so that a
-    /// restarted drive does not jump the robot back to the start.
+    /// The pose it starts from (`--initial X,Y,THETA`), for the drive and the
+    /// simulated ROS 2 robot: the run's initial pose at first, the last reported pose
+    /// when it is restarted, so that a restart does not jump the robot back to the
+    /// start.
     pub initial: Option<Pose2>,
     /// Environment variables it gets beyond the supervisor's own.
     pub env: Vec<(String, String)>,

@@ -419,8 +419,9 @@ impl Supervisor {
         for c in self.children.iter_mut() {
             if let Some(status) = c.reap() {
                 let cleaned = remove_dead_nodes(&self.plan.ipc_config);
-                if c.spec.name == "drive" || c.spec.name == "ros2-robot" {
-                    // Carry on from where the robot is, not from the run's start.
+                if c.spec.initial.is_some() {
+                    // The drive and the simulated ROS 2 robot carry on from where the
+                    // robot is, not from the run's start.
                     if let Some(p) = pose {
                         c.spec.initial = Some(p);
                     }

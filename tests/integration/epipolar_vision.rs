@@ -6,16 +6,13 @@
 //! - too few markers in common: invalid, `TooFewFeatures`, method `none`; none at all:
 //!   `NoTarget`.
 
-use iceoryx2::prelude::*;
 use opencv::prelude::*;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use vs_geometry::{MarkerScene, PinholeCamera, Pose2, DESIRED_POSE};
 use vs_imaging::marker_render::MarkerTarget;
-use vs_ipc_types::services::{
-    config_with_prefix, open_epipole_measurements, open_frame_events, open_image_frames,
-};
+use vs_ipc_types::services::{open_epipole_measurements, open_frame_events, open_image_frames};
 use vs_ipc_types::{
     monotonic_ns, EpipoleMeasurement, ImageFrame, MeasurementMethod, MeasurementStatus,
     MessageHeader, PixelFormat,
@@ -97,10 +94,7 @@ fn measure(
     kill(vision.id(), "-TERM");
     assert!(vision.wait().unwrap().success());
     drop((publisher, events, measurements, node));
-    let config = config_with_prefix(&prefix).unwrap();
-    vs_ipc_types::services::remove_dead_nodes(&config);
-    // SAFETY: every node of this test's prefix is gone.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+    remove_prefix(&prefix);
     out
 }
 

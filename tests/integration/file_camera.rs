@@ -7,12 +7,11 @@
 //!   backend into vision, which measures every one;
 //! - a camera device that is not there is a clear error.
 
-use iceoryx2::prelude::*;
 use opencv::prelude::*;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use vs_ipc_types::services::{config_with_prefix, open_epipole_measurements, open_image_frames};
+use vs_ipc_types::services::{open_epipole_measurements, open_image_frames};
 use vs_ipc_types::{MeasurementStatus, PixelFormat};
 use vs_test_support::ChildGuard;
 use vs_test_support::*;
@@ -247,13 +246,7 @@ fn the_real_images_go_through_the_file_backend_and_vision_measures_every_one() {
     assert_eq!(valid, files.len(), "every real image is measured");
     assert!(frames_checked >= 1);
     drop((frames, measurements, node));
-    let _ = vs_ipc_types::services::remove_dead_nodes(&config_with_prefix(&prefix).unwrap());
-    // SAFETY: the processes of this prefix have exited and the test's node is dropped.
-    let _ = unsafe {
-        iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(
-            &config_with_prefix(&prefix).unwrap(),
-        )
-    };
+    remove_prefix(&prefix);
     let left = leftovers(&prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }
@@ -276,11 +269,5 @@ fn a_camera_device_that_is_not_there_is_a_clear_error() {
         stderr.contains("/dev/video-not-there") && stderr.contains("cannot open"),
         "{stderr}"
     );
-    let _ = vs_ipc_types::services::remove_dead_nodes(&config_with_prefix(&prefix).unwrap());
-    // SAFETY: the camera process has exited.
-    let _ = unsafe {
-        iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(
-            &config_with_prefix(&prefix).unwrap(),
-        )
-    };
+    remove_prefix(&prefix);
 }

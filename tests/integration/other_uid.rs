@@ -18,12 +18,12 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use vs_ipc_types::services::{
     config_with_prefix, open_command_events, open_drive_state, open_image_frames,
-    open_velocity_commands, remove_dead_nodes,
+    open_velocity_commands,
 };
 use vs_ipc_types::{monotonic_ns, DriveState, MessageHeader, VelocityCommand};
 use vs_test_support::bin;
 use vs_test_support::ChildGuard;
-use vs_test_support::{config, leftovers, SERIAL};
+use vs_test_support::{config, leftovers, remove_prefix, SERIAL};
 
 /// Child mode: the prefix to attack.
 const CHILD_PREFIX_ENV: &str = "VS_OTHER_UID_CHILD_PREFIX";
@@ -252,13 +252,6 @@ fn another_uid_can_neither_move_the_robot_nor_read_its_frames() {
     remove_prefix(&prefix);
     let left = leftovers(&prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
-}
-
-fn remove_prefix(prefix: &str) {
-    let config = config_with_prefix(prefix).unwrap();
-    remove_dead_nodes(&config);
-    // SAFETY: every process of this test's prefix has exited (or been killed).
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
 }
 
 /// Removes a prefix's resources on the way out, a failed assertion included.

@@ -6,27 +6,18 @@
 //! measures the same image from the `file` backend. Bad input is named once and
 //! never stops the camera.
 
-use iceoryx2::prelude::*;
 use opencv::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use vs_imaging::calibration::{read_camera, CameraCalibration};
-use vs_ipc_types::services::{config_with_prefix, open_epipole_measurements, open_image_frames};
+use vs_ipc_types::services::{open_epipole_measurements, open_image_frames};
 use vs_ipc_types::{EpipoleMeasurement, MeasurementStatus};
 use vs_test_support::*;
 
 /// The real images the peer publishes (the first is the goal view).
 const FILES: [&str; 3] = ["left02.jpg", "left05.jpg", "left09.jpg"];
-
-fn skip_without_peer(test: &str) -> Option<NetNamespace> {
-    if let Err(why) = peer_python() {
-        eprintln!("SKIPPED {test}: {why}");
-        return None;
-    }
-    namespace_or_skip(test)
-}
 
 /// A deployment of the rig's camera and board, with `camera` as `[camera]`. Vision
 /// detects the board afresh in every frame (no tracking from the previous one), so
@@ -87,13 +78,6 @@ fn info_args(cal: &CameraCalibration) -> Vec<String> {
         "--distortion-model".into(),
         model.into(),
     ]
-}
-
-fn clean(prefix: &str) {
-    let config = config_with_prefix(prefix).unwrap();
-    let _ = vs_ipc_types::services::remove_dead_nodes(&config);
-    // SAFETY: the processes of this prefix have exited and the test's node is dropped.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
 }
 
 /// The fields of a measurement that must agree.
@@ -172,7 +156,7 @@ fn measure(
         std::thread::sleep(Duration::from_millis(1));
     }
     drop((camera, vision, frames, measurements, node));
-    clean(prefix);
+    remove_prefix(prefix);
     out
 }
 
@@ -182,7 +166,7 @@ fn measure(
 fn real_frames_from_a_cyclone_dds_camera_measure_as_from_the_file_backend() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_camera::real_frames";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     let data = vs_imaging::repo_data::stereo_chessboard_dir();
@@ -310,7 +294,7 @@ fn camera_says(
     );
     drop(camera);
     drop(peer);
-    clean(&prefix);
+    remove_prefix(&prefix);
     text
 }
 
@@ -321,7 +305,7 @@ fn camera_says(
 fn bad_input_from_ros2_is_named_once_and_never_stops_the_camera() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_camera::bad_input";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     let data = vs_imaging::repo_data::stereo_chessboard_dir();

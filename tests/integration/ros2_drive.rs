@@ -33,14 +33,6 @@ fn base(ns: &NetNamespace, extra: &[&str]) -> Peer {
     Peer::start(ns, &args)
 }
 
-fn skip_without_peer(test: &str) -> Option<NetNamespace> {
-    if let Err(why) = peer_python() {
-        eprintln!("SKIPPED {test}: {why}");
-        return None;
-    }
-    namespace_or_skip(test)
-}
-
 fn f(e: &serde_json::Value, k: &str) -> f64 {
     e[k].as_f64().unwrap_or_else(|| panic!("{k} in {e}"))
 }
@@ -53,7 +45,7 @@ fn f(e: &serde_json::Value, k: &str) -> f64 {
 fn the_ros2_drive_closes_the_loop_through_a_cyclone_dds_base_and_ends_with_a_zero() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_drive::closes_the_loop";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     let peer = base(&ns, &["--stamped"]);
@@ -198,7 +190,7 @@ fn the_ros2_drive_closes_the_loop_through_a_cyclone_dds_base_and_ends_with_a_zer
 fn a_sigkill_of_the_supervisor_leaves_the_ros2_base_commanded_to_zero_in_20_of_20_runs() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_drive::sigkill";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     let peer = base(&ns, &[]);
@@ -214,7 +206,7 @@ fn a_sigkill_of_the_supervisor_leaves_the_ros2_base_commanded_to_zero_in_20_of_2
             |t| stamped(t, false),
             |_| vec![],
         );
-        let moving = peer.wait_for_index(
+        let moving = peer.wait_for_command(
             seen,
             |e| e["event"] == "cmd" && f(e, "v").abs().max(f(e, "w").abs()) > 0.05,
             Duration::from_secs(60),
@@ -252,7 +244,7 @@ fn a_sigkill_of_the_supervisor_leaves_the_ros2_base_commanded_to_zero_in_20_of_2
 fn odometry_that_stops_or_turns_to_nan_faults_the_drive_and_control_holds() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_drive::odometry_stops";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     for (flag, said) in [
@@ -314,7 +306,7 @@ fn odometry_that_stops_or_turns_to_nan_faults_the_drive_and_control_holds() {
 fn a_frozen_controller_never_has_an_old_command_published() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let test = "ros2_drive::frozen_control";
-    let Some(ns) = skip_without_peer(test) else {
+    let Some(ns) = peer_namespace_or_skip(test) else {
         return;
     };
     let peer = base(&ns, &["--stamped"]);

@@ -8,24 +8,22 @@ use vs_geometry::DESIRED_POSE;
 use vs_test_support::*;
 
 /// The final pose the simulated robot reports of itself on the way out (its own
-/// state, not the drive's view of it through odometry).
+/// state, not the drive's view of it through odometry), from its JSON log.
 fn robot_final_pose(log: &str) -> (f64, f64, f64) {
-    let line = log
+    let fields = log
         .lines()
-        .rfind(|l| l.contains("simulated robot stopping"))
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .map(|v| v["fields"].clone())
+        .rfind(|f| {
+            f["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("simulated robot stopping"))
+        })
         .unwrap_or_else(|| panic!("the robot's last words: {log}"));
-    let value = |k: &str| -> f64 {
-        let at = line
-            .find(&format!("{k}\u{1b}[0m\u{1b}[2m=\u{1b}[0m"))
-            .map(|i| i + k.len() + 13)
-            .or_else(|| line.find(&format!("{k}=")).map(|i| i + k.len() + 1))
-            .unwrap_or_else(|| panic!("{k} in {line}"));
-        line[at..]
-            .split(|c: char| c.is_whitespace() || c == '\u{1b}')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap()
+    let value = |k: &str| {
+        fields[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} in {fields}"))
     };
     (value("x_m"), value("y_m"), value("theta_rad"))
 }
@@ -44,7 +42,8 @@ fn the_whole_loop_through_the_ros2_simulated_robot_converges() {
         "ros2_sim",
         true,
         |t| t,
-        |_| vec![],
+        // JSON logs: the robot's last words are read by field.
+        |_| vec!["--log-json".into()],
     );
     assert_eq!(run.wait(Duration::from_secs(180)), 0, "{}", run.summary());
     let s = run.summary();

@@ -43,10 +43,7 @@ fn hil_config(dir: &Path, port: &Path, edit: impl Fn(String) -> String) -> PathB
 
 /// Removes what a SIGKILLed supervisor left of `prefix`, and checks nothing remains.
 fn clean_prefix(prefix: &str) {
-    let config = config_with_prefix(prefix).unwrap();
-    remove_dead_nodes(&config);
-    // SAFETY: every process of this test's prefix has exited.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+    remove_prefix(prefix);
     let left = leftovers(prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }

@@ -1,11 +1,8 @@
 //! The real `vs-vision` process when frames arrive faster than it measures them.
 
-use iceoryx2::prelude::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use vs_ipc_types::services::{
-    config_with_prefix, open_epipole_measurements, open_frame_events, open_image_frames,
-};
+use vs_ipc_types::services::{open_epipole_measurements, open_frame_events, open_image_frames};
 use vs_ipc_types::{monotonic_ns, ImageFrame, MessageHeader, PixelFormat};
 use vs_test_support::*;
 
@@ -103,10 +100,7 @@ fn frames_in_bursts_faster_than_vision_are_superseded_not_fatal() {
         .unwrap_or(0);
     assert!(superseded > 0, "no frame was superseded: {counts}");
     drop((frames, events, measurements, node));
-    let config = config_with_prefix(&prefix).unwrap();
-    vs_ipc_types::services::remove_dead_nodes(&config);
-    // SAFETY: every node of this test's prefix is gone.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+    remove_prefix(&prefix);
     let left = leftovers(&prefix);
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }

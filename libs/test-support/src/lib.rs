@@ -31,5 +31,7 @@ pub use netns::{namespace_or_skip, NetNamespace};
 pub use pipeline::{
     config, config_from, kill, moving, pids_of, replay, stopped, Probe, Run, SERIAL,
 };
-pub use ports::{iceoryx_config, leftovers, listener, node, notifier, publisher, subscriber};
-pub use ros2_peer::{peer_python, Peer};
+pub use ports::{
+    iceoryx_config, leftovers, listener, node, notifier, publisher, remove_prefix, subscriber,
+};
+pub use ros2_peer::{peer_namespace_or_skip, peer_python, Peer};

@@ -22,6 +22,16 @@ pub fn node(prefix: &str) -> Node<ipc::Service> {
         .unwrap_or_else(|e| panic!("iceoryx2 node under {prefix}: {e:?}"))
 }
 
+/// Removes what the processes of `prefix` left in iceoryx2 (dead nodes, the
+/// management segment). Call it once every process and node of the prefix is gone
+/// (exited, or killed).
+pub fn remove_prefix(prefix: &str) {
+    let config = iceoryx_config(prefix);
+    let _ = vs_ipc_types::services::remove_dead_nodes(&config);
+    // SAFETY: the caller's contract: no process or node of this prefix is alive.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+}
+
 /// The iceoryx2 files still under `prefix`: none once every process and node of the
 /// prefix is gone.
 pub fn leftovers(prefix: &str) -> Vec<String> {

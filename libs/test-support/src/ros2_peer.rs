@@ -33,6 +33,16 @@ pub fn peer_python() -> Result<PathBuf, String> {
     }
 }
 
+/// A namespace for a test with the peer, or `None` after printing why the test is
+/// skipped (no peer installed, or no namespace can be made).
+pub fn peer_namespace_or_skip(test: &str) -> Option<NetNamespace> {
+    if let Err(why) = peer_python() {
+        eprintln!("SKIPPED {test}: {why}");
+        return None;
+    }
+    crate::netns::namespace_or_skip(test)
+}
+
 /// A running peer.
 pub struct Peer {
     child: Option<ChildGuard>,
@@ -88,24 +98,9 @@ impl Peer {
         peer
     }
 
-    /// Waits until an event satisfies `pred`; panics after `timeout`.
-    pub fn wait_for(&self, pred: impl Fn(&Value) -> bool, timeout: Duration) -> Value {
-        let until = Instant::now() + timeout;
-        loop {
-            if let Some(e) = self.events.lock().unwrap().iter().find(|e| pred(e)) {
-                return e.clone();
-            }
-            assert!(
-                Instant::now() < until,
-                "watchdog: the peer did not report the awaited event"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-
-    /// Waits until a command from the `from`-th on satisfies `pred`; panics after
-    /// `timeout`.
-    pub fn wait_for_index(
+    /// Waits until a command (`"event": "cmd"`) from the `from`-th on satisfies
+    /// `pred`; panics after `timeout`.
+    pub fn wait_for_command(
         &self,
         from: usize,
         pred: impl Fn(&Value) -> bool,

@@ -51,6 +51,23 @@ enum InfoState {
     Contradicts,
 }
 
+/// The problems logged already: each kind is logged once.
+#[derive(Debug, Default)]
+struct Problems(HashSet<&'static str>);
+
+impl Problems {
+    /// Logs `why` the first time a problem of `kind` happens on `topic`.
+    fn report(&mut self, kind: &'static str, topic: &str, why: &str) {
+        if self.0.insert(kind) {
+            tracing::error!(
+                topic,
+                problem = kind,
+                "{why}; such messages are dropped (logged once)"
+            );
+        }
+    }
+}
+
 /// The ROS 2 camera.
 pub struct Ros2Camera {
     // The readers drop before the node, whose participant owns them.
@@ -61,8 +78,7 @@ pub struct Ros2Camera {
     info_topic: String,
     calibration: CameraCalibration,
     size: (u32, u32),
-    /// Problems logged already: each is logged once.
-    reported: HashSet<&'static str>,
+    problems: Problems,
     /// Frames dropped as unusable.
     pub dropped: u64,
     /// When the camera subscribed, and whether any image came since.
@@ -108,7 +124,7 @@ impl Ros2Camera {
             info_topic: cfg.camera_info_topic.clone(),
             calibration,
             size,
-            reported: HashSet::new(),
+            problems: Problems::default(),
             dropped: 0,
             started: std::time::Instant::now(),
             heard: false,
@@ -120,17 +136,6 @@ impl Ros2Camera {
         })
     }
 
-    /// Logs `why` the first time a problem of `kind` happens.
-    fn report(&mut self, kind: &'static str, topic: &str, why: &str) {
-        if self.reported.insert(kind) {
-            tracing::error!(
-                topic,
-                problem = kind,
-                "{why}; such messages are dropped (logged once)"
-            );
-        }
-    }
-
     /// Takes in the newest `CameraInfo`, if any.
     fn take_camera_info(&mut self) {
         let Some(sub) = &self.info else { return };
@@ -140,17 +145,15 @@ impl Ros2Camera {
                 Ok(Some((info, _))) => newest = Some(info),
                 Ok(None) => break,
                 Err(e) => {
-                    let (topic, why) = (
-                        self.info_topic.clone(),
-                        format!("CameraInfo that does not decode: {e:?}"),
-                    );
-                    self.report("camera_info_decode", &topic, &why);
+                    let why = format!("CameraInfo that does not decode: {e:?}");
+                    self.problems
+                        .report("camera_info_decode", &self.info_topic, &why);
                     break;
                 }
             }
         }
         let Some(info) = newest else { return };
-        let topic = self.info_topic.clone();
+        let topic = &self.info_topic;
         match camera_info::check(&info, &self.calibration, self.size) {
             Ok(()) => {
                 if self.info_state != InfoState::Agrees {
@@ -160,9 +163,9 @@ impl Ros2Camera {
             }
             Err(why) => {
                 self.info_state = InfoState::Contradicts;
-                self.report(
+                self.problems.report(
                     "camera_info",
-                    &topic,
+                    topic,
                     &format!("CameraInfo cannot be used ({why}); the images are held back"),
                 );
             }
@@ -171,7 +174,7 @@ impl Ros2Camera {
 
     /// The newest image received since the last call, decoded; `None` if none came
     /// or it could not be used.
-    fn take_image(&mut self) -> Option<(Header, Result<Mat, Unusable>)> {
+    fn take_image(&mut self) -> Option<(Result<Mat, Unusable>, Header)> {
         fn newest<M: 'static>(sub: &Subscription<M>) -> (Option<M>, Option<String>)
         where
             M: serde::de::DeserializeOwned,
@@ -188,18 +191,17 @@ impl Ros2Camera {
         let (decoded, error) = match &self.images {
             Images::Raw(s) => {
                 let (m, e) = newest(s);
-                (m.map(|m| (m.header.clone(), decode::raw(&m))), e)
+                (m.map(|m| (decode::raw(&m), m.header)), e)
             }
             Images::Compressed(s) => {
                 let (m, e) = newest(s);
-                (m.map(|m| (m.header.clone(), decode::compressed(&m))), e)
+                (m.map(|m| (decode::compressed(&m), m.header)), e)
             }
         };
         if let Some(e) = error {
-            let topic = self.image_topic.clone();
-            self.report(
+            self.problems.report(
                 "image_decode",
-                &topic,
+                &self.image_topic,
                 &format!("an image message that does not decode as CDR: {e}"),
             );
         }
@@ -209,11 +211,10 @@ impl Ros2Camera {
     /// The newest usable frame since the last call.
     pub fn poll(&mut self) -> Option<Ros2Frame> {
         self.take_camera_info();
-        let topic = self.image_topic.clone();
-        let Some((header, image)) = self.take_image() else {
+        let Some((image, header)) = self.take_image() else {
             if !self.heard && self.started.elapsed() > NO_IMAGE_WARNING {
                 let why = format!("no {} for {} s: is the camera publishing, on this topic and with this type? (a publisher of another type matches nothing)", self.image_type, NO_IMAGE_WARNING.as_secs());
-                self.report("no_images", &topic, &why);
+                self.problems.report("no_images", &self.image_topic, &why);
             }
             return None;
         };
@@ -222,7 +223,7 @@ impl Ros2Camera {
             Ok(i) => i,
             Err(u) => {
                 self.dropped += 1;
-                self.report(u.kind, &topic, &u.why);
+                self.problems.report(u.kind, &self.image_topic, &u.why);
                 return None;
             }
         };
@@ -233,14 +234,13 @@ impl Ros2Camera {
                 "a {w}x{h} image from a camera configured as {}x{} in [scene] camera",
                 self.size.0, self.size.1
             );
-            self.report("image_size", &topic, &why);
+            self.problems.report("image_size", &self.image_topic, &why);
             return None;
         }
         if self.info_state != InfoState::Agrees {
             self.dropped += 1;
             if self.info_state == InfoState::Waiting {
-                let info_topic = self.info_topic.clone();
-                self.report("camera_info_missing", &info_topic, "images arrive but no CameraInfo yet; they are held back until one agrees with the deployment");
+                self.problems.report("camera_info_missing", &self.info_topic, "images arrive but no CameraInfo yet; they are held back until one agrees with the deployment");
             }
             return None;
         }
@@ -250,13 +250,13 @@ impl Ros2Camera {
             vs_ipc_types::monotonic_ns(),
         );
         if stamp.unstamped {
-            self.report(
+            self.problems.report(
                 "unstamped",
-                &topic,
+                &self.image_topic,
                 "images carry no stamp: their age is taken as zero",
             );
         } else if stamp.from_the_future {
-            self.report("future_stamp", &topic, "image stamps are ahead of this host's clock (are the clocks synchronised?): their age is taken as zero");
+            self.problems.report("future_stamp", &self.image_topic, "image stamps are ahead of this host's clock (are the clocks synchronised?): their age is taken as zero");
         }
         Some(Ros2Frame { image, stamp })
     }
