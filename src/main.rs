@@ -11,6 +11,7 @@ mod latency;
 mod plots;
 mod rearm;
 mod recording;
+mod ros2_recording;
 mod replay;
 mod report;
 mod repro;

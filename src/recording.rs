@@ -1,9 +1,12 @@
-//! A recorded run (`vservo run --record FILE.mcap`) read back with the `mcap` crate:
-//! what `vservo report` plots and `vservo replay` runs again.
+//! A recorded run (`vservo run --record FILE.mcap`, either form of
+//! `--record-format`) read back with the `mcap` crate: what `vservo report` plots and
+//! `vservo replay` runs again.
 
+use crate::ros2_recording::{self as ros2, cdr, vservo_msgs};
 use crate::run::recorder::TOPICS;
 use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine;
+use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use std::path::Path;
 use vs_ipc_types::{DriveState, EpipoleMeasurement, VelocityCommand};
@@ -42,6 +45,69 @@ struct CompressedImage {
 struct Stamp {
     sec: u64,
     nsec: u64,
+}
+
+/// How a channel's messages are encoded.
+#[derive(Clone, Copy)]
+enum Form {
+    /// JSON (`--record-format foxglove`).
+    Json,
+    /// CDR (`--record-format ros2`).
+    Ros2,
+}
+
+/// The channels the reader takes, in either form.
+enum Channel {
+    Frame(Form),
+    Measurement(Form),
+    Command(Form),
+    State(Form),
+}
+
+/// What `topic` holds; `None` for a channel the reader does not need (the ROS 2
+/// form's `/cmd_vel`, `/odom`, `/tf`, `/path`, or another tool's).
+fn channel_kind(topic: &str) -> Option<Channel> {
+    let kinds = [Channel::Frame, Channel::Measurement, Channel::Command, Channel::State];
+    let json = TOPICS.iter().position(|t| *t == topic);
+    let cdr = ros2::CHANNELS[..4].iter().position(|c| c.topic == topic);
+    match (json, cdr) {
+        (Some(i), _) => Some(kinds[i](Form::Json)),
+        (None, Some(i)) => Some(kinds[i](Form::Ros2)),
+        (None, None) => None,
+    }
+}
+
+/// A message of the pipeline's type `T`: as JSON, or as its ROS 2 form `R`.
+fn decode<T: DeserializeOwned, R: DeserializeOwned + Into<T>>(form: Form, data: &[u8]) -> Result<T> {
+    Ok(match form {
+        Form::Json => serde_json::from_slice(data)?,
+        Form::Ros2 => cdr::decode::<R>(data)?.into(),
+    })
+}
+
+/// A `foxglove.CompressedImage` JSON frame.
+fn json_frame(data: &[u8]) -> Result<RecordedFrame> {
+    let img: CompressedImage = serde_json::from_slice(data)?;
+    let data = base64::engine::general_purpose::STANDARD.decode(img.data.as_bytes())?;
+    let capture_ns = img
+        .timestamp
+        .sec
+        .checked_mul(1_000_000_000)
+        .and_then(|ns| ns.checked_add(img.timestamp.nsec))
+        .context("a stamp past 2^64 ns")?;
+    Ok(RecordedFrame { capture_ns, data })
+}
+
+/// A `sensor_msgs/CompressedImage` CDR frame.
+fn ros2_frame(data: &[u8]) -> Result<RecordedFrame> {
+    let img: vs_ros2::messages::CompressedImage = cdr::decode(data)?;
+    if img.header.stamp.sec < 0 || img.header.stamp.nanosec >= 1_000_000_000 {
+        bail!("a stamp out of range: {:?}", img.header.stamp);
+    }
+    Ok(RecordedFrame {
+        capture_ns: img.header.stamp.as_ns(),
+        data: img.data,
+    })
 }
 
 /// Longest record, or decompressed chunk, that a recording may hold, bytes. A
@@ -161,36 +227,30 @@ pub fn read(path: &Path, with_frames: bool) -> Result<Recording> {
         // Signed: a corrupted stamp before the first must not wrap.
         let t = (i128::from(log_time) - i128::from(*t0.get_or_insert(log_time))) as f64 * 1e-9;
         let parse_err = || format!("{}: a {topic} message does not parse", path.display());
-        match topic {
-            "/drive/state" => rec
+        let Some(kind) = channel_kind(topic) else {
+            return Ok(());
+        };
+        match kind {
+            Channel::State(form) => rec
                 .states
-                .push((t, serde_json::from_slice(data).with_context(parse_err)?)),
-            "/control/velocity" => rec
+                .push((t, decode::<_, vservo_msgs::State>(form, data).with_context(parse_err)?)),
+            Channel::Command(form) => rec
                 .commands
-                .push((t, serde_json::from_slice(data).with_context(parse_err)?)),
-            "/vision/epipoles" => rec
-                .measurements
-                .push((t, serde_json::from_slice(data).with_context(parse_err)?)),
-            "/camera/image" => {
+                .push((t, decode::<_, vservo_msgs::Command>(form, data).with_context(parse_err)?)),
+            Channel::Measurement(form) => rec.measurements.push((
+                t,
+                decode::<_, vservo_msgs::Measurement>(form, data).with_context(parse_err)?,
+            )),
+            Channel::Frame(form) => {
                 rec.frame_count += 1;
                 if with_frames {
-                    let img: CompressedImage =
-                        serde_json::from_slice(data).with_context(parse_err)?;
-                    let data = base64::engine::general_purpose::STANDARD
-                        .decode(img.data.as_bytes())
-                        .with_context(parse_err)?;
-                    rec.frames.push(RecordedFrame {
-                        capture_ns: img
-                            .timestamp
-                            .sec
-                            .checked_mul(1_000_000_000)
-                            .and_then(|ns| ns.checked_add(img.timestamp.nsec))
-                            .with_context(parse_err)?,
-                        data,
-                    });
+                    let frame = match form {
+                        Form::Json => json_frame(data),
+                        Form::Ros2 => ros2_frame(data),
+                    };
+                    rec.frames.push(frame.with_context(parse_err)?);
                 }
             }
-            _ => {}
         }
         Ok(())
     })
@@ -202,9 +262,10 @@ pub fn read(path: &Path, with_frames: bool) -> Result<Recording> {
     })?;
     if rec.states.is_empty() && rec.commands.is_empty() && rec.measurements.is_empty() {
         bail!(
-            "{} holds none of the pipeline's channels ({})",
+            "{} holds none of the pipeline's channels ({}; or in the ROS 2 form {})",
             path.display(),
-            TOPICS.join(", ")
+            TOPICS.join(", "),
+            ros2::CHANNELS.map(|c| c.topic)[..4].join(", ")
         );
     }
     if rec.states.is_empty() {
@@ -216,45 +277,161 @@ pub fn read(path: &Path, with_frames: bool) -> Result<Recording> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::recorder::{ImageEncoding, RawFrame, Recorder};
+    use crate::run::recorder::{ImageEncoding, RawFrame, RecordFormat, Recorder};
     use rand::{Rng, SeedableRng};
-    use vs_ipc_types::PixelFormat;
+    use vs_ipc_types::wire::{WireBool, WireEnum};
+    use vs_ipc_types::{PixelFormat, PoseMsg, MAX_FEATURES};
 
-    /// A small but complete recording: frames, measurements, commands and states.
-    fn recording(dir: &Path) -> Vec<u8> {
+    /// The `i`-th of a run's messages, every field set from `rng`, and one boolean
+    /// byte and one enum code that are not valid values.
+    fn messages(
+        rng: &mut impl Rng,
+        i: u64,
+    ) -> (RawFrame, EpipoleMeasurement, VelocityCommand, DriveState) {
+        let t = 1_000_000_000 + i * 33_000_000;
+        let frame = RawFrame {
+            capture_ns: t,
+            width_px: 32,
+            height_px: 24,
+            format: if i % 2 == 0 { PixelFormat::Gray8 } else { PixelFormat::Rgb8 },
+            pixels: (0..32 * 24 * if i % 2 == 0 { 1 } else { 3 })
+                .map(|_| rng.random())
+                .collect(),
+        };
+        let mut header = vs_ipc_types::MessageHeader {
+            sequence: i,
+            ..Default::default()
+        };
+        header.stamps.capture_ns = t;
+        header.stamps.vision_out_ns = t + rng.random_range(1..9_000_000);
+        header.stamps.control_out_ns = t + rng.random_range(9_000_000..20_000_000);
+        let mut m = EpipoleMeasurement {
+            header,
+            status: WireEnum::from_raw(rng.random_range(0..9)),
+            method: WireEnum::from_raw(rng.random_range(0..5)),
+            epipoles_defined: WireBool::from_raw(rng.random_range(0..3)),
+            e_au_m: rng.random(),
+            e_du_m: -rng.random::<f64>(),
+            rotation_defined: true.into(),
+            heading_error_rad: rng.random(),
+            feature_count: rng.random_range(0..MAX_FEATURES as u32),
+            inliers: rng.random(),
+            residual_px: rng.random(),
+            d_m2: rng.random(),
+            ..EpipoleMeasurement::default()
+        };
+        m.rotation[1][2] = rng.random();
+        m.features_px[MAX_FEATURES - 1] = [rng.random(), rng.random()];
+        let c = VelocityCommand {
+            header,
+            v_m_s: rng.random(),
+            omega_rad_s: -rng.random::<f64>(),
+            step: rng.random_range(0..5),
+            holding: WireBool::from_raw(rng.random_range(0..3)),
+            hold_source: WireEnum::from_raw(rng.random_range(0..5)),
+            session_token: 0,
+        };
+        let pose = |rng: &mut dyn rand::RngCore| PoseMsg {
+            x_m: rng.random(),
+            y_m: rng.random(),
+            theta_rad: rng.random(),
+        };
+        let s = DriveState {
+            header,
+            frame_stamps: header.stamps,
+            true_pose: pose(rng),
+            odometry: pose(rng),
+            applied_v_m_s: rng.random(),
+            commanded_omega_rad_s: rng.random(),
+            fault: WireEnum::from_raw(rng.random_range(0..9)),
+            published_ns: t + 3,
+            stale_commands_refused: rng.random(),
+            malformed_commands_refused: rng.random(),
+            ..DriveState::default()
+        };
+        (frame, m, c, s)
+    }
+
+    /// A small but complete recording in `format`: frames, measurements, commands and
+    /// states; with them, what was recorded.
+    fn recording(dir: &Path, format: RecordFormat) -> (Vec<u8>, Recording) {
         let path = dir.join("good.mcap");
-        let mut rec = Recorder::create(&path, ImageEncoding::Png).unwrap();
+        let mut rec = Recorder::create(&path, ImageEncoding::Png, format).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut sent = Recording::default();
         for i in 0..40u64 {
-            let t = 1_000_000_000 + i * 33_000_000;
-            let frame = RawFrame {
-                capture_ns: t,
-                width_px: 32,
-                height_px: 24,
-                format: PixelFormat::Gray8,
-                pixels: (0..32 * 24)
-                    .map(|p| ((p + i as usize) % 251) as u8)
-                    .collect(),
-            };
+            let (frame, m, c, s) = messages(&mut rng, i);
+            let t = frame.capture_ns;
             rec.frame(&frame, t).unwrap();
-            rec.measurement(&EpipoleMeasurement::default(), t + 1)
-                .unwrap();
-            rec.command(&VelocityCommand::default(), t + 2).unwrap();
-            rec.state(&DriveState::default(), t + 3).unwrap();
+            rec.measurement(&m, t + 1).unwrap();
+            rec.command(&c, t + 2).unwrap();
+            rec.state(&s, t + 3).unwrap();
+            sent.measurements.push((0.0, m));
+            sent.commands.push((0.0, c));
+            sent.states.push((0.0, s));
         }
         rec.finish().unwrap();
         let bytes = std::fs::read(&path).unwrap();
-        let back = read(&path, true).unwrap();
-        assert_eq!((back.frames.len(), back.states.len()), (40, 40));
-        bytes
+        (bytes, sent)
+    }
+
+    /// The ROS 2 form carries every field of every message, bit for bit, an invalid
+    /// boolean byte or enum code included; the frames are the same bytes in both forms.
+    #[test]
+    fn both_forms_read_back_every_message_as_it_was_recorded() {
+        let mut frames = vec![];
+        for format in [RecordFormat::Foxglove, RecordFormat::Ros2] {
+            let dir = tempfile::tempdir().unwrap();
+            let (_, sent) = recording(dir.path(), format);
+            let back = read(&dir.path().join("good.mcap"), true).unwrap();
+            assert_eq!(back.frame_count, 40, "{format:?}");
+            let values = |r: &Recording| {
+                (
+                    r.measurements.iter().map(|m| m.1).collect::<Vec<_>>(),
+                    r.commands.iter().map(|m| m.1).collect::<Vec<_>>(),
+                    r.states.iter().map(|m| m.1).collect::<Vec<_>>(),
+                )
+            };
+            assert!(values(&back) == values(&sent), "{format:?}");
+            frames.push(
+                back.frames
+                    .iter()
+                    .map(|f| (f.capture_ns, f.data.clone()))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        assert_eq!(frames[0].len(), 40);
+        assert!(frames[0] == frames[1], "the same frames in both forms");
+    }
+
+    /// The session token is what lets a process command the drive: the ROS 2 form
+    /// leaves it out.
+    #[test]
+    fn the_ros2_form_records_no_session_token() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("token.mcap");
+        let mut rec = Recorder::create(&path, ImageEncoding::Png, RecordFormat::Ros2).unwrap();
+        let token = 0x5eed_cafe_f00d_beef_u64;
+        let c = VelocityCommand {
+            session_token: token,
+            ..VelocityCommand::default()
+        };
+        rec.command(&c, 1).unwrap();
+        rec.state(&DriveState::default(), 2).unwrap();
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(!bytes.windows(8).any(|w| w == token.to_le_bytes()));
+        assert_eq!(read(&path, false).unwrap().commands[0].1.session_token, 0);
     }
 
     /// What `vservo report` and `vservo replay` do first: read the file. Every
     /// truncation and every corruption either reads (a flipped byte in a field that
-    /// nothing checks) or gives an error naming the file; none panics.
+    /// nothing checks) or gives an error naming the file; none panics. Both forms.
     #[test]
     fn a_truncated_or_corrupted_recording_is_an_error_naming_the_file_never_a_panic() {
+      for format in [RecordFormat::Foxglove, RecordFormat::Ros2] {
         let dir = tempfile::tempdir().unwrap();
-        let good = recording(dir.path());
+        let (good, _) = recording(dir.path(), format);
         let path = dir.path().join("bad.mcap");
         let mut variants: Vec<(String, Vec<u8>)> = vec![];
         let step = (good.len() / 300).max(1);
@@ -288,7 +465,8 @@ mod tests {
         }
         assert!(
             errors > variants.len(),
-            "most variants are refused ({errors} errors)"
+            "{format:?}: most variants are refused ({errors} errors)"
         );
+      }
     }
 }

@@ -115,6 +115,8 @@ pub trait WireCode: Copy + Sized + 'static {
     fn code(self) -> u32;
     /// The variant of `code`, if there is one.
     fn from_code(code: u32) -> Option<Self>;
+    /// Every variant with its name, in code order.
+    const VARIANTS: &'static [(&'static str, Self)];
 }
 
 /// Implements [`WireCode`] for a fieldless enum with the listed variants, coded by
@@ -126,6 +128,8 @@ macro_rules! wire_code {
     ($ty:ty, $name:literal, [$($variant:ident),+ $(,)?]) => {
         impl $crate::wire::WireCode for $ty {
             const WIRE_TYPE_NAME: &'static str = $name;
+            const VARIANTS: &'static [(&'static str, Self)] =
+                &[$((stringify!($variant), <$ty>::$variant)),+];
             fn code(self) -> u32 {
                 // Exhaustive: the list below is the whole enum.
                 match self {

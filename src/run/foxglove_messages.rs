@@ -172,14 +172,14 @@ impl RawFrame {
     }
 }
 
-/// `frame` as a `foxglove.CompressedImage` JSON message stamped `stamp_ns`: JPEG at
-/// `jpeg_quality`, or PNG.
-pub fn compressed_image_json_at_quality(
+/// `frame` encoded as JPEG at `jpeg_quality`, or as PNG; with the format's name
+/// (`jpeg`, `png`), as both `foxglove.CompressedImage` and `sensor_msgs/CompressedImage`
+/// name it.
+pub fn encode_image(
     frame: &RawFrame,
     encoding: ImageEncoding,
     jpeg_quality: i32,
-    stamp_ns: u64,
-) -> Result<Vec<u8>> {
+) -> Result<(&'static str, Vec<u8>)> {
     let (channels, code) = match frame.format {
         PixelFormat::Rgb8 => (3, Some(opencv::imgproc::COLOR_RGB2BGR)),
         PixelFormat::Gray8 => (1, None),
@@ -212,11 +212,23 @@ pub fn compressed_image_json_at_quality(
     let params: Vector<i32> = params.into_iter().collect();
     opencv::imgcodecs::imencode(extension, &mat, &mut encoded, &params)
         .with_context(|| format!("{format}-encode a frame"))?;
+    Ok((format, encoded.to_vec()))
+}
+
+/// `frame` as a `foxglove.CompressedImage` JSON message stamped `stamp_ns`: JPEG at
+/// `jpeg_quality`, or PNG.
+pub fn compressed_image_json_at_quality(
+    frame: &RawFrame,
+    encoding: ImageEncoding,
+    jpeg_quality: i32,
+    stamp_ns: u64,
+) -> Result<Vec<u8>> {
+    let (format, encoded) = encode_image(frame, encoding, jpeg_quality)?;
     let msg = serde_json::json!({
         "timestamp": {"sec": stamp_ns / 1_000_000_000, "nsec": stamp_ns % 1_000_000_000},
         "frame_id": "camera",
         "format": format,
-        "data": base64::engine::general_purpose::STANDARD.encode(encoded.as_slice()),
+        "data": base64::engine::general_purpose::STANDARD.encode(&encoded),
     });
     Ok(serde_json::to_vec(&msg)?)
 }

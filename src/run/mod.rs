@@ -65,6 +65,11 @@ pub struct RunOptions {
     /// replays).
     #[arg(long, value_enum, default_value = "jpeg")]
     pub record_images: recorder::ImageEncoding,
+    /// The recording's form: `foxglove` (JSON) or `ros2` (CDR with ROS 2 message
+    /// definitions, as `ros2 bag record` writes MCAP; docs/ROS2.md, "Recordings").
+    /// `vservo report` and `vservo replay` read both.
+    #[arg(long, value_enum, default_value = "foxglove")]
+    pub record_format: recorder::RecordFormat,
     /// Serve the running pipeline to Foxglove (WebSocket, `foxglove.sdk.v1`) at
     /// ADDR:PORT, 127.0.0.1:8765 if none is given; port 0 takes a free one (the
     /// summary's `live_view.address` says which).

@@ -9,8 +9,7 @@
 //! one encoder fell behind whenever the pipeline loaded the other core (a cold CI run
 //! dropped 118 frames of a PNG recording).
 
-use super::foxglove_messages::compressed_image_json;
-use super::recorder::{ImageEncoding, RawFrame, Recorder};
+use super::recorder::{frame_message, ImageEncoding, RawFrame, RecordFormat, Recorder};
 use anyhow::{anyhow, Result};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
@@ -54,7 +53,7 @@ pub struct RecorderThread {
 }
 
 /// Encodes jobs until the job channel closes.
-fn encode_loop(jobs: &Mutex<Receiver<EncodeJob>>, encoding: ImageEncoding) {
+fn encode_loop(jobs: &Mutex<Receiver<EncodeJob>>, encoding: ImageEncoding, format: RecordFormat) {
     loop {
         let job = match jobs.lock() {
             Ok(rx) => rx.recv(),
@@ -64,7 +63,7 @@ fn encode_loop(jobs: &Mutex<Receiver<EncodeJob>>, encoding: ImageEncoding) {
             return;
         };
         // The writer may have stopped on an error: then nobody waits for this.
-        let _ = done.send(compressed_image_json(&frame, encoding, frame.capture_ns));
+        let _ = done.send(frame_message(&frame, encoding, format));
     }
 }
 
@@ -90,7 +89,7 @@ fn write_loop(mut recorder: Recorder, items: Receiver<Item>, queued: &AtomicUsiz
 impl RecorderThread {
     /// Starts the writer that owns `recorder`, and the encoders.
     pub fn start(recorder: Recorder) -> Result<Self> {
-        let encoding = recorder.encoding();
+        let (encoding, format) = (recorder.encoding(), recorder.format());
         let (job_tx, job_rx) = channel::<EncodeJob>();
         let job_rx = Arc::new(Mutex::new(job_rx));
         let encoders = (0..encoder_threads())
@@ -98,7 +97,7 @@ impl RecorderThread {
                 let jobs = Arc::clone(&job_rx);
                 std::thread::Builder::new()
                     .name(format!("frame-encoder-{k}"))
-                    .spawn(move || encode_loop(&jobs, encoding))
+                    .spawn(move || encode_loop(&jobs, encoding, format))
             })
             .collect::<std::io::Result<Vec<_>>>()?;
         let (tx, rx) = channel::<Item>();

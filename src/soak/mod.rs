@@ -13,7 +13,7 @@
 pub mod report;
 pub mod resources;
 
-use crate::run::recorder::ImageEncoding;
+use crate::run::recorder::{ImageEncoding, RecordFormat};
 use crate::run::supervisor::{remove_prefix_resources, Plan, Supervisor};
 use crate::run::RunOptions;
 use anyhow::{anyhow, Context, Result};
@@ -90,6 +90,7 @@ pub fn soak(opts: &SoakOptions) -> Result<SoakReport> {
         log_json: false,
         record: None,
         record_images: ImageEncoding::Jpeg,
+        record_format: RecordFormat::Foxglove,
         live: None,
         live_frame_hz: 10.0,
     };

@@ -17,6 +17,7 @@ mod realtime;
 mod ros2_camera;
 mod ros2_drive;
 mod ros2_loop;
+mod ros2_recording;
 mod safety;
 mod soak;
 mod two_hosts;

@@ -4,12 +4,16 @@
 pub mod builtin;
 pub mod geometry;
 pub mod nav;
+pub mod path;
 pub mod sensor;
+pub mod tf;
 
 pub use builtin::{Header, Time};
 pub use geometry::{Point, Pose, Quaternion, Twist, TwistStamped, Vector3};
 pub use nav::{Covariance6, Odometry, PoseWithCovariance, TwistWithCovariance};
+pub use path::{Path, PoseStamped};
 pub use sensor::{CameraInfo, CompressedImage, Image, RegionOfInterest};
+pub use tf::{TfMessage, Transform, TransformStamped};
 
 /// A message's ROS 2 type: package and name (`geometry_msgs`, `Twist`).
 pub trait RosMessage {
