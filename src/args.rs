@@ -37,10 +37,26 @@ pub fn parse_positive_hz(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A wait in seconds: finite, positive, at most an hour.
+pub fn parse_positive_s(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 3600.0 => Ok(v),
+        _ => Err(format!("expected a time in (0, 3600] s, got `{s}`")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use vs_geometry::Pose2;
+
+    #[test]
+    fn a_wait_is_positive_finite_and_at_most_an_hour() {
+        assert_eq!(parse_positive_s(" 2.5 "), Ok(2.5));
+        for bad in ["0", "-1", "nan", "inf", "3601", "ten"] {
+            assert!(parse_positive_s(bad).unwrap_err().contains(bad), "{bad}");
+        }
+    }
 
     #[test]
     fn poses_parse_with_and_without_pi() {

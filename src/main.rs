@@ -10,6 +10,7 @@ mod args;
 mod latency;
 mod plots;
 mod rearm;
+mod camera_info_cmd;
 mod recording;
 mod ros2_recording;
 mod replay;
@@ -95,6 +96,11 @@ enum Command {
     /// over-current) has cleared: check the robot first. Exits 0 once the drive
     /// executes commands again, 1 if it refused or did not answer.
     Rearm(rearm::RearmOptions),
+    /// Take a ROS 2 camera's calibration from its `sensor_msgs/CameraInfo` (the
+    /// deployment's `[camera.ros2]` topic) into an OpenCV calibration file for
+    /// `[scene] calibration_file`. Starts a DDS participant: run it on the robot's
+    /// network (docs/ROS2.md).
+    CameraInfo(camera_info_cmd::CameraInfoOptions),
     /// Print the processes this host runs (`[supervisor] processes`), one per line in
     /// start order: what `deploy/install.sh` enables a unit for.
     HostProcesses {
@@ -248,6 +254,7 @@ fn main() -> Result<()> {
             ));
         }
         Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
+        Command::CameraInfo(opts) => camera_info_cmd::run(&opts),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
         Command::HostProcesses { config } => {
             for name in run::host_processes_of(&config)? {

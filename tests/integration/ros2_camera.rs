@@ -385,3 +385,103 @@ fn bad_input_from_ros2_is_named_once_and_never_stops_the_camera() {
         );
     }
 }
+
+/// `vservo camera-info` in `ns` on `cfg`, writing `out`, waiting up to `wait_s`.
+fn camera_info(ns: &NetNamespace, cfg: &Path, out: &Path, wait_s: &str) -> std::process::Output {
+    ns.command(bin("vservo"))
+        .args(["camera-info", "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .args(["--wait-s", wait_s])
+        .output()
+        .unwrap()
+}
+
+/// A camera's calibration, from the `CameraInfo` that Cyclone DDS publishes, into the
+/// file `[scene] calibration_file` names: it reads back as the rig's own calibration,
+/// exactly. Without a publisher, with a singular `K` or a size other than the
+/// deployment's, the command fails, saying why and naming the topic.
+#[test]
+fn a_cameras_calibration_is_taken_from_its_camera_info_into_the_file_vision_reads() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let test = "ros2_camera::camera_info";
+    let Some(ns) = peer_namespace_or_skip(test) else {
+        return;
+    };
+    let data = vs_imaging::repo_data::stereo_chessboard_dir();
+    let cal = read_camera(&data.join("intrinsics.yml")).unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let prefix = format!("vs_r2info_{}_", std::process::id());
+    // A whole deployment, which `vservo` validates: control's focal distance the scene's.
+    let cfg = deployment(
+        work.path(),
+        &prefix,
+        "[camera]\nbackend = \"ros2\"\n\n[control.law]\nfocal_length_m = 0.004\n",
+    );
+    let jpeg = data.join("left02.jpg").display().to_string();
+    let peer_args = |edit: &dyn Fn(&mut Vec<String>)| {
+        let mut a: Vec<String> = ["camera", "--seconds", "60", "--rate-hz", "10", "--compressed", "--format", "jpeg"]
+            .map(String::from)
+            .to_vec();
+        a.extend(info_args(&cal));
+        a.extend(["--data".to_string(), jpeg.clone()]);
+        edit(&mut a);
+        a
+    };
+    let set = |a: &mut Vec<String>, key: &str, value: &str| {
+        let i = a.iter().position(|x| x == key).unwrap();
+        a[i + 1] = value.into();
+    };
+
+    let out = work.path().join("from-camera-info.yml");
+    let silent = camera_info(&ns, &cfg, &out, "2");
+    let why = assert_failure(&silent, "camera-info with no camera");
+    assert!(
+        why.contains("no sensor_msgs/CameraInfo on /camera/camera_info within 2 s"),
+        "{why}"
+    );
+
+    let args = peer_args(&|_| {});
+    let peer = Peer::start(&ns, &args.iter().map(String::as_str).collect::<Vec<_>>());
+    let done = camera_info(&ns, &cfg, &out, "30");
+    drop(peer);
+    assert_success(&done, "camera-info");
+    eprintln!("{}", String::from_utf8_lossy(&done.stdout));
+    let back = read_camera(&out).unwrap();
+    assert_eq!(back.k, cal.k, "K, bit for bit");
+    let padded = |d: &[f64], n: usize| {
+        let mut d = d.to_vec();
+        d.resize(n.max(d.len()), 0.0);
+        d
+    };
+    let n = cal.distortion.len().max(back.distortion.len());
+    assert_eq!(padded(&back.distortion, n), padded(&cal.distortion, n), "D, bit for bit");
+    assert!(String::from_utf8_lossy(&done.stdout).contains("calibration_file"));
+
+    for (name, edit, expected) in [
+        (
+            "singular",
+            Box::new(|a: &mut Vec<String>| {
+                set(a, "--fx", "0");
+                set(a, "--fy", "0");
+            }) as Box<dyn Fn(&mut Vec<String>)>,
+            "/camera/camera_info: K is singular",
+        ),
+        (
+            "size",
+            Box::new(|a: &mut Vec<String>| a.extend(["--info-width".into(), "1280".into()])),
+            "/camera/camera_info calibrates 1280x512 images, the deployment's [scene] camera is 640x512",
+        ),
+    ] {
+        let args = peer_args(&*edit);
+        let peer = Peer::start(&ns, &args.iter().map(String::as_str).collect::<Vec<_>>());
+        let bad = work.path().join(format!("{name}.yml"));
+        let refused = camera_info(&ns, &cfg, &bad, "30");
+        drop(peer);
+        let why = assert_failure(&refused, name);
+        eprintln!("{name}: {}", why.lines().find(|l| l.starts_with("Error")).unwrap_or_default());
+        assert!(why.contains(expected), "{name}: {why}");
+        assert!(!bad.exists(), "{name}: no file is written");
+    }
+}

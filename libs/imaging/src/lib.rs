@@ -18,6 +18,7 @@
 
 pub mod board_render;
 pub mod calibration;
+pub mod calibration_write;
 pub mod distortion;
 pub mod gray_image;
 pub mod marker_render;
