@@ -44,7 +44,10 @@ pub fn run(opts: &CameraInfoOptions) -> Result<()> {
     let name = format!("{}_camera_info", cfg.node_name);
     let mut node = Ros2Node::open(&cfg.participant(), &cfg.namespace, &name)?;
     let sub = node.subscription::<CameraInfo>(topic, qos::sensor_data(cfg.qos_depth))?;
-    eprintln!("waiting up to {} s for sensor_msgs/CameraInfo on {topic}", opts.wait_s);
+    eprintln!(
+        "waiting up to {} s for sensor_msgs/CameraInfo on {topic}",
+        opts.wait_s
+    );
     let until = Instant::now() + Duration::from_secs_f64(opts.wait_s);
     let info = loop {
         match sub.take() {

@@ -7,16 +7,16 @@
 //! - `vservo soak --minutes N`: the pipeline through cycle after cycle, watching for leaks.
 
 mod args;
+mod camera_info_cmd;
 mod latency;
 mod plots;
 mod rearm;
-mod camera_info_cmd;
 mod recording;
-mod ros2_recording;
 mod replay;
 mod report;
 mod repro;
 mod rest_time;
+mod ros2_recording;
 mod run;
 mod soak;
 mod sweep_cmd;

@@ -67,7 +67,12 @@ enum Channel {
 /// What `topic` holds; `None` for a channel the reader does not need (the ROS 2
 /// form's `/cmd_vel`, `/odom`, `/tf`, `/path`, or another tool's).
 fn channel_kind(topic: &str) -> Option<Channel> {
-    let kinds = [Channel::Frame, Channel::Measurement, Channel::Command, Channel::State];
+    let kinds = [
+        Channel::Frame,
+        Channel::Measurement,
+        Channel::Command,
+        Channel::State,
+    ];
     let json = TOPICS.iter().position(|t| *t == topic);
     let cdr = ros2::CHANNELS[..4].iter().position(|c| c.topic == topic);
     match (json, cdr) {
@@ -78,7 +83,10 @@ fn channel_kind(topic: &str) -> Option<Channel> {
 }
 
 /// A message of the pipeline's type `T`: as JSON, or as its ROS 2 form `R`.
-fn decode<T: DeserializeOwned, R: DeserializeOwned + Into<T>>(form: Form, data: &[u8]) -> Result<T> {
+fn decode<T: DeserializeOwned, R: DeserializeOwned + Into<T>>(
+    form: Form,
+    data: &[u8],
+) -> Result<T> {
     Ok(match form {
         Form::Json => serde_json::from_slice(data)?,
         Form::Ros2 => cdr::decode::<R>(data)?.into(),
@@ -231,12 +239,14 @@ pub fn read(path: &Path, with_frames: bool) -> Result<Recording> {
             return Ok(());
         };
         match kind {
-            Channel::State(form) => rec
-                .states
-                .push((t, decode::<_, vservo_msgs::State>(form, data).with_context(parse_err)?)),
-            Channel::Command(form) => rec
-                .commands
-                .push((t, decode::<_, vservo_msgs::Command>(form, data).with_context(parse_err)?)),
+            Channel::State(form) => rec.states.push((
+                t,
+                decode::<_, vservo_msgs::State>(form, data).with_context(parse_err)?,
+            )),
+            Channel::Command(form) => rec.commands.push((
+                t,
+                decode::<_, vservo_msgs::Command>(form, data).with_context(parse_err)?,
+            )),
             Channel::Measurement(form) => rec.measurements.push((
                 t,
                 decode::<_, vservo_msgs::Measurement>(form, data).with_context(parse_err)?,
@@ -293,7 +303,11 @@ mod tests {
             capture_ns: t,
             width_px: 32,
             height_px: 24,
-            format: if i % 2 == 0 { PixelFormat::Gray8 } else { PixelFormat::Rgb8 },
+            format: if i % 2 == 0 {
+                PixelFormat::Gray8
+            } else {
+                PixelFormat::Rgb8
+            },
             pixels: (0..32 * 24 * if i % 2 == 0 { 1 } else { 3 })
                 .map(|_| rng.random())
                 .collect(),
@@ -429,44 +443,44 @@ mod tests {
     /// nothing checks) or gives an error naming the file; none panics. Both forms.
     #[test]
     fn a_truncated_or_corrupted_recording_is_an_error_naming_the_file_never_a_panic() {
-      for format in [RecordFormat::Foxglove, RecordFormat::Ros2] {
-        let dir = tempfile::tempdir().unwrap();
-        let (good, _) = recording(dir.path(), format);
-        let path = dir.path().join("bad.mcap");
-        let mut variants: Vec<(String, Vec<u8>)> = vec![];
-        let step = (good.len() / 300).max(1);
-        for cut in (0..good.len()).step_by(step) {
-            variants.push((format!("truncated to {cut} bytes"), good[..cut].to_vec()));
-        }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for n in 0..600 {
-            let mut bytes = good.clone();
-            for _ in 0..1 + n % 4 {
-                let at = rng.random_range(0..bytes.len());
-                bytes[at] ^= 1 << rng.random_range(0..8);
+        for format in [RecordFormat::Foxglove, RecordFormat::Ros2] {
+            let dir = tempfile::tempdir().unwrap();
+            let (good, _) = recording(dir.path(), format);
+            let path = dir.path().join("bad.mcap");
+            let mut variants: Vec<(String, Vec<u8>)> = vec![];
+            let step = (good.len() / 300).max(1);
+            for cut in (0..good.len()).step_by(step) {
+                variants.push((format!("truncated to {cut} bytes"), good[..cut].to_vec()));
             }
-            variants.push((format!("corruption {n}"), bytes));
-        }
-        let mut errors = 0;
-        for (what, bytes) in &variants {
-            std::fs::write(&path, bytes).unwrap();
-            for with_frames in [false, true] {
-                let result = std::panic::catch_unwind(|| read(&path, with_frames).map(|_| ()));
-                match result {
-                    Err(_) => panic!("{what}: reading panicked"),
-                    Ok(Err(e)) => {
-                        errors += 1;
-                        let message = format!("{e:#}");
-                        assert!(message.contains("bad.mcap"), "{what}: {message}");
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            for n in 0..600 {
+                let mut bytes = good.clone();
+                for _ in 0..1 + n % 4 {
+                    let at = rng.random_range(0..bytes.len());
+                    bytes[at] ^= 1 << rng.random_range(0..8);
+                }
+                variants.push((format!("corruption {n}"), bytes));
+            }
+            let mut errors = 0;
+            for (what, bytes) in &variants {
+                std::fs::write(&path, bytes).unwrap();
+                for with_frames in [false, true] {
+                    let result = std::panic::catch_unwind(|| read(&path, with_frames).map(|_| ()));
+                    match result {
+                        Err(_) => panic!("{what}: reading panicked"),
+                        Ok(Err(e)) => {
+                            errors += 1;
+                            let message = format!("{e:#}");
+                            assert!(message.contains("bad.mcap"), "{what}: {message}");
+                        }
+                        Ok(Ok(())) => {}
                     }
-                    Ok(Ok(())) => {}
                 }
             }
+            assert!(
+                errors > variants.len(),
+                "{format:?}: most variants are refused ({errors} errors)"
+            );
         }
-        assert!(
-            errors > variants.len(),
-            "{format:?}: most variants are refused ({errors} errors)"
-        );
-      }
     }
 }

@@ -67,6 +67,9 @@ mod tests {
         xcdr2[1] = 0x07;
         assert!(decode::<Twist>(&xcdr2).is_err());
         let stamped = encode(&TwistStamped::default()).unwrap();
-        assert!(decode::<Time>(&stamped).is_err(), "a Time does not fill a TwistStamped");
+        assert!(
+            decode::<Time>(&stamped).is_err(),
+            "a Time does not fill a TwistStamped"
+        );
     }
 }

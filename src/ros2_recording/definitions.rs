@@ -235,7 +235,11 @@ mod tests {
         for d in &all {
             assert!(schema(d.name).is_some(), "{}", d.name);
             for used in d.uses {
-                assert!(all.iter().any(|x| x.name == *used), "{} uses {used}", d.name);
+                assert!(
+                    all.iter().any(|x| x.name == *used),
+                    "{} uses {used}",
+                    d.name
+                );
                 assert!(d.text.contains(used), "{} does not name {used}", d.name);
             }
         }
@@ -245,7 +249,11 @@ mod tests {
     fn a_schema_holds_each_type_it_needs_once() {
         let s = schema("nav_msgs/Odometry").unwrap();
         assert_eq!(s.matches("MSG: geometry_msgs/Twist\n").count(), 1, "{s}");
-        assert_eq!(s.matches("MSG: builtin_interfaces/Time\n").count(), 1, "{s}");
+        assert_eq!(
+            s.matches("MSG: builtin_interfaces/Time\n").count(),
+            1,
+            "{s}"
+        );
         assert_eq!(s.matches("MSG: geometry_msgs/Vector3\n").count(), 1, "{s}");
         assert!(s.starts_with("std_msgs/Header header\n"), "{s}");
     }

@@ -65,8 +65,13 @@ pub fn frame_message(
     match format {
         RecordFormat::Foxglove => compressed_image_json(frame, encoding, frame.capture_ns),
         RecordFormat::Ros2 => {
-            let (name, data) = encode_image(frame, encoding, super::foxglove_messages::JPEG_QUALITY)?;
-            cdr::encode(&robot_messages::compressed_image(data, name, frame.capture_ns))
+            let (name, data) =
+                encode_image(frame, encoding, super::foxglove_messages::JPEG_QUALITY)?;
+            cdr::encode(&robot_messages::compressed_image(
+                data,
+                name,
+                frame.capture_ns,
+            ))
         }
     }
 }
@@ -200,7 +205,12 @@ impl Recorder {
             RecordFormat::Foxglove => serde_json::to_vec(m)?,
             RecordFormat::Ros2 => cdr::encode(&vservo_msgs::Measurement::from(m))?,
         };
-        self.write(MEASUREMENT, log_time_ns, m.header.stamps.vision_out_ns, &data)
+        self.write(
+            MEASUREMENT,
+            log_time_ns,
+            m.header.stamps.vision_out_ns,
+            &data,
+        )
     }
 
     /// A command (in the ROS 2 form, on `/cmd_vel` too).

@@ -248,7 +248,10 @@ impl Supervisor {
             .map_err(|e| anyhow!("create supervisor node: {e:?}"))?;
         let mut monitor = Monitor::new(&node)?;
         if let Some(path) = &opts.record {
-            monitor.record(&node, recorder::Recorder::create(path, opts.record_images, opts.record_format)?)?;
+            monitor.record(
+                &node,
+                recorder::Recorder::create(path, opts.record_images, opts.record_format)?,
+            )?;
         }
         if let Some(address) = opts.live {
             let view = LiveView::start(address, opts.live_frame_hz)?;

@@ -421,9 +421,18 @@ fn a_cameras_calibration_is_taken_from_its_camera_info_into_the_file_vision_read
     );
     let jpeg = data.join("left02.jpg").display().to_string();
     let peer_args = |edit: &dyn Fn(&mut Vec<String>)| {
-        let mut a: Vec<String> = ["camera", "--seconds", "60", "--rate-hz", "10", "--compressed", "--format", "jpeg"]
-            .map(String::from)
-            .to_vec();
+        let mut a: Vec<String> = [
+            "camera",
+            "--seconds",
+            "60",
+            "--rate-hz",
+            "10",
+            "--compressed",
+            "--format",
+            "jpeg",
+        ]
+        .map(String::from)
+        .to_vec();
         a.extend(info_args(&cal));
         a.extend(["--data".to_string(), jpeg.clone()]);
         edit(&mut a);
@@ -456,7 +465,11 @@ fn a_cameras_calibration_is_taken_from_its_camera_info_into_the_file_vision_read
         d
     };
     let n = cal.distortion.len().max(back.distortion.len());
-    assert_eq!(padded(&back.distortion, n), padded(&cal.distortion, n), "D, bit for bit");
+    assert_eq!(
+        padded(&back.distortion, n),
+        padded(&cal.distortion, n),
+        "D, bit for bit"
+    );
     assert!(String::from_utf8_lossy(&done.stdout).contains("calibration_file"));
 
     for (name, edit, expected) in [

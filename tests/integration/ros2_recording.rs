@@ -9,7 +9,10 @@ use vs_test_support::*;
 
 /// The channels and their types, as docs/ROS2.md ("Recordings") lists them.
 const CHANNELS: [(&str, &str); 8] = [
-    ("/camera/image/compressed", "sensor_msgs/msg/CompressedImage"),
+    (
+        "/camera/image/compressed",
+        "sensor_msgs/msg/CompressedImage",
+    ),
     ("/vservo/epipoles", "vservo_msgs/msg/EpipoleMeasurement"),
     ("/vservo/command", "vservo_msgs/msg/VelocityCommand"),
     ("/vservo/drive_state", "vservo_msgs/msg/DriveState"),
@@ -97,7 +100,11 @@ fn a_ros2_recording_reads_in_rosbags_and_mcap_ros2_and_reports_and_replays_exact
     for (topic, ty) in CHANNELS {
         let n = a["counts"][topic].as_u64().unwrap_or(0);
         assert!(n > 0, "rosbags read no {topic}");
-        assert_eq!(b["counts"][topic].as_u64(), Some(n), "{topic}: the readers agree");
+        assert_eq!(
+            b["counts"][topic].as_u64(),
+            Some(n),
+            "{topic}: the readers agree"
+        );
         assert_eq!(a["types"][topic], ty, "{topic}");
         assert_eq!(b["types"][topic], ty, "{topic}");
     }
@@ -110,9 +117,21 @@ fn a_ros2_recording_reads_in_rosbags_and_mcap_ros2_and_reports_and_replays_exact
         assert_eq!(r["image_formats"], serde_json::json!(["png"]));
         assert_eq!(r["odom_frames"], serde_json::json!(["odom", "base_link"]));
         assert_eq!(r["tf_frames"], serde_json::json!(["odom", "base_link"]));
-        close(&r["last_true_pose"], &s["final_pose"], "the last state is the summary's pose");
-        close(&r["last_odom"], &s["final_pose"], "the last odometry (exact in simulation)");
-        close(&r["path_end"], &s["final_pose"], "the path ends where the robot did");
+        close(
+            &r["last_true_pose"],
+            &s["final_pose"],
+            "the last state is the summary's pose",
+        );
+        close(
+            &r["last_odom"],
+            &s["final_pose"],
+            "the last odometry (exact in simulation)",
+        );
+        close(
+            &r["path_end"],
+            &s["final_pose"],
+            "the path ends where the robot did",
+        );
         assert!(r["path_poses"].as_u64().unwrap() >= 50, "{r:#}");
     }
     let summarised: u64 = s["measurement_methods"]

@@ -28,11 +28,19 @@ pub fn write_camera(
     }
     let width = i32::try_from(size_px.0).map_err(|e| err(e.to_string()))?;
     let height = i32::try_from(size_px.1).map_err(|e| err(e.to_string()))?;
-    fs.write_comment(&comment.replace('\n', " "), false).map_err(cv)?;
+    fs.write_comment(&comment.replace('\n', " "), false)
+        .map_err(cv)?;
     fs.write_i32("image_width", width).map_err(cv)?;
     fs.write_i32("image_height", height).map_err(cv)?;
-    fs.write_mat("camera_matrix", &cal.k_mat().map_err(cv)?).map_err(cv)?;
-    let d = cal.distortion_mat().map_err(cv)?.reshape(1, 1).map_err(cv)?.try_clone().map_err(cv)?;
+    fs.write_mat("camera_matrix", &cal.k_mat().map_err(cv)?)
+        .map_err(cv)?;
+    let d = cal
+        .distortion_mat()
+        .map_err(cv)?
+        .reshape(1, 1)
+        .map_err(cv)?
+        .try_clone()
+        .map_err(cv)?;
     fs.write_mat("distortion_coefficients", &d).map_err(cv)?;
     fs.release().map_err(cv)?;
     let back = read_camera(path)?;
@@ -53,15 +61,23 @@ mod tests {
     #[test]
     fn a_written_calibration_reads_back_exactly() {
         let dir = tempfile::tempdir().unwrap();
-        for distortion in [vec![0.0; 5], vec![-0.28, 0.071, 1e-3, -2.5e-4, 0.0, 0.1, 0.2, 1.0 / 3.0]] {
+        for distortion in [
+            vec![0.0; 5],
+            vec![-0.28, 0.071, 1e-3, -2.5e-4, 0.0, 0.1, 0.2, 1.0 / 3.0],
+        ] {
             let cal = CameraCalibration {
-                k: Matrix3::new(532.795, 0.0, 342.4584, 0.0, 532.919, 233.9011, 0.0, 0.0, 1.0),
+                k: Matrix3::new(
+                    532.795, 0.0, 342.4584, 0.0, 532.919, 233.9011, 0.0, 0.0, 1.0,
+                ),
                 distortion,
             };
             let path = dir.path().join("cal.yml");
             write_camera(&path, &cal, (640, 480), "from a test").unwrap();
             let text = std::fs::read_to_string(&path).unwrap();
-            assert!(text.contains("# from a test") && text.contains("image_width: 640"), "{text}");
+            assert!(
+                text.contains("# from a test") && text.contains("image_width: 640"),
+                "{text}"
+            );
         }
     }
 
