@@ -225,7 +225,15 @@ fn main() -> Result<()> {
         Command::Run(opts) => {
             // Only SIGINT and SIGTERM stop the run (and the robot, first).
             vs_ipc_types::shutdown::install()?;
-            let summary = run::run(&opts)?;
+            let summary = match run::run(&opts) {
+                Ok(s) => s,
+                // Nothing started, nothing to trace back: the message says what to do.
+                Err(e) if e.downcast_ref::<run::run_lock::RunActive>().is_some() => {
+                    eprintln!("Error: {e}");
+                    std::process::exit(2);
+                }
+                Err(e) => return Err(e),
+            };
             println!("{}", serde_json::to_string_pretty(&summary)?);
             std::process::exit(summary.exit_code(opts.until_converged));
         }

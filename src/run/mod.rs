@@ -17,6 +17,7 @@ mod monitor;
 pub mod realtime;
 pub mod recorder;
 mod recorder_thread;
+pub mod run_lock;
 pub mod supervisor;
 
 use crate::latency::StageFigures;

@@ -19,6 +19,7 @@ use super::live_view::LiveView;
 use super::liveness::Heartbeats;
 use super::monitor::Monitor;
 use super::realtime::RealtimeSettings;
+use super::run_lock::RunLock;
 use super::{recorder, Outcome, RunOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
@@ -232,12 +233,15 @@ pub struct Supervisor {
     stopped: bool,
     /// When supervision began (all processes ready).
     pub started: Option<Instant>,
+    /// This run's hold on its prefix (dropped last: the processes are gone by then).
+    _run_lock: RunLock,
 }
 
 impl Supervisor {
     /// Joins the deployment's shared memory (after removing what dead nodes of an
     /// earlier run left) and subscribes to what it watches and records.
     pub fn new(plan: Plan, opts: &RunOptions) -> Result<Self> {
+        let run_lock = RunLock::acquire(&plan.prefix, &opts.config)?;
         let cleaned = remove_dead_nodes(&plan.ipc_config);
         if cleaned > 0 {
             tracing::warn!(cleaned, prefix = %plan.prefix, "removed resources of dead nodes from an earlier run");
@@ -292,6 +296,7 @@ impl Supervisor {
             policy,
             stopped: false,
             started: None,
+            _run_lock: run_lock,
         })
     }
 

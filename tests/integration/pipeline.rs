@@ -288,3 +288,60 @@ fn a_bad_config_names_the_key_and_starts_nothing() {
     );
     assert!(leftovers(&prefix).is_empty());
 }
+
+/// A second `vservo run` on the prefix of one that is running is refused at once: it
+/// names the running one (its pid) and the flag for another prefix, with no
+/// backtrace, starts no process, and the first run converges undisturbed.
+#[test]
+fn a_second_run_on_the_prefix_of_a_running_one_is_refused_naming_it_and_the_first_converges() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut first = Run::start("twice", true, |t| t);
+    std::thread::sleep(Duration::from_secs(3));
+    let started = Instant::now();
+    let second = Command::new(bin("vservo"))
+        .args(["run", "--until-converged", "--config"])
+        .arg(first.dir.path().join("deployment.toml"))
+        .args(["--prefix", &first.prefix, "--out"])
+        .arg(first.dir.path().join("second"))
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .unwrap();
+    let took = started.elapsed();
+    let why = assert_failure(&second, "a second run on the same prefix");
+    eprintln!("second run, after {took:?}: {why}");
+    assert_eq!(second.status.code(), Some(2), "{why}");
+    assert!(why.contains("another vservo run is active"), "{why}");
+    assert!(why.contains(&format!("pid {}", first.child.id())), "{why}");
+    assert!(
+        why.contains(&first.prefix) && why.contains("--prefix"),
+        "{why}"
+    );
+    assert!(
+        !why.contains("backtrace") && !why.contains("panicked"),
+        "{why}"
+    );
+    let logs: Vec<_> = std::fs::read_dir(first.dir.path().join("second/logs"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert!(
+        logs.is_empty(),
+        "the second run started no process: {logs:?}"
+    );
+    let code = first.wait(Duration::from_secs(120));
+    let s = first.summary();
+    assert_eq!(code, 0, "{s:#}");
+    assert_eq!(s["outcome"], "converged", "{s:#}");
+    let restarts: u64 = s["restarts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        restarts, 0,
+        "the first run's processes were not disturbed: {s:#}"
+    );
+}
