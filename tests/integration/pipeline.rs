@@ -334,14 +334,8 @@ fn a_second_run_on_the_prefix_of_a_running_one_is_refused_naming_it_and_the_firs
     let s = first.summary();
     assert_eq!(code, 0, "{s:#}");
     assert_eq!(s["outcome"], "converged", "{s:#}");
-    let restarts: u64 = s["restarts"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|v| v.as_u64().unwrap())
-        .sum();
-    assert_eq!(
-        restarts, 0,
+    assert!(
+        s["restarts"].as_object().unwrap().values().all(|v| v == 0),
         "the first run's processes were not disturbed: {s:#}"
     );
 }
