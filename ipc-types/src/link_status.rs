@@ -20,9 +20,13 @@ pub struct LinkStatus {
     pub clock_synced: WireBool,
     /// The peer's `CLOCK_MONOTONIC` minus ours, ns (valid when `clock_synced`).
     pub clock_offset_ns: i64,
-    /// The round trip of the probe that gave the estimate, ns: the estimate is within
-    /// half of it.
+    /// The round trip of the probe that gave the estimate, ns.
     pub clock_rtt_ns: u64,
+    /// The bound on the estimate's error, ns (half that round trip and the drift
+    /// since); received stamps are moved toward "older" by it.
+    pub clock_error_ns: u64,
+    /// Clock probes discarded for a round trip over `link.clock_max_rtt_ms`.
+    pub clock_probes_discarded: u64,
     /// Times the peer was lost since this process started.
     pub peer_losses: u64,
     /// Times it came back after a loss.
@@ -36,4 +40,7 @@ pub struct LinkStatus {
     pub malformed: u64,
     /// Messages received before the peer's clock was known: dropped.
     pub unsynced_dropped: u64,
+    /// Messages received that a newer one of their service replaced before they were
+    /// published (a burst, or a flood): only the newest is published.
+    pub superseded: u64,
 }

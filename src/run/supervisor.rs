@@ -266,10 +266,18 @@ impl Supervisor {
             monitor.stream_live(&node, view)?;
         }
         let heartbeats = Heartbeats::new(&node)?;
-        let link = if plan.file.supervisor.processes.runs("link") {
-            Some(LinkWatch::new(&node)?)
-        } else {
-            None
+        let link = match (&plan.file.link, plan.file.supervisor.processes.runs("link")) {
+            (Some(config), true) => {
+                let protection = super::link_watch::protection(config);
+                if config.is_open_plaintext() {
+                    tracing::warn!(%protection, "link");
+                    eprintln!("WARNING: link: {protection}");
+                } else {
+                    tracing::info!(%protection, "link");
+                }
+                Some(LinkWatch::new(&node, config)?)
+            }
+            _ => None,
         };
         let sup = plan.file.supervisor;
         let policy = RestartPolicy {

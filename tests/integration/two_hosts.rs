@@ -7,10 +7,11 @@
 //!    stops on control's staleness limit, the supervisor restarts the link, and the
 //!    run resumes and converges.
 //! 2. In two network namespaces joined by a veth pair, each with private mounts of
-//!    `/dev/shm` and `/tmp/iceoryx2`: the same run converges. The namespaces have no
-//!    default route; the robot listens on its own veth address and the PC connects to
-//!    it from inside its namespace. Skipped, with the reason, where namespaces cannot
-//!    be made.
+//!    `/dev/shm` and `/tmp/iceoryx2`: the same run converges over mutual TLS. The
+//!    namespaces have no default route; the robot listens in its namespace and the PC
+//!    connects to the robot's veth address from inside its own. Skipped, with the
+//!    reason, where namespaces cannot be made.
+//! 3. With a third host of strangers (issue 29): see the test's own comment.
 //!
 //! `cargo test --release --workspace -- two_hosts` selects them.
 
@@ -244,159 +245,55 @@ fn two_hosts_on_loopback_converge_and_survive_a_link_kill() {
     assert!(left.is_empty(), "iceoryx2 resources left behind: {left:?}");
 }
 
-/// Two network namespaces joined by a veth pair, deleted on drop.
-struct Namespaces {
-    names: [String; 2],
+/// `[link.tls]` for a host with `cert`, pinning `peer`.
+fn tls_section(cert: &HostCertificate, peer: &str) -> String {
+    format!(
+        "\n[link.tls]\nroot_ca_certificate = {:?}\ncertificate = {:?}\nprivate_key = {:?}\npeer_common_name = {peer:?}\n",
+        cert.authority.to_string_lossy(),
+        cert.certificate.to_string_lossy(),
+        cert.private_key.to_string_lossy(),
+    )
 }
 
-impl Namespaces {
-    const ROBOT_ADDR: &'static str = "10.213.0.1";
-    const VISION_ADDR: &'static str = "10.213.0.2";
-
-    /// The namespaces, or why they cannot be made here.
-    fn create() -> Result<Self, String> {
-        let pid = std::process::id() % 100_000;
-        let ns = Self {
-            names: [format!("vs2h_r{pid}"), format!("vs2h_v{pid}")],
-        };
-        let [r, v] = &ns.names;
-        let (vr, vv) = (format!("vsr{pid}"), format!("vsv{pid}"));
-        let steps: Vec<Vec<String>> = vec![
-            vec!["netns".into(), "add".into(), r.clone()],
-            vec!["netns".into(), "add".into(), v.clone()],
-            vec![
-                "link".into(),
-                "add".into(),
-                vr.clone(),
-                "netns".into(),
-                r.clone(),
-                "type".into(),
-                "veth".into(),
-                "peer".into(),
-                "name".into(),
-                vv.clone(),
-                "netns".into(),
-                v.clone(),
-            ],
-            vec![
-                "-n".into(),
-                r.clone(),
-                "addr".into(),
-                "add".into(),
-                format!("{}/30", Self::ROBOT_ADDR),
-                "dev".into(),
-                vr.clone(),
-            ],
-            vec![
-                "-n".into(),
-                v.clone(),
-                "addr".into(),
-                "add".into(),
-                format!("{}/30", Self::VISION_ADDR),
-                "dev".into(),
-                vv.clone(),
-            ],
-            vec![
-                "-n".into(),
-                r.clone(),
-                "link".into(),
-                "set".into(),
-                vr,
-                "up".into(),
-            ],
-            vec![
-                "-n".into(),
-                v.clone(),
-                "link".into(),
-                "set".into(),
-                vv,
-                "up".into(),
-            ],
-            vec![
-                "-n".into(),
-                r.clone(),
-                "link".into(),
-                "set".into(),
-                "lo".into(),
-                "up".into(),
-            ],
-            vec![
-                "-n".into(),
-                v.clone(),
-                "link".into(),
-                "set".into(),
-                "lo".into(),
-                "up".into(),
-            ],
-        ];
-        for step in steps {
-            let out = Command::new("ip")
-                .args(&step)
-                .stdout(Stdio::null())
-                .stderr(Stdio::piped())
-                .output()
-                .map_err(|e| format!("ip: {e}"))?;
-            if !out.status.success() {
-                return Err(format!(
-                    "ip {}: {}",
-                    step.join(" "),
-                    String::from_utf8_lossy(&out.stderr).trim()
-                ));
-            }
-        }
-        Ok(ns)
-    }
-
-    /// The command prefix that runs a program in namespace `i` with its own
-    /// `/dev/shm` and `/tmp/iceoryx2`: a host of its own for iceoryx2.
-    fn wrapper(&self, i: usize) -> Vec<String> {
-        let script = "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /tmp/iceoryx2 && exec \"$@\"";
-        [
-            "ip",
-            "netns",
-            "exec",
-            &self.names[i],
-            "unshare",
-            "--mount",
-            "--propagation",
-            "private",
-            "sh",
-            "-c",
-            script,
-            "host",
-        ]
-        .map(String::from)
-        .to_vec()
-    }
+/// Appends `text` to the deployment file at `path`.
+fn append(path: &Path, text: &str) {
+    let mut s = std::fs::read_to_string(path).unwrap();
+    s.push_str(text);
+    std::fs::write(path, s).unwrap();
 }
 
-impl Drop for Namespaces {
-    fn drop(&mut self) {
-        for n in &self.names {
-            let _ = Command::new("ip").args(["netns", "del", n]).status();
-        }
-    }
-}
+/// The robot's port in the namespace tests.
+const PORT: u16 = 7447;
 
 #[test]
-fn two_hosts_in_network_namespaces_converge() {
+fn two_hosts_in_network_namespaces_converge_over_mutual_tls() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let ns = match Namespaces::create() {
-        Ok(ns) => ns,
+    let hosts = match VethHosts::create("2h", 2) {
+        Ok(h) => h,
         Err(why) => {
-            eprintln!("SKIPPED two_hosts_in_network_namespaces_converge: network namespaces cannot be made here: {why}");
+            eprintln!("SKIPPED two_hosts_in_network_namespaces_converge_over_mutual_tls: network namespaces cannot be made here: {why}");
             return;
         }
     };
     let dir = tempfile::tempdir().unwrap();
-    // The robot listens on its own veth address; the PC connects to it from inside
-    // its namespace. Nothing else is addressed.
-    let endpoint = format!("tcp/{}:{}", Namespaces::ROBOT_ADDR, 7447);
-    let (robot_cfg, vision_cfg) = two_host_configs(dir.path(), &endpoint, &endpoint);
+    let robot_at = VethHosts::hub_address(1);
+    let certs = link_certs(
+        &dir.path().join("pki"),
+        &[&format!("robot=IP:{robot_at}"), "vision"],
+    );
+    // The robot listens on every interface of its namespace; the PC connects to the
+    // robot's veth address from inside its own. Nothing else is addressed.
+    let (robot_cfg, vision_cfg) = two_host_configs(
+        dir.path(),
+        &format!("tls/0.0.0.0:{PORT}"),
+        &format!("tls/{robot_at}:{PORT}"),
+    );
+    append(&robot_cfg, &tls_section(&certs[0], "vision"));
+    append(&vision_cfg, &tls_section(&certs[1], "robot"));
     let pid = std::process::id();
     let (rp, vp) = (format!("vs_2n_r{pid}_"), format!("vs_2n_v{pid}_"));
-    let mut robot = supervisor(&ns.wrapper(0), &robot_cfg, &rp, dir.path(), "robot");
-    let mut vision = supervisor(&ns.wrapper(1), &vision_cfg, &vp, dir.path(), "vision");
+    let mut robot = supervisor(&hosts.wrapper(0), &robot_cfg, &rp, dir.path(), "robot");
+    let mut vision = supervisor(&hosts.wrapper(1), &vision_cfg, &vp, dir.path(), "vision");
     let robot_code = wait(
         &mut robot,
         "the robot's supervisor",
@@ -407,7 +304,254 @@ fn two_hosts_in_network_namespaces_converge() {
     assert_eq!((robot_code, vision_code), (0, 0));
     assert_converged(&r, &v);
     assert!(
+        r["link"]["protection"]
+            .as_str()
+            .unwrap()
+            .starts_with("mutual TLS"),
+        "{}",
+        r["link"]
+    );
+    assert!(
         leftovers(&rp).is_empty() && leftovers(&vp).is_empty(),
         "the namespaces' iceoryx2 files are private: none here"
     );
+}
+
+/// A stranger: `vs-link-stranger ARGS` on host `k`, in the background.
+fn stranger(hosts: &VethHosts, k: usize, args: &[String], dir: &Path, name: &str) -> Child {
+    let mut argv = hosts.wrapper(k);
+    argv.push(bin("vs-link-stranger").to_string_lossy().into_owned());
+    argv.extend(args.iter().cloned());
+    Command::new(&argv[0])
+        .args(&argv[1..])
+        .stdout(std::fs::File::create(dir.join(format!("{name}.out"))).unwrap())
+        .stderr(std::fs::File::create(dir.join(format!("{name}.stderr"))).unwrap())
+        .spawn()
+        .unwrap()
+}
+
+/// A stranger's report, once it has finished (bounded).
+fn stranger_report(child: &mut Child, dir: &Path, name: &str) -> serde_json::Value {
+    let code = wait(child, name, Duration::from_secs(90));
+    let out = std::fs::read_to_string(dir.join(format!("{name}.out"))).unwrap();
+    let err = std::fs::read_to_string(dir.join(format!("{name}.stderr"))).unwrap();
+    assert_eq!(code, 0, "{name}: {err}");
+    serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{name}: {e}: {out:?}"))
+}
+
+/// The robot, the vision PC and a third host, in namespaces of the test's own. On the
+/// third host, four strangers claim to be the vision PC for the whole run: one on
+/// plaintext, one with no certificate, one certified by another authority (under the
+/// PC's own name), and one certified by the robot's authority under another name.
+/// Each puts measurements that would turn the robot (30 Hz, stamped fresh in a clock
+/// 5 s ahead) and answers the robot's clock probes with that clock; a fifth host
+/// holds the PC's own certificate and only listens, to see what crosses.
+///
+/// First the robot runs alone with them for 8 s: it never moves, hears no measurement,
+/// and never sees a peer or a clock. Then with the real PC (the strangers still at
+/// it): the run converges, the clock offset stays at the namespaces' shared clock's
+/// (0, within the bound, never the strangers' 5 s), no stranger heard a message, and
+/// the listener with the PC's certificate heard commands and drive states but never a
+/// session token.
+#[test]
+fn two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robot_nor_moves_its_clock(
+) {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let test = "two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robot_nor_moves_its_clock";
+    let hosts = match VethHosts::create("3h", 3) {
+        Ok(h) => h,
+        Err(why) => {
+            eprintln!("SKIPPED {test}: network namespaces cannot be made here: {why}");
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (robot_for_pc, robot_for_stranger) = (VethHosts::hub_address(1), VethHosts::hub_address(2));
+    let pki = d.join("pki");
+    let certs = link_certs(
+        &pki,
+        &[
+            &format!("robot=IP:{robot_for_pc},IP:{robot_for_stranger}"),
+            "vision",
+            "mallory",
+        ],
+    );
+    let other = link_certs(&d.join("other-pki"), &["vision"]);
+    let (robot_cfg, vision_cfg) = two_host_configs(
+        d,
+        &format!("tls/0.0.0.0:{PORT}"),
+        &format!("tls/{robot_for_pc}:{PORT}"),
+    );
+    append(&robot_cfg, &tls_section(&certs[0], "vision"));
+    append(&vision_cfg, &tls_section(&certs[1], "robot"));
+    let alone_cfg = d.join("robot-alone.toml");
+    let text = std::fs::read_to_string(&robot_cfg).unwrap();
+    std::fs::write(
+        &alone_cfg,
+        text.replace("[supervisor]\n", "[supervisor]\nmax_run_s = 8.0\n"),
+    )
+    .unwrap();
+
+    let tls_at = format!("tls/{robot_for_stranger}:{PORT}");
+    let p = |x: &Path| x.to_string_lossy().into_owned();
+    let strangers = |seconds: f64| -> Vec<(String, Vec<String>)> {
+        let common = ["--duration-s".to_string(), seconds.to_string()];
+        let with = |v: Vec<String>| v.into_iter().chain(common.iter().cloned()).collect();
+        vec![
+            (
+                "plaintext".into(),
+                with(vec![
+                    "--connect".into(),
+                    format!("tcp/{robot_for_stranger}:{PORT}"),
+                ]),
+            ),
+            (
+                "no-certificate".into(),
+                with(vec![
+                    "--connect".into(),
+                    tls_at.clone(),
+                    "--root-ca-certificate".into(),
+                    p(&certs[0].authority),
+                ]),
+            ),
+            (
+                "other-authority".into(),
+                with(vec![
+                    "--connect".into(),
+                    tls_at.clone(),
+                    "--root-ca-certificate".into(),
+                    p(&certs[0].authority),
+                    "--certificate".into(),
+                    p(&other[0].certificate),
+                    "--private-key".into(),
+                    p(&other[0].private_key),
+                ]),
+            ),
+            (
+                "not-pinned".into(),
+                with(vec![
+                    "--connect".into(),
+                    tls_at.clone(),
+                    "--root-ca-certificate".into(),
+                    p(&certs[2].authority),
+                    "--certificate".into(),
+                    p(&certs[2].certificate),
+                    "--private-key".into(),
+                    p(&certs[2].private_key),
+                ]),
+            ),
+        ]
+    };
+    let pid = std::process::id();
+
+    // 1. The robot alone with the strangers.
+    let rp = format!("vs_3a_r{pid}_");
+    let mut running: Vec<(String, Child)> = strangers(12.0)
+        .into_iter()
+        .map(|(name, args)| {
+            let name = format!("alone-{name}");
+            (name.clone(), stranger(&hosts, 2, &args, d, &name))
+        })
+        .collect();
+    let mut robot = supervisor(&hosts.wrapper(0), &alone_cfg, &rp, d, "robot-alone");
+    // --until-converged, ended by its time limit: exit code 1.
+    assert_eq!(
+        wait(&mut robot, "the robot alone", Duration::from_secs(60)),
+        1
+    );
+    let alone = summary(d, "robot-alone");
+    eprintln!(
+        "robot alone: {} final pose {} link {}",
+        alone["outcome"], alone["final_pose"], alone["link"]
+    );
+    assert_eq!(alone["outcome"], "time-limit");
+    assert_eq!(alone["valid_measurements"], 0, "no measurement was taken");
+    assert_eq!(alone["link"]["received"], 0);
+    assert_eq!(alone["link"]["peer_returns"], 0);
+    assert!(
+        alone["link"]["clock_offset_ns"].is_null(),
+        "no clock was estimated"
+    );
+    let start = [2.0, 1.0, 0.3 * std::f64::consts::PI];
+    let end: Vec<f64> = alone["final_pose"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (a, b) in end.iter().zip(start) {
+        assert!((a - b).abs() < 1e-9, "the robot moved: {end:?}");
+    }
+    for (name, mut child) in running.drain(..) {
+        let r = stranger_report(&mut child, d, &name);
+        eprintln!("{name}: {r}");
+        assert!(
+            r["measurements_put"].as_u64().unwrap() > 0,
+            "{name} put nothing"
+        );
+        assert_eq!(r["messages_heard"], 0, "{name} heard the robot");
+        assert_eq!(r["clock_probes_answered"], 0, "{name} was asked the time");
+    }
+
+    // 2. With the real PC; the strangers at it throughout, and a listener with the
+    //    PC's certificate.
+    let (rp, vp) = (format!("vs_3b_r{pid}_"), format!("vs_3b_v{pid}_"));
+    let mut running: Vec<(String, Child)> = strangers(45.0)
+        .into_iter()
+        .map(|(name, args)| {
+            let name = format!("with-pc-{name}");
+            (name.clone(), stranger(&hosts, 2, &args, d, &name))
+        })
+        .collect();
+    let listener_args: Vec<String> = vec![
+        "--connect".into(),
+        tls_at.clone(),
+        "--root-ca-certificate".into(),
+        p(&certs[1].authority),
+        "--certificate".into(),
+        p(&certs[1].certificate),
+        "--private-key".into(),
+        p(&certs[1].private_key),
+        "--listen-only".into(),
+        "--duration-s".into(),
+        "20".into(),
+    ];
+    let mut listener = stranger(&hosts, 2, &listener_args, d, "listener");
+    let mut robot = supervisor(&hosts.wrapper(0), &robot_cfg, &rp, d, "robot");
+    let mut vision = supervisor(&hosts.wrapper(1), &vision_cfg, &vp, d, "vision");
+    let robot_code = wait(
+        &mut robot,
+        "the robot's supervisor",
+        Duration::from_secs(120),
+    );
+    let vision_code = wait(&mut vision, "the PC's supervisor", Duration::from_secs(30));
+    let (r, v) = (summary(d, "robot"), summary(d, "vision"));
+    assert_eq!((robot_code, vision_code), (0, 0));
+    assert_converged(&r, &v);
+    let (lo, hi) = (
+        r["link"]["clock_offset_range_ns"][0].as_i64().unwrap(),
+        r["link"]["clock_offset_range_ns"][1].as_i64().unwrap(),
+    );
+    eprintln!(
+        "robot's clock offset over the run: [{lo}, {hi}] ns, error bound {} ns, probes discarded {}",
+        r["link"]["clock_error_ns"], r["link"]["clock_probes_discarded"]
+    );
+    // The namespaces share one CLOCK_MONOTONIC: the true offset is 0. A probe's
+    // round trip is at most clock_max_rtt_ms (40 ms), so the estimate is within
+    // 20 ms of it; the strangers' clock is 5 s off.
+    assert!(lo >= -20_000_000 && hi <= 20_000_000, "[{lo}, {hi}]");
+    let l = stranger_report(&mut listener, d, "listener");
+    eprintln!("listener with the PC's certificate: {l}");
+    assert!(
+        l["messages_heard"].as_u64().unwrap() > 100,
+        "the PC's certificate hears the robot"
+    );
+    assert_eq!(l["session_tokens_heard"], 0, "no session token crosses");
+    for (name, mut child) in running.drain(..) {
+        let s = stranger_report(&mut child, d, &name);
+        eprintln!("{name}: {s}");
+        assert_eq!(s["messages_heard"], 0, "{name} heard the robot");
+        assert_eq!(s["clock_probes_answered"], 0, "{name} was asked the time");
+    }
 }

@@ -40,20 +40,27 @@ impl CrossingService {
     }
 }
 
-/// `[link.tls]`: Zenoh's TLS for a real network (endpoints `tls/HOST:PORT`). Paths
-/// are PEM files.
+/// `[link.tls]`: mutual TLS with a private certificate authority (endpoints
+/// `tls/HOST:PORT`; `deploy/make-link-certs.sh` makes the files). Both ends present a
+/// certificate signed by `root_ca_certificate`, and of those only the host whose
+/// certificate's common name is `peer_common_name` is heard (a Zenoh access-control
+/// rule): a host with no certificate, or one from another authority, cannot connect,
+/// and one certified by the same authority under another name is connected but
+/// neither heard nor told anything. Paths are PEM files.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinkTls {
-    /// The certificate authority that signed the peer's certificate.
+    /// The certificate authority that signed both hosts' certificates.
     pub root_ca_certificate: PathBuf,
-    /// This host's certificate (the listener's; the connector's too with `mutual`).
-    pub certificate: Option<PathBuf>,
-    /// Its private key.
-    pub private_key: Option<PathBuf>,
-    /// Both ends present certificates (mutual TLS). Default false.
-    #[serde(default)]
-    pub mutual: bool,
+    /// This host's certificate.
+    pub certificate: PathBuf,
+    /// Its private key (keep it 0600).
+    pub private_key: PathBuf,
+    /// The common name (CN) in the peer's certificate: the one host heard.
+    pub peer_common_name: String,
+    /// Accepted for older files: the link's TLS is always mutual, so only `true`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutual: Option<bool>,
 }
 
 /// `[link]`.
@@ -85,8 +92,19 @@ pub struct LinkConfig {
     /// How often the peer's clock is probed, ms. Default 200.
     #[serde(default = "default_clock_probe_ms")]
     pub clock_probe_ms: u64,
-    /// TLS, for `tls/` endpoints.
+    /// A clock probe whose round trip is longer than this is discarded, ms: the
+    /// estimate errs by at most half of it, and every stamp that crosses is moved by
+    /// that error toward "older", so a measurement is never judged younger than it
+    /// is. Default 40.
+    #[serde(default = "default_clock_max_rtt_ms")]
+    pub clock_max_rtt_ms: u64,
+    /// Mutual TLS, for `tls/` endpoints: required unless every endpoint is loopback.
     pub tls: Option<LinkTls>,
+    /// Plaintext on endpoints that are not loopback: any host that reaches them can
+    /// put measurements and so steer the robot, and read its commands. Only `true`
+    /// allows it; the summary and the log say so at every start. Default false.
+    #[serde(default)]
+    pub insecure_plaintext_any_host_can_steer: bool,
 }
 
 fn default_lease_ms() -> u64 {
@@ -96,6 +114,31 @@ fn default_lease_ms() -> u64 {
 fn default_clock_probe_ms() -> u64 {
     200
 }
+
+fn default_clock_max_rtt_ms() -> u64 {
+    40
+}
+
+/// Whether `endpoint` (`PROTOCOL/HOST:PORT`, already checked) names a loopback
+/// address: `127.0.0.0/8`, `::1` or `localhost`. `0.0.0.0` is every interface, not
+/// loopback.
+pub fn is_loopback_endpoint(endpoint: &str) -> bool {
+    let Some((_, addr)) = endpoint.split_once('/') else {
+        return false;
+    };
+    let Some((host, _)) = addr.rsplit_once(':') else {
+        return false;
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// How to make the certificates, for the errors that ask for them.
+const MAKE_CERTS: &str = "make a certificate authority and both hosts' certificates with \
+deploy/make-link-certs.sh and give them in [link.tls] (docs/TWO_HOSTS.md)";
 
 fn valid_name(s: &str) -> bool {
     !s.is_empty()
@@ -112,6 +155,14 @@ fn check_endpoint(key: &str, endpoint: &str, tls: bool) -> Result<(), InvalidKey
         ));
     };
     match proto {
+        "tcp" if tls => {
+            return Err(InvalidKey::new(
+                key,
+                format!(
+                "{endpoint:?} is plaintext beside [link.tls]: every endpoint of a TLS link is tls/"
+            ),
+            ))
+        }
         "tcp" => {}
         "tls" if tls => {}
         "tls" => return Err(InvalidKey::new(key, "a tls/ endpoint needs [link.tls]")),
@@ -178,29 +229,63 @@ impl LinkConfig {
             "link.clock_probe_ms",
             self.clock_probe_ms as f64,
             20.0,
-            10_000.0,
+            1_000.0,
         )?;
-        if let Some(t) = &self.tls {
-            if t.certificate.is_some() != t.private_key.is_some() {
-                return Err(InvalidKey::new(
-                    "link.tls.private_key",
-                    "a certificate and its private key go together",
-                ));
+        check_range(
+            "link.clock_max_rtt_ms",
+            self.clock_max_rtt_ms as f64,
+            1.0,
+            200.0,
+        )?;
+        match &self.tls {
+            Some(t) => {
+                if self.insecure_plaintext_any_host_can_steer {
+                    return Err(InvalidKey::new(
+                        "link.insecure_plaintext_any_host_can_steer",
+                        "is for a link without [link.tls]; remove it",
+                    ));
+                }
+                if t.mutual == Some(false) {
+                    return Err(InvalidKey::new(
+                        "link.tls.mutual",
+                        "the link's TLS is always mutual (each end proves itself); remove the key",
+                    ));
+                }
+                if t.peer_common_name.trim().is_empty() {
+                    return Err(InvalidKey::new(
+                        "link.tls.peer_common_name",
+                        "the common name (CN) of the peer's certificate, as make-link-certs.sh gave it",
+                    ));
+                }
             }
-            if !self.listen.is_empty() && t.certificate.is_none() {
-                return Err(InvalidKey::new(
-                    "link.tls.certificate",
-                    "a TLS listener presents a certificate",
-                ));
-            }
-            if t.mutual && t.certificate.is_none() {
-                return Err(InvalidKey::new(
-                    "link.tls.certificate",
-                    "mutual TLS: this host presents a certificate too",
-                ));
+            None => {
+                let open = self
+                    .listen
+                    .iter()
+                    .chain(&self.connect)
+                    .find(|e| !is_loopback_endpoint(e));
+                if let (Some(e), false) = (open, self.insecure_plaintext_any_host_can_steer) {
+                    return Err(InvalidKey::new(
+                        "link.tls",
+                        format!(
+                            "{e:?} is not loopback, and plaintext there lets any host on that network steer the robot: {MAKE_CERTS}; or, knowing that, set link.insecure_plaintext_any_host_can_steer = true"
+                        ),
+                    ));
+                }
             }
         }
         Ok(())
+    }
+
+    /// Whether this link is plaintext on an endpoint that is not loopback (allowed only
+    /// by `insecure_plaintext_any_host_can_steer`).
+    pub fn is_open_plaintext(&self) -> bool {
+        self.tls.is_none()
+            && self
+                .listen
+                .iter()
+                .chain(&self.connect)
+                .any(|e| !is_loopback_endpoint(e))
     }
 }
 
@@ -218,7 +303,19 @@ mod tests {
             receive: vec![CrossingService::EpipoleMeasurements],
             lease_ms: 1000,
             clock_probe_ms: 200,
+            clock_max_rtt_ms: 40,
             tls: None,
+            insecure_plaintext_any_host_can_steer: false,
+        }
+    }
+
+    fn tls() -> LinkTls {
+        LinkTls {
+            root_ca_certificate: "ca.pem".into(),
+            certificate: "robot.pem".into(),
+            private_key: "robot.key".into(),
+            peer_common_name: "vision".into(),
+            mutual: None,
         }
     }
 
@@ -280,19 +377,103 @@ mod tests {
             }),
             "link.lease_ms"
         );
-        let tls = LinkTls {
-            root_ca_certificate: "ca.pem".into(),
-            certificate: None,
-            private_key: None,
-            mutual: false,
+    }
+
+    #[test]
+    fn plaintext_off_loopback_is_refused_unless_the_file_says_what_it_gives_up() {
+        for open in [
+            "tcp/0.0.0.0:7447",
+            "tcp/192.168.1.10:7447",
+            "tcp/robot.local:7447",
+        ] {
+            let c = LinkConfig {
+                listen: vec![open.into()],
+                ..robot()
+            };
+            let e = c.validate().unwrap_err();
+            assert_eq!(e.key, "link.tls", "{open}");
+            assert!(e.reason.contains("make-link-certs.sh"), "{}", e.reason);
+            assert!(e.reason.contains("steer"), "{}", e.reason);
+            let insecure = LinkConfig {
+                insecure_plaintext_any_host_can_steer: true,
+                ..c
+            };
+            assert_eq!(insecure.validate(), Ok(()), "{open}");
+            assert!(insecure.is_open_plaintext());
+        }
+        for lo in [
+            "tcp/127.0.0.1:7447",
+            "tcp/127.3.2.1:1",
+            "tcp/[::1]:7447",
+            "tcp/localhost:7447",
+        ] {
+            let c = LinkConfig {
+                listen: vec![lo.into()],
+                ..robot()
+            };
+            assert_eq!(c.validate(), Ok(()), "{lo}");
+            assert!(!c.is_open_plaintext(), "{lo}");
+        }
+    }
+
+    #[test]
+    fn a_tls_link_is_all_tls_mutual_and_names_its_peer() {
+        let ok = LinkConfig {
+            listen: vec!["tls/0.0.0.0:7447".into()],
+            tls: Some(tls()),
+            ..robot()
         };
+        assert_eq!(ok.validate(), Ok(()));
+        assert!(!ok.is_open_plaintext());
+        let key = |c: LinkConfig| c.validate().unwrap_err().key;
         assert_eq!(
             key(LinkConfig {
-                tls: Some(tls),
-                ..robot()
+                listen: vec!["tls/0.0.0.0:7447".into(), "tcp/0.0.0.0:7448".into()],
+                ..ok.clone()
             }),
-            "link.tls.certificate",
-            "a listener without a certificate"
+            "link.listen",
+            "tcp/ beside [link.tls]"
+        );
+        assert_eq!(
+            key(LinkConfig {
+                tls: Some(LinkTls {
+                    mutual: Some(false),
+                    ..tls()
+                }),
+                ..ok.clone()
+            }),
+            "link.tls.mutual"
+        );
+        assert_eq!(
+            key(LinkConfig {
+                tls: Some(LinkTls {
+                    peer_common_name: " ".into(),
+                    ..tls()
+                }),
+                ..ok.clone()
+            }),
+            "link.tls.peer_common_name"
+        );
+        assert_eq!(
+            key(LinkConfig {
+                insecure_plaintext_any_host_can_steer: true,
+                ..ok.clone()
+            }),
+            "link.insecure_plaintext_any_host_can_steer"
+        );
+        assert_eq!(
+            key(LinkConfig {
+                clock_max_rtt_ms: 500,
+                ..ok.clone()
+            }),
+            "link.clock_max_rtt_ms"
+        );
+        assert_eq!(
+            key(LinkConfig {
+                clock_probe_ms: 5_000,
+                ..ok
+            }),
+            "link.clock_probe_ms"
         );
     }
 }

@@ -53,6 +53,11 @@ pub trait Crossing:
     ) -> Option<Result<EventFactory<ipc::Service>, OpenEventError>>;
     /// The message with every stamp of the peer's clock moved to ours.
     fn to_local_clock(self, peer_minus_local_ns: i64) -> Self;
+    /// The message as it may leave this host: what must stay here (the session
+    /// token) zeroed. Applied both when sending and when receiving.
+    fn without_secrets(self) -> Self {
+        self
+    }
 }
 
 /// The fingerprint both ends must agree on: the type's iceoryx2 name and size.
@@ -122,6 +127,12 @@ impl Crossing for VelocityCommand {
     }
     fn to_local_clock(mut self, offset: i64) -> Self {
         self.header.stamps = self.header.stamps.to_local_clock(offset);
+        self
+    }
+    /// The session token is what the drive obeys; it never leaves the host (the other
+    /// host reads the step and convergence, not the token).
+    fn without_secrets(mut self) -> Self {
+        self.session_token = 0;
         self
     }
 }

@@ -1,13 +1,13 @@
 //! What the link's threads share: whether the peer is there, the estimate of its
 //! clock, and the counts, read by the main loop into [`LinkStatus`].
 
-use crate::clock_estimate::{ClockEstimate, ClockSample};
+use crate::clock_estimate::{ClockEstimate, ClockSample, PeerClock};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
-use vs_ipc_types::LinkStatus;
+use vs_ipc_types::{monotonic_ns, LinkStatus};
 
 /// The link's shared state.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct LinkState {
     connected: AtomicBool,
     ever_lost: AtomicBool,
@@ -22,10 +22,29 @@ pub struct LinkState {
     pub malformed: AtomicU64,
     /// Messages dropped before the peer's clock was known.
     pub unsynced_dropped: AtomicU64,
+    /// Messages replaced by a newer one of their service before they were published.
+    pub superseded: AtomicU64,
     clock: Mutex<ClockEstimate>,
 }
 
 impl LinkState {
+    /// The state of a link that discards clock probes slower than `max_rtt_ns`.
+    pub fn new(max_rtt_ns: u64) -> Self {
+        Self {
+            connected: AtomicBool::new(false),
+            ever_lost: AtomicBool::new(false),
+            changed: AtomicBool::new(false),
+            losses: AtomicU64::new(0),
+            returns: AtomicU64::new(0),
+            sent: AtomicU64::new(0),
+            received: AtomicU64::new(0),
+            malformed: AtomicU64::new(0),
+            unsynced_dropped: AtomicU64::new(0),
+            superseded: AtomicU64::new(0),
+            clock: Mutex::new(ClockEstimate::new(max_rtt_ns)),
+        }
+    }
+
     /// The peer's liveliness token appeared.
     pub fn on_peer_up(&self) {
         if !self.connected.swap(true, Ordering::SeqCst) {
@@ -52,17 +71,22 @@ impl LinkState {
         self.connected.load(Ordering::SeqCst)
     }
 
-    /// A clock probe's answer.
-    pub fn add_clock_sample(&self, sample: ClockSample) {
-        self.lock_clock().add(sample);
+    /// A clock probe's answer; `false` when it was discarded (too slow).
+    pub fn add_clock_sample(&self, sample: ClockSample) -> bool {
+        self.lock_clock().add(sample)
     }
 
-    /// The estimate of the peer's clock, while the peer is there.
-    pub fn clock(&self) -> Option<ClockSample> {
+    /// The estimate of the peer's clock now, while the peer is there.
+    pub fn clock(&self) -> Option<PeerClock> {
+        self.clock_at(monotonic_ns())
+    }
+
+    /// The estimate of the peer's clock at `now_ns`, while the peer is there.
+    pub fn clock_at(&self, now_ns: u64) -> Option<PeerClock> {
         if !self.connected() {
             return None;
         }
-        self.lock_clock().best()
+        self.lock_clock().best(now_ns)
     }
 
     /// Whether the peer came or went since the last call.
@@ -78,7 +102,8 @@ impl LinkState {
 
     /// The status to publish, stamped `now_ns`.
     pub fn status(&self, now_ns: u64) -> LinkStatus {
-        let clock = self.clock();
+        let clock = self.clock_at(now_ns);
+        let discarded = self.lock_clock().discarded();
         let n = |a: &AtomicU64| a.load(Ordering::SeqCst);
         LinkStatus {
             published_ns: now_ns,
@@ -86,12 +111,15 @@ impl LinkState {
             clock_synced: clock.is_some().into(),
             clock_offset_ns: clock.map_or(0, |c| c.offset_ns),
             clock_rtt_ns: clock.map_or(0, |c| c.rtt_ns),
+            clock_error_ns: clock.map_or(0, |c| c.error_ns),
+            clock_probes_discarded: discarded,
             peer_losses: n(&self.losses),
             peer_returns: n(&self.returns),
             sent: n(&self.sent),
             received: n(&self.received),
             malformed: n(&self.malformed),
             unsynced_dropped: n(&self.unsynced_dropped),
+            superseded: n(&self.superseded),
         }
     }
 }
@@ -102,13 +130,22 @@ mod tests {
 
     #[test]
     fn losses_and_returns_are_counted_and_the_clock_forgotten() {
-        let s = LinkState::default();
+        let s = LinkState::new(1_000_000);
         assert_eq!(s.clock(), None);
         s.on_peer_up();
-        s.add_clock_sample(ClockSample {
+        assert!(s.add_clock_sample(ClockSample {
             offset_ns: 5,
             rtt_ns: 10,
-        });
+            taken_ns: monotonic_ns(),
+        }));
+        assert!(
+            !s.add_clock_sample(ClockSample {
+                offset_ns: 5_000_000_000,
+                rtt_ns: 2_000_000,
+                taken_ns: monotonic_ns(),
+            }),
+            "over the bound"
+        );
         assert_eq!(s.clock().unwrap().offset_ns, 5);
         assert!(s.take_changed());
         s.on_peer_up();
@@ -121,5 +158,6 @@ mod tests {
         assert_eq!((st.peer_losses, st.peer_returns), (1, 1));
         assert!(st.peer_connected.is_true());
         assert!(!st.clock_synced.is_true());
+        assert_eq!(st.clock_probes_discarded, 1);
     }
 }

@@ -99,6 +99,15 @@ fn relay_thread(
     }
 }
 
+fn clock_probe_thread(link: &LinkConfig, ctx: RelayContext) -> Result<JoinHandle<Result<()>>> {
+    let peer = link.peer.clone();
+    let period = Duration::from_millis(link.clock_probe_ms);
+    let max_rtt = Duration::from_millis(link.clock_max_rtt_ms);
+    spawn("clock-probe".into(), move || {
+        peer::probe_clock(ctx, &peer, period, max_rtt)
+    })
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
     init_logging(args.log_json);
@@ -124,7 +133,7 @@ fn main() -> Result<()> {
     let ctx = RelayContext {
         prefix: prefix.clone(),
         session: session.clone(),
-        state: Arc::new(LinkState::default()),
+        state: Arc::new(LinkState::new(link.clock_max_rtt_ms * 1_000_000)),
         stop: Arc::new(AtomicBool::new(false)),
     };
     let _peer = peer::watch(&ctx, &link.host, &link.peer)?;
@@ -135,14 +144,8 @@ fn main() -> Result<()> {
     for s in &link.receive {
         threads.push(relay_thread(*s, false, ctx.clone())?);
     }
-    {
-        let ctx = ctx.clone();
-        let peer = link.peer.clone();
-        let period = Duration::from_millis(link.clock_probe_ms);
-        threads.push(spawn("clock-probe".into(), move || {
-            peer::probe_clock(ctx, &peer, period)
-        })?);
-    }
+    threads.push(clock_probe_thread(&link, ctx.clone())?);
+    session_config::log_protection(&link);
     tracing::info!(host = %link.host, peer = %link.peer, listen = ?link.listen, connect = ?link.connect, send = ?link.send, receive = ?link.receive, "link up");
     announce_ready();
 

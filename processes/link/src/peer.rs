@@ -8,6 +8,7 @@ use anyhow::{anyhow, Result};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use vs_ipc_types::monotonic_ns;
+use zenoh::query::ConsolidationMode;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -63,10 +64,18 @@ pub fn watch(ctx: &RelayContext, host: &str, peer: &str) -> Result<PeerWatch> {
     })
 }
 
-/// Probes the peer's clock every `period` while it is there, until stopped.
-pub fn probe_clock(ctx: RelayContext, peer: &str, period: Duration) -> Result<()> {
+/// Probes the peer's clock every `period` while it is there, until stopped. Each
+/// probe takes the first answer only (no consolidation, which would keep the last),
+/// and waits for it `max_rtt` at most: a later answer would be discarded anyway.
+pub fn probe_clock(
+    ctx: RelayContext,
+    peer: &str,
+    period: Duration,
+    max_rtt: Duration,
+) -> Result<()> {
     let key = clock_key(peer);
     let mut logged_sync = false;
+    let mut logged_slow = 0u32;
     while !ctx.stop.load(Ordering::SeqCst) {
         let next = Instant::now() + period;
         if ctx.state.connected() {
@@ -74,7 +83,8 @@ pub fn probe_clock(ctx: RelayContext, peer: &str, period: Duration) -> Result<()
             let replies = ctx
                 .session
                 .get(&key)
-                .timeout(period)
+                .consolidation(ConsolidationMode::None)
+                .timeout(max_rtt.min(period))
                 .wait()
                 .map_err(|e| anyhow!("probe the peer's clock: {e}"))?;
             while let Ok(reply) = replies.recv() {
@@ -85,17 +95,27 @@ pub fn probe_clock(ctx: RelayContext, peer: &str, period: Duration) -> Result<()
                     tracing::warn!(len = bytes.len(), "a clock answer of the wrong size");
                     continue;
                 };
-                if let Some(s) = ClockSample::from_probe(t0, u64::from_le_bytes(raw), t1) {
-                    ctx.state.add_clock_sample(s);
-                    if !logged_sync {
-                        logged_sync = true;
-                        tracing::info!(
-                            offset_ns = s.offset_ns,
-                            rtt_ns = s.rtt_ns,
-                            "peer clock estimated"
+                let Some(s) = ClockSample::from_probe(t0, u64::from_le_bytes(raw), t1) else {
+                    continue;
+                };
+                if !ctx.state.add_clock_sample(s) {
+                    if logged_slow < 5 {
+                        logged_slow += 1;
+                        tracing::warn!(
+                            rtt_ms = s.rtt_ns as f64 / 1e6,
+                            max_rtt_ms = max_rtt.as_secs_f64() * 1e3,
+                            "a clock probe slower than link.clock_max_rtt_ms: discarded"
                         );
                     }
+                } else if !logged_sync {
+                    logged_sync = true;
+                    tracing::info!(
+                        offset_ns = s.offset_ns,
+                        rtt_ns = s.rtt_ns,
+                        "peer clock estimated"
+                    );
                 }
+                break;
             }
         } else {
             logged_sync = false;

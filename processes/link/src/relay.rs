@@ -7,6 +7,12 @@
 //! Neither end ever blocks the pipeline: Zenoh drops under congestion (the newest
 //! measurement matters, not a backlog), and a receiver publishes nothing until the
 //! peer's clock is known, so no stamp it publishes is in the wrong clock.
+//!
+//! A receiver's queue is a ring of [`RECEIVE_QUEUE`] samples that drops the oldest,
+//! so a peer that floods cannot make this host hold more, nor stall Zenoh's own
+//! threads; and of what is queued when the receiver wakes, only the newest sample is
+//! published (the others are counted as superseded), so a burst wakes the
+//! subscribers (control) once, not once per sample.
 
 use crate::crossing::{data_key, decode, encode, fingerprint, Crossing, Refusal};
 use crate::link_state::LinkState;
@@ -20,6 +26,8 @@ use zenoh::Wait;
 
 /// How long a relay waits for work before it looks at the stop flag.
 const POLL: Duration = Duration::from_millis(20);
+/// Samples a receiver holds before the oldest is dropped.
+pub const RECEIVE_QUEUE: usize = 16;
 /// A sender of a service without wake-up events polls this often.
 const POLL_WITHOUT_EVENTS: Duration = Duration::from_millis(2);
 
@@ -74,7 +82,7 @@ pub fn send<T: Crossing>(ctx: RelayContext) -> Result<()> {
             .receive()
             .map_err(|e| anyhow!("receive {}: {e:?}", T::SERVICE.name()))?
         {
-            let msg: T = *sample.payload();
+            let msg: T = sample.payload().without_secrets();
             drop(sample);
             let bytes = encode(&msg).map_err(|e| anyhow!("encode {}: {e}", T::SERVICE.name()))?;
             publisher
@@ -107,17 +115,26 @@ pub fn receive<T: Crossing>(ctx: RelayContext) -> Result<()> {
     let subscriber = ctx
         .session
         .declare_subscriber(data_key(T::SERVICE))
+        .with(zenoh::handlers::RingChannel::new(RECEIVE_QUEUE))
         .wait()
         .map_err(|e| anyhow!("declare the Zenoh subscriber of {}: {e}", T::SERVICE.name()))?;
     tracing::info!(service = T::SERVICE.name(), "receiving from the peer");
     let mut refusals_logged = 0u32;
     while !ctx.stop.load(Ordering::SeqCst) {
-        let Some(sample) = subscriber
+        let Some(mut sample) = subscriber
             .recv_timeout(POLL)
             .map_err(|e| anyhow!("Zenoh subscriber of {}: {e}", T::SERVICE.name()))?
         else {
             continue;
         };
+        // Only the newest of a burst is published.
+        while let Some(newer) = subscriber
+            .try_recv()
+            .map_err(|e| anyhow!("Zenoh subscriber of {}: {e}", T::SERVICE.name()))?
+        {
+            sample = newer;
+            ctx.state.superseded.fetch_add(1, Ordering::Relaxed);
+        }
         let attachment = sample.attachment().map(|a| a.to_bytes());
         let msg: T = match decode(attachment.as_deref(), &sample.payload().to_bytes()) {
             Ok(m) => m,
@@ -138,7 +155,7 @@ pub fn receive<T: Crossing>(ctx: RelayContext) -> Result<()> {
             continue;
         };
         publisher
-            .send_copy(msg.to_local_clock(clock.offset_ns))
+            .send_copy(msg.without_secrets().to_local_clock(clock.safe_offset_ns()))
             .map_err(|e| anyhow!("publish {}: {e:?}", T::SERVICE.name()))?;
         if let Some(n) = &notifier {
             n.notify()
