@@ -10,6 +10,7 @@ mod args;
 mod camera_info_cmd;
 mod latency;
 mod plots;
+mod private_file;
 mod rearm;
 mod recording;
 mod replay;

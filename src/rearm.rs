@@ -21,6 +21,36 @@ pub struct RearmOptions {
     /// How long to wait for the drive's answer, s.
     #[arg(long, default_value_t = 2.0)]
     pub timeout_s: f64,
+    /// The file with the run's session token: by default the one `vservo run` leaves
+    /// for its prefix (`/tmp/vservo-run-PREFIX.token`); under systemd
+    /// `/run/vservo/session.env`. A drive with a token re-arms only on a request
+    /// that carries it.
+    #[arg(long)]
+    pub token_file: Option<PathBuf>,
+}
+
+/// The session token for the request: from `--token-file`, else the run's file for
+/// `prefix`; 0 (no token) when neither names one, which only a drive started without
+/// a token obeys.
+fn session_token(opts: &RearmOptions, prefix: &str) -> Result<u64> {
+    let (path, given) = match &opts.token_file {
+        Some(p) => (p.clone(), true),
+        None => (vs_ipc_types::session::token_file(prefix), false),
+    };
+    match std::fs::read_to_string(&path) {
+        Ok(text) => vs_ipc_types::session::parse_token_file(&text)
+            .map_err(|e| anyhow!("the session token in {}: {e}", path.display())),
+        Err(e) if given || e.kind() != std::io::ErrorKind::NotFound => {
+            Err(anyhow!("read the session token {}: {e}", path.display()))
+        }
+        Err(_) => {
+            eprintln!(
+                "no session token ({} does not exist): only a drive started without one obeys; under systemd give --token-file /run/vservo/session.env",
+                path.display()
+            );
+            Ok(0)
+        }
+    }
 }
 
 /// The deployment file's `[iceoryx]` section; the rest is the processes' business.
@@ -45,6 +75,7 @@ pub fn run(opts: &RearmOptions) -> Result<i32> {
             file.iceoryx.prefix
         }
     };
+    let session_token = session_token(opts, &prefix)?;
     let node = NodeBuilder::new()
         .config(&config_with_prefix(&prefix)?)
         .create::<ipc::Service>()
@@ -63,7 +94,10 @@ pub fn run(opts: &RearmOptions) -> Result<i32> {
     let sent_ns = monotonic_ns();
     header.stamps.control_out_ns = sent_ns;
     requests
-        .send_copy(RearmRequest { header })
+        .send_copy(RearmRequest {
+            header,
+            session_token,
+        })
         .map_err(|e| anyhow!("send re-arm request: {e:?}"))?;
     let until = Instant::now() + Duration::from_secs_f64(opts.timeout_s.max(0.1));
     let mut last = None;
@@ -92,7 +126,7 @@ pub fn run(opts: &RearmOptions) -> Result<i32> {
     }
     match last {
         Some(f) => eprintln!(
-            "the drive still reports {f:?} after {:.1} s",
+            "the drive still reports {f:?} after {:.1} s (a drive with a session token ignores a request without it: --token-file)",
             opts.timeout_s
         ),
         None => eprintln!("no drive state on prefix {prefix:?}: is the drive running?"),

@@ -16,4 +16,7 @@ pub struct RearmRequest {
     /// than a second, or than the drive's deadline if that is longer, is ignored: it
     /// is not the operator's answer to this fault).
     pub header: MessageHeader,
+    /// The run's session token ([`crate::session`]): a drive started with a token
+    /// re-arms only on a request that carries it.
+    pub session_token: u64,
 }

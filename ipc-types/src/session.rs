@@ -50,7 +50,63 @@ pub fn new_token() -> std::io::Result<u64> {
     }
 }
 
+/// Where `vservo run` leaves its token for the operator's `vservo rearm` on the same
+/// machine (mode 0600, the run's user only; removed when the run ends). Under
+/// systemd the token is in `/run/vservo/session.env` instead.
+pub fn token_file(prefix: &str) -> std::path::PathBuf {
+    let safe: String = prefix
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_-.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    std::path::PathBuf::from(format!("/tmp/vservo-run-{safe}.token"))
+}
+
+/// The token in a token file's text: a line `VSERVO_SESSION_TOKEN=HEX` (the form
+/// systemd's `EnvironmentFile=` reads), or the bare hexadecimal token.
+pub fn parse_token_file(text: &str) -> Result<u64, String> {
+    let line = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .ok_or("no token in it")?;
+    let value = line
+        .strip_prefix(SESSION_TOKEN_ENV)
+        .and_then(|r| r.trim_start().strip_prefix('='))
+        .unwrap_or(line)
+        .trim();
+    match u64::from_str_radix(value, 16) {
+        Ok(0) | Err(_) => Err(format!(
+            "not {SESSION_TOKEN_ENV}=HEX with a non-zero hexadecimal u64"
+        )),
+        Ok(t) => Ok(t),
+    }
+}
+
 /// The token as [`SESSION_TOKEN_ENV`] carries it.
 pub fn format_token(token: u64) -> String {
     format!("{token:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_token_file_reads_in_either_form_and_refuses_garbage() {
+        assert_eq!(parse_token_file("VSERVO_SESSION_TOKEN=00ff\n"), Ok(0xff));
+        assert_eq!(parse_token_file("# run 7\n  abc \n"), Ok(0xabc));
+        assert!(parse_token_file("").is_err());
+        assert!(parse_token_file("VSERVO_SESSION_TOKEN=0").is_err());
+        assert!(parse_token_file("VSERVO_SESSION_TOKEN=xyz").is_err());
+        assert_eq!(
+            token_file("a/b c_"),
+            std::path::PathBuf::from("/tmp/vservo-run-a_b_c_.token")
+        );
+    }
 }

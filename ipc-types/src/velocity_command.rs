@@ -50,3 +50,14 @@ pub struct VelocityCommand {
     /// only on commands that carry it; 0 when control was started without one.
     pub session_token: u64,
 }
+
+impl VelocityCommand {
+    /// The command as it may leave its host, or be written down: the session token
+    /// zeroed (the link, recordings and the live view carry it so).
+    pub fn without_session_token(self) -> Self {
+        Self {
+            session_token: 0,
+            ..self
+        }
+    }
+}

@@ -19,6 +19,7 @@ pub mod recorder;
 mod recorder_thread;
 pub mod run_lock;
 pub mod supervisor;
+mod token_file;
 
 use crate::latency::StageFigures;
 use anyhow::{Context, Result};
@@ -319,8 +320,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     drop(sup);
     supervisor::remove_prefix_resources(&ipc_config);
     if let Some(path) = &opts.json {
-        std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n")
-            .with_context(|| format!("write {}", path.display()))?;
+        crate::private_file::write(path, &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     }
     result?;
     recording?;

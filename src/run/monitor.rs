@@ -262,11 +262,14 @@ impl Monitor {
             .receive()
             .map_err(|e| anyhow!("receive command: {e:?}"))?
         {
+            // The token never leaves the supervisor: not into the recording, not to
+            // the live view's clients.
+            let shown = c.without_session_token();
             if let Some(r) = rec.as_deref_mut() {
-                r.command(&c, monotonic_ns())?;
+                r.command(&shown, monotonic_ns())?;
             }
             if let Some(live) = self.live.as_mut() {
-                live.command(&c)?;
+                live.command(&shown)?;
             }
             if c.header.stamps.control_out_ns < self.cycle_started_ns {
                 continue;

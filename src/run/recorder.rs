@@ -93,7 +93,7 @@ pub struct Recorder {
 impl Recorder {
     /// Creates `path` with the channels of `format`.
     pub fn create(path: &Path, encoding: ImageEncoding, format: RecordFormat) -> Result<Self> {
-        let file = File::create(path).with_context(|| format!("create {}", path.display()))?;
+        let file = crate::private_file::create(path)?;
         let profile = match format {
             RecordFormat::Foxglove => "",
             RecordFormat::Ros2 => "ros2",

@@ -20,6 +20,7 @@ use super::liveness::Heartbeats;
 use super::monitor::Monitor;
 use super::realtime::RealtimeSettings;
 use super::run_lock::RunLock;
+use super::token_file::TokenFile;
 use super::{recorder, Outcome, RunOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
@@ -233,6 +234,8 @@ pub struct Supervisor {
     stopped: bool,
     /// When supervision began (all processes ready).
     pub started: Option<Instant>,
+    /// The token left for `vservo rearm` (removed with the run).
+    _token_file: TokenFile,
     /// This run's hold on its prefix (dropped last: the processes are gone by then).
     _run_lock: RunLock,
 }
@@ -242,6 +245,7 @@ impl Supervisor {
     /// earlier run left) and subscribes to what it watches and records.
     pub fn new(plan: Plan, opts: &RunOptions) -> Result<Self> {
         let run_lock = RunLock::acquire(&plan.prefix, &opts.config)?;
+        let token_file = TokenFile::write(&plan.prefix, plan.session_token)?;
         let cleaned = remove_dead_nodes(&plan.ipc_config);
         if cleaned > 0 {
             tracing::warn!(cleaned, prefix = %plan.prefix, "removed resources of dead nodes from an earlier run");
@@ -304,6 +308,7 @@ impl Supervisor {
             policy,
             stopped: false,
             started: None,
+            _token_file: token_file,
             _run_lock: run_lock,
         })
     }

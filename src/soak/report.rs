@@ -139,7 +139,7 @@ pub fn growth(
 
 /// Writes `report.json`'s content to `json` and the RSS plot to `plot`.
 pub fn write(report: &SoakReport, json: &Path, plot: &Path) -> Result<()> {
-    std::fs::write(json, serde_json::to_string_pretty(report)? + "\n")
+    crate::private_file::write(json, &(serde_json::to_string_pretty(report)? + "\n"))
         .map_err(|e| anyhow::anyhow!("write {}: {e}", json.display()))?;
     let names: Vec<&'static str> = report
         .samples

@@ -19,6 +19,7 @@ mod ros2_drive;
 mod ros2_loop;
 mod ros2_recording;
 mod safety;
+mod session_token;
 mod soak;
 mod two_hosts;
 mod vision_burst;

@@ -266,6 +266,10 @@ fn a_recording_onto_a_full_disk_stops_control_first_then_the_drive() {
     check_failed_run(&json, &out, &board, &prefix, "MCAP");
 }
 
+/// The session token the lone drives are started with, as `vservo run` starts its
+/// drive; the test's commands carry it.
+const LONE_TOKEN: u64 = 0x5e55_10f0_7e57_0001;
+
 /// A `vs-drive` on the pty board, driven by the test's own command publisher.
 struct LoneDrive {
     child: Child,
@@ -333,6 +337,10 @@ impl LoneDrive {
             .arg("--config")
             .arg(config)
             .args(["--prefix", prefix])
+            .env(
+                vs_ipc_types::session::SESSION_TOKEN_ENV,
+                vs_ipc_types::session::format_token(LONE_TOKEN),
+            )
             .stdout(Stdio::null())
             .spawn()
             .unwrap();
@@ -365,7 +373,7 @@ impl LoneDrive {
                 step: 3,
                 holding: false.into(),
                 hold_source: Default::default(),
-                session_token: 0,
+                session_token: LONE_TOKEN,
             };
             c.header.stamps.control_out_ns = monotonic_ns();
             self.sequence += 1;
@@ -393,7 +401,9 @@ impl Drop for LoneDrive {
 
 /// Defect 2, through the real drive process and `vservo rearm`: after the emergency
 /// stop is released, fresh commands keep arriving and none reaches the board until
-/// the operator re-arms; the drive state says `AwaitingRearm` meanwhile.
+/// the operator re-arms; the drive state says `AwaitingRearm` meanwhile. A re-arm
+/// without the run's session token (issue 29) is refused; with `--token-file` it
+/// re-arms.
 #[test]
 fn after_an_emergency_stop_is_released_the_drive_waits_for_vservo_rearm() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -413,9 +423,39 @@ fn after_an_emergency_stop_is_released_the_drive_waits_for_vservo_rearm() {
         0,
         "wheel commands reached the board after the release, before a re-arm"
     );
-    // The operator re-arms; commands move the robot again.
+    // Someone without the token asks: refused, and the board stays still.
+    let refused = Command::new(bin("vservo"))
+        .args(["rearm", "--prefix", &prefix, "--timeout-s", "0.5"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let asked_at = board.received().len();
+    let s = drive.command_for(0.3, Duration::from_millis(700)).unwrap();
+    let out = refused.wait_with_output().unwrap();
+    eprintln!(
+        "vservo rearm without the token: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !out.status.success(),
+        "a re-arm without the token succeeded"
+    );
+    assert_eq!(s.fault, DriveFault::AwaitingRearm);
+    assert_eq!(nonzero_since(asked_at), 0, "re-armed without the token");
+    // The operator re-arms with it; commands move the robot again.
+    let token_dir = tempfile::tempdir().unwrap();
+    let token_file = token_dir.path().join("session.env");
+    std::fs::write(
+        &token_file,
+        format!(
+            "VSERVO_SESSION_TOKEN={}\n",
+            vs_ipc_types::session::format_token(LONE_TOKEN)
+        ),
+    )
+    .unwrap();
     let rearm = Command::new(bin("vservo"))
-        .args(["rearm", "--prefix", &prefix])
+        .args(["rearm", "--prefix", &prefix, "--token-file"])
+        .arg(&token_file)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();

@@ -186,8 +186,15 @@ impl DriveNode {
         }
     }
 
-    /// A re-arm request (`vservo rearm`): obeyed only if it is from now.
+    /// A re-arm request (`vservo rearm`): obeyed only if it is from now and, when the
+    /// drive has a session token, carries it.
     pub fn on_rearm_request(&mut self, r: &RearmRequest, now_ns: u64) {
+        if self.session_token != 0 && r.session_token != self.session_token {
+            tracing::warn!(
+                "ignored a re-arm request without this run's session token (vservo rearm --token-file)"
+            );
+            return;
+        }
         let sent = r.header.stamps.control_out_ns;
         let age_ns = now_ns.saturating_sub(sent);
         let max_age_ns = (self.cfg.deadline_ms * 1_000_000).max(1_000_000_000);

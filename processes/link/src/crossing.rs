@@ -131,9 +131,8 @@ impl Crossing for VelocityCommand {
     }
     /// The session token is what the drive obeys; it never leaves the host (the other
     /// host reads the step and convergence, not the token).
-    fn without_secrets(mut self) -> Self {
-        self.session_token = 0;
-        self
+    fn without_secrets(self) -> Self {
+        self.without_session_token()
     }
 }
 
