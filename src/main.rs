@@ -19,6 +19,7 @@ mod repro;
 mod rest_time;
 mod ros2_recording;
 mod run;
+mod session_token_cmd;
 mod soak;
 mod sweep_cmd;
 mod two_view_cmd;
@@ -108,6 +109,13 @@ enum Command {
         /// Deployment file.
         #[arg(long, default_value = "configs/sim.toml")]
         config: PathBuf,
+    },
+    /// Draw a new session token into FILE (`VSERVO_SESSION_TOKEN=HEX`, mode 0640):
+    /// what `vservo-session.service` does each time the pipeline starts under systemd.
+    SessionToken {
+        /// Where to write it.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Render the simulated camera's view from the goal pose: the desired image of a
     /// deployment (what `vservo run` does for itself; systemd units need the file).
@@ -265,6 +273,7 @@ fn main() -> Result<()> {
         Command::Rearm(opts) => std::process::exit(rearm::run(&opts)?),
         Command::CameraInfo(opts) => camera_info_cmd::run(&opts),
         Command::RenderDesired { config, out } => run::render_desired_file(&config, &out),
+        Command::SessionToken { out } => session_token_cmd::run(&out),
         Command::HostProcesses { config } => {
             for name in run::host_processes_of(&config)? {
                 println!("{name}");
