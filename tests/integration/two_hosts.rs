@@ -555,3 +555,137 @@ fn two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robo
         assert_eq!(s["clock_probes_answered"], 0, "{name} was asked the time");
     }
 }
+
+/// A process's resident memory now, KiB (`VmRSS`), if it is there.
+fn rss_kib(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+}
+
+/// Issue 29, defect 7: a host certified by the robot's own authority, but not the
+/// pinned peer, floods the robot's link with 10,000 measurements a second for 10 s
+/// while the real PC servoes; a second floods handshakes without a certificate. The
+/// robot's link stays within a few MiB of its resident memory before the flood
+/// (sampled every 100 ms), control keeps one command per tick, and the run converges.
+#[test]
+fn two_hosts_a_flood_from_a_third_host_leaves_the_links_memory_bounded_and_the_run_converges() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let test =
+        "two_hosts_a_flood_from_a_third_host_leaves_the_links_memory_bounded_and_the_run_converges";
+    let hosts = match VethHosts::create("fl", 3) {
+        Ok(h) => h,
+        Err(why) => {
+            eprintln!("SKIPPED {test}: network namespaces cannot be made here: {why}");
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (for_pc, for_stranger) = (VethHosts::hub_address(1), VethHosts::hub_address(2));
+    let certs = link_certs(
+        &d.join("pki"),
+        &[
+            &format!("robot=IP:{for_pc},IP:{for_stranger}"),
+            "vision",
+            "mallory",
+        ],
+    );
+    let (robot_cfg, vision_cfg) = two_host_configs(
+        d,
+        &format!("tls/0.0.0.0:{PORT}"),
+        &format!("tls/{for_pc}:{PORT}"),
+    );
+    append(&robot_cfg, &tls_section(&certs[0], "vision"));
+    append(&vision_cfg, &tls_section(&certs[1], "robot"));
+    let pid = std::process::id();
+    let (rp, vp) = (format!("vs_fl_r{pid}_"), format!("vs_fl_v{pid}_"));
+    let mut robot = supervisor(&hosts.wrapper(0), &robot_cfg, &rp, d, "robot");
+    // The link's memory before the flood: once it has run a second.
+    let until = Instant::now() + Duration::from_secs(30);
+    let link = loop {
+        assert!(Instant::now() < until, "watchdog: the robot's link");
+        if let Some(&p) = pids_of("vs-link", &rp).first() {
+            break p;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    let before_kib = rss_kib(link).expect("the link's memory");
+    let mut vision = supervisor(&hosts.wrapper(1), &vision_cfg, &vp, d, "vision");
+    let p = |x: &Path| x.to_string_lossy().into_owned();
+    let tls_at = format!("tls/{for_stranger}:{PORT}");
+    let flood: Vec<String> = [
+        "--connect",
+        &tls_at,
+        "--root-ca-certificate",
+        &p(&certs[2].authority),
+        "--certificate",
+        &p(&certs[2].certificate),
+        "--private-key",
+        &p(&certs[2].private_key),
+        "--rate-hz",
+        "10000",
+        "--duration-s",
+        "10",
+    ]
+    .map(String::from)
+    .to_vec();
+    let handshakes: Vec<String> = [
+        "--connect",
+        &tls_at,
+        "--rate-hz",
+        "10000",
+        "--duration-s",
+        "10",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut flooder = stranger(&hosts, 2, &flood, d, "flood");
+    let mut knocker = stranger(&hosts, 2, &handshakes, d, "handshakes");
+    let mut peak_kib = before_kib;
+    let mut samples = 0u32;
+    while flooder.try_wait().unwrap().is_none() {
+        if let Some(k) = rss_kib(link) {
+            peak_kib = peak_kib.max(k);
+            samples += 1;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let f = stranger_report(&mut flooder, d, "flood");
+    let k = stranger_report(&mut knocker, d, "handshakes");
+    let after_kib = rss_kib(link).unwrap_or(0);
+    let robot_code = wait(
+        &mut robot,
+        "the robot's supervisor",
+        Duration::from_secs(120),
+    );
+    let vision_code = wait(&mut vision, "the PC's supervisor", Duration::from_secs(30));
+    let (r, v) = (summary(d, "robot"), summary(d, "vision"));
+    let (ticks, missed) = (
+        r["control_ticks"].as_u64().unwrap(),
+        r["control_missed_ticks"].as_u64().unwrap(),
+    );
+    eprintln!(
+        "flood: {} measurements put in 10 s; handshakes: {}; robot's link RSS {before_kib} KiB before, peak {peak_kib} KiB over {samples} samples, {after_kib} KiB after; control ticks {ticks}, missed {missed}",
+        f["measurements_put"], k
+    );
+    assert_eq!((robot_code, vision_code), (0, 0));
+    assert_converged(&r, &v);
+    assert!(
+        f["measurements_put"].as_u64().unwrap() >= 50_000,
+        "the flood reached 5,000 a second"
+    );
+    assert_eq!(f["messages_heard"], 0);
+    assert!(samples >= 50, "the link was sampled through the flood");
+    assert!(
+        peak_kib <= before_kib + 16 * 1024,
+        "the link grew from {before_kib} KiB to {peak_kib} KiB"
+    );
+    assert!(
+        missed * 100 <= ticks,
+        "control missed {missed} of {ticks} ticks"
+    );
+}
