@@ -108,10 +108,11 @@ fi
 [ -z "$calibration" ] || install -m 0644 "$calibration" "$root/etc/vservo/camera.yml"
 # The long-lived token of earlier installs: the session unit draws one per run now.
 rm -f "$root/etc/vservo/session.env"
-# Units an earlier install enabled that this host no longer runs.
-for f in "$root"/etc/systemd/system/vservo-*.service; do
+# Units of ours that an earlier install enabled and this host no longer runs (only
+# ours: a unit of the operator's own named vservo-* is left alone).
+for u in vservo-session.service vservo-drive.service vservo-link.service vservo-camera.service vservo-vision.service vservo-control.service; do
+  f="$root/etc/systemd/system/$u"
   [ -e "$f" ] || continue
-  u=$(basename "$f")
   case " $wanted " in *" $u "*) continue ;; esac
   if ((systemctl)); then systemctl disable --now "$u" || true; fi
   rm -f "$f"

@@ -407,8 +407,12 @@ fn install_twice_keeps_the_goal_image_and_replaces_a_deployment_only_when_told()
             files(r) == before,
             "{first} then {second}: a refused install changed files"
         );
-        // Told: replaced, the units it no longer runs removed, the goal image kept.
+        // Told: replaced, the units it no longer runs removed, the goal image kept; a
+        // unit of the operator's own that is named like ours is left alone.
+        let own = r.join("etc/systemd/system/vservo-backup.service");
+        std::fs::write(&own, "[Service]\nExecStart=/bin/true\n").unwrap();
         let out = install(r, &["--config", second, "--replace-config"]);
+        assert!(own.is_file(), "the operator's own unit was removed");
         assert_success(&out, "with --replace-config");
         let installed = std::fs::read(r.join("etc/vservo/robot.toml")).unwrap();
         assert_eq!(installed, std::fs::read(repo().join(second)).unwrap());
