@@ -25,7 +25,8 @@ pub struct LinkStatus {
     /// The bound on the estimate's error, ns (half that round trip and the drift
     /// since); received stamps are moved toward "older" by it.
     pub clock_error_ns: u64,
-    /// Clock probes discarded for a round trip over `link.clock_max_rtt_ms`.
+    /// Clock probes discarded for a round trip over `link.clock_max_rtt_ms`, or not
+    /// answered within it.
     pub clock_probes_discarded: u64,
     /// Times the peer was lost since this process started.
     pub peer_losses: u64,

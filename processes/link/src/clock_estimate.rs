@@ -109,7 +109,13 @@ impl ClockEstimate {
         true
     }
 
-    /// Probes discarded for their round trip.
+    /// Counts a probe that no answer came back to within the bound (the query's
+    /// timeout is the bound, so a later answer is never seen).
+    pub fn add_unanswered(&mut self) {
+        self.discarded += 1;
+    }
+
+    /// Probes discarded for their round trip, or unanswered within the bound.
     pub fn discarded(&self) -> u64 {
         self.discarded
     }

@@ -76,6 +76,11 @@ impl LinkState {
         self.lock_clock().add(sample)
     }
 
+    /// A clock probe that no answer came back to within the bound.
+    pub fn add_unanswered_probe(&self) {
+        self.lock_clock().add_unanswered();
+    }
+
     /// The estimate of the peer's clock now, while the peer is there.
     pub fn clock(&self) -> Option<PeerClock> {
         self.clock_at(monotonic_ns())

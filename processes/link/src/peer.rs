@@ -87,6 +87,7 @@ pub fn probe_clock(
                 .timeout(max_rtt.min(period))
                 .wait()
                 .map_err(|e| anyhow!("probe the peer's clock: {e}"))?;
+            let mut answered = false;
             while let Ok(reply) = replies.recv() {
                 let t1 = monotonic_ns();
                 let Ok(sample) = reply.result() else { continue };
@@ -98,6 +99,7 @@ pub fn probe_clock(
                 let Some(s) = ClockSample::from_probe(t0, u64::from_le_bytes(raw), t1) else {
                     continue;
                 };
+                answered = true;
                 if !ctx.state.add_clock_sample(s) {
                     if logged_slow < 5 {
                         logged_slow += 1;
@@ -116,6 +118,9 @@ pub fn probe_clock(
                     );
                 }
                 break;
+            }
+            if !answered {
+                ctx.state.add_unanswered_probe();
             }
         } else {
             logged_sync = false;
