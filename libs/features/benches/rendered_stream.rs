@@ -70,24 +70,32 @@ fn main() {
         .expect("reshape")
         .try_clone()
         .expect("clone");
-    let mut ours_ms = Vec::new();
-    let mut tracked = 0;
-    let mut fp = FrameProcessor::new(
-        cal,
-        board,
-        &desired,
-        FrameConfig {
-            detection_downscale: 1,
-            ..FrameConfig::default()
-        },
-    )
-    .expect("processor");
-    for f in &frames {
-        let t = Instant::now();
-        let m = fp.process_buffer(f, w, h, 3);
-        ours_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        tracked += usize::from(m.is_ok_and(|m| m.tracked));
-    }
+    // Ours as configs/sim.toml runs it (the direct alignment on), and without the
+    // alignment: the alignment's cost is the ratio of the two, in the same run.
+    let run_ours = |direct_alignment: bool| {
+        let mut ms = Vec::new();
+        let mut tracked = 0;
+        let mut fp = FrameProcessor::new(
+            cal.clone(),
+            board,
+            &desired,
+            FrameConfig {
+                detection_downscale: 1,
+                direct_alignment,
+                ..FrameConfig::default()
+            },
+        )
+        .expect("processor");
+        for f in &frames {
+            let t = Instant::now();
+            let m = fp.process_buffer(f, w, h, 3);
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+            tracked += usize::from(m.is_ok_and(|m| m.tracked));
+        }
+        (ms, tracked)
+    };
+    let (plain_ms, _) = run_ours(false);
+    let (ours_ms, tracked) = run_ours(true);
     let mut cv_ms = Vec::new();
     let mut cv_found = 0;
     for f in frames.iter().step_by(4) {
@@ -123,11 +131,22 @@ fn main() {
         cv_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let (a, b) = (stats(ours_ms.clone()), stats(cv_ms.clone()));
+    let p = stats(plain_ms.clone());
     println!(
         "{} rendered frames along a run, {tracked} tracked",
         frames.len()
     );
     println!("| pipeline | median | p99 | max |\n|---|---|---|---|");
-    println!("| ours (full-resolution detection, tracking, homography) | {:.2} ms | {:.2} ms | {:.2} ms |", a.0, a.1, a.2);
+    println!("| ours as configs/sim.toml (full-resolution detection, tracking, direct alignment, homography) | {:.2} ms | {:.2} ms | {:.2} ms |", a.0, a.1, a.2);
+    println!(
+        "| ours without the direct alignment | {:.2} ms | {:.2} ms | {:.2} ms |",
+        p.0, p.1, p.2
+    );
+    println!(
+        "| ratio, with / without the alignment | {:.2} | {:.2} | {:.2} |",
+        a.0 / p.0,
+        a.1 / p.1,
+        a.2 / p.2
+    );
     println!("| OpenCV default detection + cornerSubPix (every 4th frame, {cv_found} of {} found) | {:.2} ms | {:.2} ms | {:.2} ms |", cv_ms.len(), b.0, b.1, b.2);
 }

@@ -36,6 +36,10 @@ pub struct AlignmentTemplate {
     values: Vec<f32>,
     /// Steepest-descent rows, one per pixel.
     steepest: Vec<SVector<f64, 8>>,
+    /// The Gauss-Newton Hessian over every template pixel, `sum(sd sd^T)`: constant
+    /// in the inverse-compositional form, so an iteration only subtracts the rows of
+    /// pixels that the warp takes out of the image (none, on most frames).
+    hessian: SMatrix<f64, 8, 8>,
     /// Pixel to normalised coordinates.
     normalise: Matrix3<f64>,
 }
@@ -122,10 +126,16 @@ impl AlignmentTemplate {
                 values.push(desired.at(x, y));
             }
         }
+        let hessian = steepest
+            .iter()
+            .fold(SMatrix::<f64, 8, 8>::zeros(), |h, sd| {
+                h + sd * sd.transpose()
+            });
         (points.len() >= 64).then_some(Self {
             points,
             values,
             steepest,
+            hessian,
             normalise,
         })
     }
@@ -140,13 +150,24 @@ impl AlignmentTemplate {
     /// homography and the RMS gray-level residual; `None` if the warp leaves the image
     /// for more than half the template or the normal equations are singular.
     pub fn align(&self, current: GrayImage<'_>, h0: &Matrix3<f64>) -> Option<(Matrix3<f64>, f64)> {
+        self.align_counted(current, h0).map(|(h, rms, _)| (h, rms))
+    }
+
+    /// As [`Self::align`], with the number of iterations it took.
+    pub fn align_counted(
+        &self,
+        current: GrayImage<'_>,
+        h0: &Matrix3<f64>,
+    ) -> Option<(Matrix3<f64>, f64, usize)> {
         let a = self.normalise;
         let a_inv = a.try_inverse()?;
         let mut h = *h0;
         let mut warped = vec![0f32; self.points.len()];
         let mut valid = vec![false; self.points.len()];
         let mut rms = f64::INFINITY;
+        let mut iterations = 0;
         for _ in 0..MAX_ITERATIONS {
+            iterations += 1;
             let mut n_valid = 0usize;
             let (mut st, mut sw, mut stt, mut stw) = (0.0, 0.0, 0.0, 0.0);
             for (i, p) in self.points.iter().enumerate() {
@@ -176,18 +197,18 @@ impl AlignmentTemplate {
             if !(gain > 0.0) {
                 return None;
             }
-            let mut hessian = SMatrix::<f64, 8, 8>::zeros();
+            let mut hessian = self.hessian;
             let mut b = SVector::<f64, 8>::zeros();
             let mut sq = 0.0;
             for i in 0..self.points.len() {
                 if !valid[i] {
+                    let sd = &self.steepest[i];
+                    hessian -= sd * sd.transpose();
                     continue;
                 }
                 // Residual in template gray levels: (I(W(x)) - offset) / gain - T(x).
                 let e = (f64::from(warped[i]) - offset) / gain - f64::from(self.values[i]);
-                let sd = &self.steepest[i];
-                hessian += sd * sd.transpose();
-                b += sd * e;
+                b += self.steepest[i] * e;
                 sq += e * e;
             }
             rms = (sq / n).sqrt();
@@ -208,7 +229,7 @@ impl AlignmentTemplate {
                 break;
             }
         }
-        Some((h, rms))
+        Some((h, rms, iterations))
     }
 }
 

@@ -526,12 +526,26 @@ impl FrameProcessor {
                 }
             }
         }
-        self.previous_raw = None;
+        // The last frame's corners, kept for the next frame's constant-velocity
+        // prediction: without them, a track lost in fast motion (step 1's turn moves
+        // the board 6-9 px a frame, more than half a square) was lost again on every
+        // following frame, each a full detection (8-15 ms, against 1-2 ms tracked),
+        // until the motion slowed: 7 and 12 frames in a row in the default run, the
+        // vision stage's p99.
+        let last = self.previous_raw.take();
         self.before_previous_raw = None;
         let mut raw = self.detect(&gray)?;
         self.orient_like_desired(&gray, &mut raw);
         let raw = self.aligned(&gray, raw);
-        self.measure(raw, false)
+        let detected = self.measure(raw, false);
+        if detected.is_ok() {
+            self.before_previous_raw = last.filter(|l| {
+                self.previous_raw
+                    .as_ref()
+                    .is_some_and(|p| p.len() == l.len())
+            });
+        }
+        detected
     }
 
     /// Puts freshly detected corners in the desired image's order where the board
