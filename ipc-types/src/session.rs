@@ -54,6 +54,13 @@ pub fn new_token() -> std::io::Result<u64> {
 /// machine (mode 0600, the run's user only; removed when the run ends). Under
 /// systemd the token is in `/run/vservo/session.env` instead.
 pub fn token_file(prefix: &str) -> std::path::PathBuf {
+    run_file(prefix, "token")
+}
+
+/// `/tmp/vservo-run-PREFIX.EXTENSION`, with every character of the prefix that is not
+/// a letter, a digit, `_`, `-` or `.` replaced by `_`: the files a run keeps beside
+/// iceoryx2's `/tmp/iceoryx2` (its lock, its token).
+pub fn run_file(prefix: &str, extension: &str) -> std::path::PathBuf {
     let safe: String = prefix
         .chars()
         .map(|c| {
@@ -64,7 +71,7 @@ pub fn token_file(prefix: &str) -> std::path::PathBuf {
             }
         })
         .collect();
-    std::path::PathBuf::from(format!("/tmp/vservo-run-{safe}.token"))
+    std::path::PathBuf::from(format!("/tmp/vservo-run-{safe}.{extension}"))
 }
 
 /// The token in a token file's text: a line `VSERVO_SESSION_TOKEN=HEX` (the form

@@ -16,17 +16,7 @@ use std::path::{Path, PathBuf};
 
 /// Where a prefix's lock lives: beside iceoryx2's own `/tmp/iceoryx2`.
 pub fn lock_path(prefix: &str) -> PathBuf {
-    let safe: String = prefix
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "_-.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    PathBuf::from(format!("/tmp/vservo-run-{safe}.lock"))
+    vs_ipc_types::session::run_file(prefix, "lock")
 }
 
 /// Another run holds the prefix.

@@ -330,6 +330,29 @@ fn stranger(hosts: &VethHosts, k: usize, args: &[String], dir: &Path, name: &str
         .unwrap()
 }
 
+/// `vs-link-stranger`'s arguments: connect to `connect`, trusting the authority of
+/// `trust`, presenting the certificate of `present`.
+fn stranger_args(
+    connect: &str,
+    trust: Option<&HostCertificate>,
+    present: Option<&HostCertificate>,
+) -> Vec<String> {
+    let p = |x: &Path| x.to_string_lossy().into_owned();
+    let mut args = vec!["--connect".to_string(), connect.to_string()];
+    if let Some(t) = trust {
+        args.extend(["--root-ca-certificate".to_string(), p(&t.authority)]);
+    }
+    if let Some(c) = present {
+        args.extend([
+            "--certificate".to_string(),
+            p(&c.certificate),
+            "--private-key".to_string(),
+            p(&c.private_key),
+        ]);
+    }
+    args
+}
+
 /// A stranger's report, once it has finished (bounded).
 fn stranger_report(child: &mut Child, dir: &Path, name: &str) -> serde_json::Value {
     let code = wait(child, name, Duration::from_secs(90));
@@ -394,52 +417,29 @@ fn two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robo
     .unwrap();
 
     let tls_at = format!("tls/{robot_for_stranger}:{PORT}");
-    let p = |x: &Path| x.to_string_lossy().into_owned();
     let strangers = |seconds: f64| -> Vec<(String, Vec<String>)> {
         let common = ["--duration-s".to_string(), seconds.to_string()];
         let with = |v: Vec<String>| v.into_iter().chain(common.iter().cloned()).collect();
         vec![
             (
                 "plaintext".into(),
-                with(vec![
-                    "--connect".into(),
-                    format!("tcp/{robot_for_stranger}:{PORT}"),
-                ]),
+                with(stranger_args(
+                    &format!("tcp/{robot_for_stranger}:{PORT}"),
+                    None,
+                    None,
+                )),
             ),
             (
                 "no-certificate".into(),
-                with(vec![
-                    "--connect".into(),
-                    tls_at.clone(),
-                    "--root-ca-certificate".into(),
-                    p(&certs[0].authority),
-                ]),
+                with(stranger_args(&tls_at, Some(&certs[0]), None)),
             ),
             (
                 "other-authority".into(),
-                with(vec![
-                    "--connect".into(),
-                    tls_at.clone(),
-                    "--root-ca-certificate".into(),
-                    p(&certs[0].authority),
-                    "--certificate".into(),
-                    p(&other[0].certificate),
-                    "--private-key".into(),
-                    p(&other[0].private_key),
-                ]),
+                with(stranger_args(&tls_at, Some(&certs[0]), Some(&other[0]))),
             ),
             (
                 "not-pinned".into(),
-                with(vec![
-                    "--connect".into(),
-                    tls_at.clone(),
-                    "--root-ca-certificate".into(),
-                    p(&certs[2].authority),
-                    "--certificate".into(),
-                    p(&certs[2].certificate),
-                    "--private-key".into(),
-                    p(&certs[2].private_key),
-                ]),
+                with(stranger_args(&tls_at, Some(&certs[2]), Some(&certs[2]))),
             ),
         ]
     };
@@ -504,19 +504,8 @@ fn two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robo
             (name.clone(), stranger(&hosts, 2, &args, d, &name))
         })
         .collect();
-    let listener_args: Vec<String> = vec![
-        "--connect".into(),
-        tls_at.clone(),
-        "--root-ca-certificate".into(),
-        p(&certs[1].authority),
-        "--certificate".into(),
-        p(&certs[1].certificate),
-        "--private-key".into(),
-        p(&certs[1].private_key),
-        "--listen-only".into(),
-        "--duration-s".into(),
-        "20".into(),
-    ];
+    let mut listener_args = stranger_args(&tls_at, Some(&certs[1]), Some(&certs[1]));
+    listener_args.extend(["--listen-only", "--duration-s", "20"].map(String::from));
     let mut listener = stranger(&hosts, 2, &listener_args, d, "listener");
     let mut robot = supervisor(&hosts.wrapper(0), &robot_cfg, &rp, d, "robot");
     let mut vision = supervisor(&hosts.wrapper(1), &vision_cfg, &vp, d, "vision");
@@ -615,34 +604,11 @@ fn two_hosts_a_flood_from_a_third_host_leaves_the_links_memory_bounded_and_the_r
     std::thread::sleep(Duration::from_secs(1));
     let before_kib = rss_kib(link).expect("the link's memory");
     let mut vision = supervisor(&hosts.wrapper(1), &vision_cfg, &vp, d, "vision");
-    let p = |x: &Path| x.to_string_lossy().into_owned();
     let tls_at = format!("tls/{for_stranger}:{PORT}");
-    let flood: Vec<String> = [
-        "--connect",
-        &tls_at,
-        "--root-ca-certificate",
-        &p(&certs[2].authority),
-        "--certificate",
-        &p(&certs[2].certificate),
-        "--private-key",
-        &p(&certs[2].private_key),
-        "--rate-hz",
-        "10000",
-        "--duration-s",
-        "10",
-    ]
-    .map(String::from)
-    .to_vec();
-    let handshakes: Vec<String> = [
-        "--connect",
-        &tls_at,
-        "--rate-hz",
-        "10000",
-        "--duration-s",
-        "10",
-    ]
-    .map(String::from)
-    .to_vec();
+    let mut flood = stranger_args(&tls_at, Some(&certs[2]), Some(&certs[2]));
+    flood.extend(["--rate-hz", "10000", "--duration-s", "10"].map(String::from));
+    let mut handshakes = stranger_args(&tls_at, None, None);
+    handshakes.extend(["--rate-hz", "10000", "--duration-s", "10"].map(String::from));
     let mut flooder = stranger(&hosts, 2, &flood, d, "flood");
     let mut knocker = stranger(&hosts, 2, &handshakes, d, "handshakes");
     let mut peak_kib = before_kib;
