@@ -1,21 +1,23 @@
 //! A natural scene as the target: ORB features of the current image matched against
-//! the desired image's, with Lowe's ratio test and a mutual-best check; the robust
+//! the desired image's, with Lowe's ratio test and a mutual-best check
+//! ([`crate::natural::hamming_matcher`]); the robust
 //! estimators then reject the remaining outliers. Matches that their neighbours do not
 //! move with are dropped ([`crate::natural::neighbour_support`]), and each one left is refined
 //! to a fraction of a pixel ([`crate::natural::subpixel_match`]).
 
+use crate::natural::hamming_matcher::{ratio_mutual_matches, BinaryDescriptors};
 use crate::natural::neighbour_support::NeighbourSupport;
 use crate::natural::subpixel_match::{refine_matches, SubpixelConfig};
 use nalgebra::Point2;
-use opencv::core::{DMatch, KeyPoint, Mat, Ptr, Vector, NORM_HAMMING};
-use opencv::features2d::{BFMatcher, ORB};
+use opencv::core::{KeyPoint, Mat, Ptr, Vector};
+use opencv::features2d::ORB;
 use opencv::prelude::*;
 
 /// Matches frames against one desired image.
 pub struct OrbMatcher {
     orb: Ptr<ORB>,
     desired_keypoints: Vector<KeyPoint>,
-    desired_descriptors: Mat,
+    desired_descriptors: BinaryDescriptors,
     desired_image: Mat,
     /// The neighbourhood-support filter; `None` keeps every match that passes the
     /// ratio and mutual-best tests.
@@ -53,7 +55,7 @@ impl OrbMatcher {
         Ok(Self {
             orb,
             desired_keypoints,
-            desired_descriptors,
+            desired_descriptors: BinaryDescriptors::from_mat(&desired_descriptors)?,
             desired_image: desired.try_clone()?,
             neighbour_support: Some(NeighbourSupport::default()),
             subpixel: Some(SubpixelConfig::default()),
@@ -76,46 +78,10 @@ impl OrbMatcher {
         if kp.is_empty() || self.desired_keypoints.is_empty() {
             return Ok(PutativeMatches(vec![]));
         }
-        let matcher = BFMatcher::new(NORM_HAMMING, false)?;
-        let mut forward = Vector::<Vector<DMatch>>::new();
-        matcher.knn_train_match(
-            &desc,
-            &self.desired_descriptors,
-            &mut forward,
-            2,
-            &Mat::default(),
-            false,
-        )?;
-        let mut backward = Vector::<Vector<DMatch>>::new();
-        matcher.knn_train_match(
-            &self.desired_descriptors,
-            &desc,
-            &mut backward,
-            1,
-            &Mat::default(),
-            false,
-        )?;
+        let current = BinaryDescriptors::from_mat(&desc)?;
         let mut pairs = vec![];
-        for m in forward.iter() {
-            let (Ok(best), second) = (m.get(0), m.get(1).ok()) else {
-                continue;
-            };
-            if second.is_some_and(|s| best.distance >= self.ratio * s.distance) {
-                continue;
-            }
-            // Mutual best: the desired feature's own best match is this one.
-            let mutual = backward
-                .get(best.train_idx as usize)
-                .ok()
-                .and_then(|b| b.get(0).ok())
-                .is_some_and(|b| b.train_idx == best.query_idx);
-            if !mutual {
-                continue;
-            }
-            if let (Ok(kd), Ok(kc)) = (
-                self.desired_keypoints.get(best.train_idx as usize),
-                kp.get(best.query_idx as usize),
-            ) {
+        for m in ratio_mutual_matches(&current, &self.desired_descriptors, self.ratio) {
+            if let (Ok(kd), Ok(kc)) = (self.desired_keypoints.get(m.train), kp.get(m.query)) {
                 pairs.push((kd, kc));
             }
         }

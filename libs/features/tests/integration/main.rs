@@ -6,6 +6,7 @@
 mod bad_input;
 mod closed_loop_vision;
 mod frame;
+mod hamming_matcher;
 mod marker_target;
 mod natural_real_pairs;
 mod natural_scene;
