@@ -1,12 +1,13 @@
-//! Renders a deployment's marker scene (`[scene] markers`) from the poses of a simulated
-//! three-step run, with the camera's noise, and measures each frame as the vision
-//! process does (`[vision] target = "markers"`): which model each frame gets, and how
-//! far its epipoles and heading are from the truth. This is how the scene of
+//! Renders a deployment's marker scene (`[scene] markers`) or photo scene
+//! (`[scene] photos`) from the poses of a simulated three-step run at the camera's
+//! 30 Hz, with the camera's noise, and measures each frame as the vision process does
+//! (`[vision] target = "markers"`, or `"natural"` on photographs, its tracks carried
+//! from frame to frame): which model each frame gets, and how far its epipoles and
+//! heading are from the truth (a row per 10 frames). This is how the scene of
 //! `configs/sim-3d.toml` was chosen.
 //!
 //! `cargo run --release --example markers_along_path -- [CONFIG [X Y THETA_OVER_PI]]`
 
-use opencv::prelude::*;
 use std::time::Instant;
 use vs_camera::CameraFile;
 use vs_estimators::epipolar_measurement::{EpipolarConfig, EpipolarModel};
@@ -17,18 +18,7 @@ use vs_imaging::sensor::PixelNoise;
 use vs_imaging::SimView;
 
 fn image(v: &SimView, pose: &Pose2, noise: Option<&mut PixelNoise>) -> opencv::core::Mat {
-    let (w, h) = v.size_px();
-    let mut px = vec![0u8; w * h];
-    v.render_gray(pose, &mut px).unwrap();
-    if let Some(n) = noise {
-        n.apply(&mut px);
-    }
-    opencv::core::Mat::from_slice(&px)
-        .unwrap()
-        .reshape(1, h as i32)
-        .unwrap()
-        .try_clone()
-        .unwrap()
+    v.render_gray_mat(pose, noise).unwrap()
 }
 
 fn main() {
@@ -37,7 +27,10 @@ fn main() {
     let file: CameraFile =
         vs_deployment::load(std::path::Path::new(config)).expect("a valid deployment file");
     let s = &file.scene;
-    assert!(s.markers.is_some(), "{config} has no [scene] markers");
+    assert!(
+        s.markers.is_some() || s.photos.is_some(),
+        "{config} has no [scene] markers or photos"
+    );
     let nums: Vec<f64> = args.iter().skip(1).filter_map(|a| a.parse().ok()).collect();
     let start = match nums.as_slice() {
         [x, y, t] => Pose2::new(*x, *y, t * std::f64::consts::PI),
@@ -52,17 +45,19 @@ fn main() {
         "simulated run from {start:?}: {:?} after {:.1} s",
         run.summary.outcome, run.summary.time_s
     );
-    let view = SimView::new(s.camera, s.target, s.markers.as_ref());
+    let view = SimView::new(s.camera, s.target, s.markers.as_ref(), s.photos.as_ref()).unwrap();
     let cfg = EpipolarConfig {
         focal_length_m: s.camera.focal_length_m,
         ..EpipolarConfig::default()
     };
-    let mut frames = EpipolarFrames::markers(
-        CameraCalibration::ideal(&s.camera),
-        &image(&view, &DESIRED_POSE, None),
-        cfg,
-    )
-    .expect("the desired image shows markers");
+    let desired = image(&view, &DESIRED_POSE, None);
+    let cal = CameraCalibration::ideal(&s.camera);
+    let mut frames = if s.photos.is_some() {
+        EpipolarFrames::natural(cal, &desired, cfg)
+    } else {
+        EpipolarFrames::markers(cal, &desired, cfg)
+    }
+    .expect("the desired image shows the target");
     let mut noise = PixelNoise::new(file.section.noise_std_gray, 1);
     let bearing = |e: f64| (e / s.camera.focal_length_m).atan().to_degrees();
     println!("| t (s) | phase | pose | points | model | e_au err (deg) | e_du err (deg) | heading err (deg) |");
@@ -70,8 +65,15 @@ fn main() {
     let (mut step2, mut step2_f) = (0, 0);
     let mut worst = [0f64; 3];
     let mut ms = Vec::new();
-    let every = (run.trajectory.len() / 60).max(1);
-    for sample in run.trajectory.iter().step_by(every) {
+    let mut next_t = 0.0;
+    let mut shown = 0usize;
+    for sample in &run.trajectory {
+        if sample.t_s + 1e-9 < next_t {
+            continue;
+        }
+        next_t += 1.0 / 30.0;
+        shown += 1;
+        let print = shown % 10 == 1;
         let p = sample.pose;
         let img = image(&view, &p, noise.as_mut());
         let t0 = Instant::now();
@@ -99,6 +101,9 @@ fn main() {
                     }
                 }
                 let f = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:+.3}"));
+                if !print {
+                    continue;
+                }
                 println!(
                     "| {:.1} | {:?} | ({:.2}, {:.2}, {:.1}) | {} | {:?} | {} | {} | {eh:+.3} |",
                     sample.t_s,
@@ -114,6 +119,9 @@ fn main() {
             }
             Err(reason) => {
                 step2 += usize::from(in_step2);
+                if !print {
+                    continue;
+                }
                 println!(
                     "| {:.1} | {:?} | ({:.2}, {:.2}, {:.1}) | - | {reason} | | | |",
                     sample.t_s,

@@ -44,7 +44,7 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(file.section.blur_sigma_px);
     let s = &file.scene;
-    let view = SimView::new(s.camera, s.target, s.markers.as_ref());
+    let view = SimView::new(s.camera, s.target, s.markers.as_ref(), s.photos.as_ref()).unwrap();
     let cfg = EpipolarConfig {
         focal_length_m: s.camera.focal_length_m,
         ..EpipolarConfig::default()

@@ -223,20 +223,26 @@ impl Validate for DeploymentFile {
         // The simulated camera renders one scene; vision must measure that one.
         if self.camera.backend == CameraBackend::Sim {
             use vs_vision::config::VisionTarget;
-            match (self.scene.markers.is_some(), self.vision.target) {
-                (false, VisionTarget::Markers | VisionTarget::Natural) => {
-                    return Err(InvalidKey::new(
-                        "vision.target",
-                        "the sim camera renders the chessboard ([scene] has no markers): use target = \"chessboard\", or add [scene] markers",
-                    ));
-                }
-                (true, VisionTarget::Chessboard) => {
-                    return Err(InvalidKey::new(
-                        "vision.target",
-                        "the sim camera renders [scene] markers, not the chessboard: use target = \"markers\" or \"natural\"",
-                    ));
-                }
-                _ => {}
+            let rendered = if self.scene.photos.is_some() {
+                "photos"
+            } else if self.scene.markers.is_some() {
+                "markers"
+            } else {
+                "chessboard"
+            };
+            let fits = matches!(
+                (rendered, self.vision.target),
+                ("photos", VisionTarget::Natural)
+                    | ("markers", VisionTarget::Markers | VisionTarget::Natural)
+                    | ("chessboard", VisionTarget::Chessboard)
+            );
+            if !fits {
+                let hint = match rendered {
+                    "photos" => "the sim camera renders [scene] photos: use target = \"natural\"",
+                    "markers" => "the sim camera renders [scene] markers, not the chessboard: use target = \"markers\" or \"natural\"",
+                    _ => "the sim camera renders the chessboard ([scene] has no markers or photos): use target = \"chessboard\", or add [scene] markers or photos",
+                };
+                return Err(InvalidKey::new("vision.target", hint));
             }
         }
         self.vision.validate()?;
@@ -461,6 +467,34 @@ mod tests {
             (paper.fx_px, paper.cx_px, paper.cy_px)
         );
         assert!(cal.distortion.iter().all(|d| *d == 0.0));
+    }
+
+    #[test]
+    fn a_photo_scene_is_measured_by_natural_features_only_and_excludes_markers() {
+        let natural = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sim-natural.toml");
+        let f: DeploymentFile = vs_deployment::load(std::path::Path::new(natural)).unwrap();
+        assert_eq!(f.scene.photos.as_ref().map(|p| p.walls.len()), Some(3));
+        let text = std::fs::read_to_string(natural).unwrap();
+        let board = text.replace("target = \"natural\"", "target = \"chessboard\"");
+        let e = vs_deployment::parse::<DeploymentFile>(&board, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vision.target") && e.contains("photos"), "{e}");
+        let both = format!(
+            "{text}\n[[scene.markers.walls]]\ncentre_m = [0.0, 20.0, 0.0]\ncolumns = 1\nrows = 1\nmarker_m = 1.0\npitch_m = 1.0\n"
+        );
+        let e = vs_deployment::parse::<DeploymentFile>(&both, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scene.photos") && e.contains("not both"), "{e}");
+        let behind = text.replace(
+            "initial_pose = { x_m = 2.0, y_m = 1.0,",
+            "initial_pose = { x_m = 2.0, y_m = 15.0,",
+        );
+        let e = vs_deployment::parse::<DeploymentFile>(&behind, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scene.initial_pose.y_m"), "{e}");
     }
 
     #[test]

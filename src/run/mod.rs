@@ -186,7 +186,8 @@ fn render_desired(file: &DeploymentFile, path: &Path) -> Result<()> {
         file.scene.camera,
         file.scene.target,
         file.scene.markers.as_ref(),
-    );
+        file.scene.photos.as_ref(),
+    )?;
     let (w, h) = r.size_px();
     let mut px = vec![0u8; w * h];
     r.render_gray(&DESIRED_POSE, &mut px)?;

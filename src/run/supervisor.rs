@@ -118,6 +118,10 @@ impl Plan {
         if let Some(cal) = &file.scene.calibration_file {
             vs_imaging::calibration::read_camera(cal).context("[scene] calibration_file")?;
         }
+        // So are photographs that are missing or not images.
+        if let Some(photos) = &file.scene.photos {
+            vs_imaging::PhotoTarget::from_scene(photos)?;
+        }
         let log_dir = opts.out.join("logs");
         std::fs::create_dir_all(&log_dir)
             .with_context(|| format!("create {}", log_dir.display()))?;

@@ -2,11 +2,28 @@
 //! issue promise, and clear errors for bad input.
 
 use std::process::Command;
-use vs_test_support::assert_success;
+use vs_test_support::{assert_failure, assert_success};
 use vs_test_support::{bin, repo};
 
 fn vservo() -> Command {
     Command::new(bin("vservo"))
+}
+
+/// `vservo run --config CONFIG --out OUT_DIR --until-converged`, which must fail before
+/// any process starts (no `OUT_DIR/logs`); its stderr.
+#[track_caller]
+fn run_refused(config: &std::path::Path, out_dir: &std::path::Path) -> String {
+    let out = vservo()
+        .args(["run", "--config"])
+        .arg(config)
+        .arg("--out")
+        .arg(out_dir)
+        .arg("--until-converged")
+        .output()
+        .unwrap();
+    let stderr = assert_failure(&out, "vservo run on a bad file");
+    assert!(!out_dir.join("logs").exists(), "no process was started");
+    stderr
 }
 
 #[test]
@@ -292,24 +309,47 @@ fn run_refuses_a_calibration_with_a_nan_before_starting_anything() {
         ),
     )
     .unwrap();
-    let out_dir = dir.path().join("out");
-    let out = vservo()
-        .args(["run", "--config"])
-        .arg(&config)
-        .arg("--out")
-        .arg(&out_dir)
-        .arg("--until-converged")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{stderr}");
+    let stderr = run_refused(&config, &dir.path().join("out"));
     assert!(
         stderr.contains("nan.yml")
             && stderr.contains("distortion_coefficients")
             && stderr.contains("coefficient 1"),
         "{stderr}"
     );
-    assert!(!out_dir.join("logs").exists(), "no process was started");
+}
+
+/// A photo scene whose photograph is missing, or is not an image, is refused by
+/// `vservo run` before any process starts, with the wall and the file in the message.
+#[test]
+fn run_refuses_a_missing_or_undecodable_photograph_before_starting_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("configs/sim-natural.toml").unwrap();
+    let not_an_image = dir.path().join("notes.png");
+    std::fs::write(&not_an_image, "not an image").unwrap();
+    for (photo, reason) in [
+        (dir.path().join("absent.jpg"), "not found"),
+        (not_an_image, "decode"),
+    ] {
+        let config = dir.path().join("natural.toml");
+        std::fs::write(
+            &config,
+            text.replace(
+                "data/opencv-facades/leuvenA.jpg",
+                &photo.display().to_string(),
+            )
+            .replace(
+                "vservo_simnat_",
+                &format!("vs_cli_photo_{}_", std::process::id()),
+            ),
+        )
+        .unwrap();
+        let stderr = run_refused(&config, &dir.path().join("out"));
+        let name = photo.file_name().unwrap().to_string_lossy().to_string();
+        assert!(
+            stderr.contains("wall 2") && stderr.contains(&name) && stderr.contains(reason),
+            "{stderr}"
+        );
+    }
 }
 
 /// A recording written the way `vservo run --record` writes it (zstd chunks, JSON

@@ -4,7 +4,7 @@
 use crate::load::{check_range, InvalidKey};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use vs_geometry::{ChessboardTarget, MarkerScene, PinholeCamera, Pose2};
+use vs_geometry::{ChessboardTarget, MarkerScene, PhotoScene, PinholeCamera, Pose2};
 use vs_ipc_types::{MAX_HEIGHT_PX, MAX_WIDTH_PX};
 
 /// `[iceoryx]`.
@@ -67,6 +67,11 @@ pub struct SceneConfig {
     /// board, and vision measures it with `[vision] target = "markers"` or
     /// `"natural"`. Unset by default.
     pub markers: Option<MarkerScene>,
+    /// A non-planar scene of real photographs on walls ([`PhotoScene`]), for the
+    /// natural-feature path (`[vision] target = "natural"`). When set, the simulated
+    /// camera renders it instead of the board or the markers (it excludes
+    /// `markers`). Unset by default.
+    pub photos: Option<PhotoScene>,
     /// Initial pose of the simulated robot.
     pub initial_pose: InitialPose,
 }
@@ -85,6 +90,7 @@ impl Default for SceneConfig {
             camera: PinholeCamera::wide_120(),
             calibration_file: None,
             markers: None,
+            photos: None,
             target: ChessboardTarget::DEFAULT_BOARD,
             initial_pose: InitialPose {
                 x_m: 2.0,
@@ -129,6 +135,24 @@ impl SceneConfig {
             -2.0,
             2.0,
         )?;
+        if let Some(p) = &self.photos {
+            if self.markers.is_some() {
+                return Err(InvalidKey::new(
+                    "scene.photos",
+                    "a scene has photos or markers, not both",
+                ));
+            }
+            p.validate()
+                .map_err(|e| InvalidKey::new("scene.photos", e.to_string()))?;
+            let (nearest_m, _) = p.depth_range_m();
+            if self.initial_pose.y_m >= nearest_m {
+                return Err(InvalidKey::new(
+                    "scene.initial_pose.y_m",
+                    format!("must lie in front of the nearest wall (y below {nearest_m} m)"),
+                ));
+            }
+            return Ok(());
+        }
         if let Some(m) = &self.markers {
             m.validate()
                 .map_err(|e| InvalidKey::new("scene.markers", e.to_string()))?;

@@ -1,6 +1,6 @@
 //! Camera imaging, shared by the camera process and vision: a real camera's
-//! calibration file and lens distortion, gray images, the two renderers of the
-//! simulated camera (the chessboard and the ArUco marker walls) and its sensor effects,
+//! calibration file and lens distortion, gray images, the three renderers of the
+//! simulated camera (the chessboard, the ArUco marker walls and walls of photographs) and its sensor effects,
 //! and the repository's image data.
 //!
 //! ```
@@ -22,6 +22,7 @@ pub mod calibration_write;
 pub mod distortion;
 pub mod gray_image;
 pub mod marker_render;
+pub mod photo_render;
 pub mod repo_data;
 pub mod sensor;
 pub mod sim_view;
@@ -30,4 +31,5 @@ pub use board_render::Renderer;
 pub use calibration::CameraCalibration;
 pub use gray_image::GrayImage;
 pub use marker_render::MarkerTarget;
+pub use photo_render::PhotoTarget;
 pub use sim_view::SimView;

@@ -1,12 +1,16 @@
-//! What the simulated camera renders: the chessboard ([`Renderer`]) or, with
+//! What the simulated camera renders: the chessboard ([`Renderer`]); with
 //! `[scene] markers`, the non-planar marker walls
-//! ([`crate::marker_render::MarkerTarget`]).
+//! ([`crate::marker_render::MarkerTarget`]); with `[scene] photos`, walls of real
+//! photographs ([`crate::photo_render::PhotoTarget`]).
 
 use crate::board_render::Renderer;
 use crate::marker_render::MarkerTarget;
+use crate::photo_render::PhotoTarget;
+use crate::sensor::PixelNoise;
 use anyhow::{Context, Result};
+use opencv::core::Mat;
 use opencv::prelude::*;
-use vs_geometry::{ChessboardTarget, MarkerScene, PinholeCamera, Pose2};
+use vs_geometry::{ChessboardTarget, MarkerScene, PhotoScene, PinholeCamera, Pose2};
 
 /// The simulated camera's scene.
 pub enum SimView {
@@ -19,30 +23,45 @@ pub enum SimView {
         /// The markers in the world.
         target: MarkerTarget,
     },
+    /// The photographs of `[scene] photos`.
+    Photos {
+        /// The camera model.
+        camera: PinholeCamera,
+        /// The walls with their photographs.
+        target: PhotoTarget,
+    },
 }
 
 impl SimView {
-    /// The scene a deployment's `[scene]` describes: the marker walls where it has
-    /// `markers`, else the chessboard `board`.
+    /// The scene a deployment's `[scene]` describes: the photographs where it has
+    /// `photos` (read here: an error names the wall and its file), the marker walls
+    /// where it has `markers`, else the chessboard `board`.
     pub fn new(
         camera: PinholeCamera,
         board: ChessboardTarget,
         markers: Option<&MarkerScene>,
-    ) -> Self {
-        match markers {
-            Some(m) => Self::Markers {
+        photos: Option<&PhotoScene>,
+    ) -> Result<Self> {
+        Ok(match (photos, markers) {
+            (Some(p), _) => Self::Photos {
+                camera,
+                target: PhotoTarget::from_scene(p)?,
+            },
+            (None, Some(m)) => Self::Markers {
                 camera,
                 target: MarkerTarget::from_scene(m),
             },
-            None => Self::Board(Renderer::new(camera, board)),
-        }
+            (None, None) => Self::Board(Renderer::new(camera, board)),
+        })
     }
 
     /// `(width, height)`, pixels.
     pub fn size_px(&self) -> (usize, usize) {
         match self {
             Self::Board(r) => r.size_px(),
-            Self::Markers { camera, .. } => (camera.width_px as usize, camera.height_px as usize),
+            Self::Markers { camera, .. } | Self::Photos { camera, .. } => {
+                (camera.width_px as usize, camera.height_px as usize)
+            }
         }
     }
 
@@ -55,17 +74,26 @@ impl SimView {
             }
             Self::Markers { camera, target } => {
                 let image = target.render(camera, pose).context("render the markers")?;
-                let bytes = image.data_bytes().context("rendered markers")?;
-                anyhow::ensure!(
-                    bytes.len() == out.len(),
-                    "rendered {} bytes for a {}-byte frame",
-                    bytes.len(),
-                    out.len()
-                );
-                out.copy_from_slice(bytes);
-                Ok(())
+                copy_gray(&image, out)
+            }
+            Self::Photos { camera, target } => {
+                let image = target
+                    .render(camera, pose)
+                    .context("render the photographs")?;
+                copy_gray(&image, out)
             }
         }
+    }
+
+    /// Renders 8-bit gray as a one-channel `Mat`, with the sensor's noise when given.
+    pub fn render_gray_mat(&self, pose: &Pose2, noise: Option<&mut PixelNoise>) -> Result<Mat> {
+        let (w, h) = self.size_px();
+        let mut px = vec![0u8; w * h];
+        self.render_gray(pose, &mut px)?;
+        if let Some(n) = noise {
+            n.apply(&mut px);
+        }
+        Ok(Mat::from_slice(&px)?.reshape(1, h as i32)?.try_clone()?)
     }
 
     /// Renders RGB8 (equal channels) into `out` (`3 * width * height` bytes).
@@ -75,7 +103,7 @@ impl SimView {
                 r.render_rgb(pose, out);
                 Ok(())
             }
-            Self::Markers { .. } => {
+            Self::Markers { .. } | Self::Photos { .. } => {
                 let (w, h) = self.size_px();
                 let mut gray = vec![0u8; w * h];
                 self.render_gray(pose, &mut gray)?;
@@ -86,4 +114,16 @@ impl SimView {
             }
         }
     }
+}
+
+fn copy_gray(image: &Mat, out: &mut [u8]) -> Result<()> {
+    let bytes = image.data_bytes().context("rendered frame")?;
+    anyhow::ensure!(
+        bytes.len() == out.len(),
+        "rendered {} bytes for a {}-byte frame",
+        bytes.len(),
+        out.len()
+    );
+    out.copy_from_slice(bytes);
+    Ok(())
 }

@@ -38,7 +38,12 @@ pub struct SimCamera {
 impl SimCamera {
     /// The scene of `[scene]` with `[camera]`'s sensor and video output.
     pub fn new(scene: &SceneConfig, cfg: &CameraConfig) -> Result<Self> {
-        let view = SimView::new(scene.camera, scene.target, scene.markers.as_ref());
+        let view = SimView::new(
+            scene.camera,
+            scene.target,
+            scene.markers.as_ref(),
+            scene.photos.as_ref(),
+        )?;
         let (width, height) = view.size_px();
         let video = cfg
             .video_out

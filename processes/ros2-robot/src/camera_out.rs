@@ -64,7 +64,12 @@ pub fn camera_info(calibration: &CameraCalibration, size: (u32, u32)) -> Result<
 impl SimRobotCamera {
     /// The scene of `[scene]` seen by the robot's camera.
     pub fn new(scene: &SceneConfig, cfg: &Ros2RobotConfig) -> Result<Self> {
-        let view = SimView::new(scene.camera, scene.target, scene.markers.as_ref());
+        let view = SimView::new(
+            scene.camera,
+            scene.target,
+            scene.markers.as_ref(),
+            scene.photos.as_ref(),
+        )?;
         let size = view.size_px();
         let calibration =
             CameraCalibration::for_scene(&scene.camera, scene.calibration_file.as_deref())?;
