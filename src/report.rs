@@ -9,8 +9,6 @@ use std::path::Path;
 use vs_ipc_types::{EpipoleMeasurement, MeasurementMethod, MeasurementStatus, VelocityCommand};
 
 /// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
-
-/// Writes `DIR/*.png` and `DIR/report.md`; returns the markdown.
 pub fn write(mcap_path: &Path, out: &Path) -> Result<String> {
     let rec = crate::recording::read(mcap_path, false)?;
     std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
