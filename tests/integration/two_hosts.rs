@@ -222,10 +222,7 @@ fn two_hosts_on_loopback_converge_and_survive_a_link_kill() {
         ),
         0
     );
-    assert_eq!(
-        wait(&mut vision, "the PC's supervisor", Duration::from_secs(30)),
-        0
-    );
+    assert_eq!(wait(&mut vision, "the PC's supervisor", PC_WATCHDOG), 0);
     let (r, v) = (summary(dir.path(), "robot"), summary(dir.path(), "vision"));
     assert_converged(&r, &v);
     assert!(
@@ -265,6 +262,11 @@ fn append(path: &Path, text: &str) {
 /// The robot's port in the namespace tests.
 const PORT: u16 = 7447;
 
+/// How long the PC's supervisor may take to end once the robot's has: a bound against
+/// a hang, not a speed target. 30 s was once exceeded in the full suite (the flood
+/// test beside the two-minute soak on two cores) by a run that ends in 18 s alone.
+const PC_WATCHDOG: Duration = Duration::from_secs(120);
+
 #[test]
 fn two_hosts_in_network_namespaces_converge_over_mutual_tls() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -299,7 +301,7 @@ fn two_hosts_in_network_namespaces_converge_over_mutual_tls() {
         "the robot's supervisor",
         Duration::from_secs(120),
     );
-    let vision_code = wait(&mut vision, "the PC's supervisor", Duration::from_secs(30));
+    let vision_code = wait(&mut vision, "the PC's supervisor", PC_WATCHDOG);
     let (r, v) = (summary(dir.path(), "robot"), summary(dir.path(), "vision"));
     assert_eq!((robot_code, vision_code), (0, 0));
     assert_converged(&r, &v);
@@ -514,7 +516,7 @@ fn two_hosts_a_third_host_without_the_pinned_certificate_neither_steers_the_robo
         "the robot's supervisor",
         Duration::from_secs(120),
     );
-    let vision_code = wait(&mut vision, "the PC's supervisor", Duration::from_secs(30));
+    let vision_code = wait(&mut vision, "the PC's supervisor", PC_WATCHDOG);
     let (r, v) = (summary(d, "robot"), summary(d, "vision"));
     assert_eq!((robot_code, vision_code), (0, 0));
     assert_converged(&r, &v);
@@ -628,7 +630,7 @@ fn two_hosts_a_flood_from_a_third_host_leaves_the_links_memory_bounded_and_the_r
         "the robot's supervisor",
         Duration::from_secs(120),
     );
-    let vision_code = wait(&mut vision, "the PC's supervisor", Duration::from_secs(30));
+    let vision_code = wait(&mut vision, "the PC's supervisor", PC_WATCHDOG);
     let (r, v) = (summary(d, "robot"), summary(d, "vision"));
     let (ticks, missed) = (
         r["control_ticks"].as_u64().unwrap(),
