@@ -303,12 +303,12 @@ mod tests {
             capture_ns: t,
             width_px: 32,
             height_px: 24,
-            format: if i % 2 == 0 {
+            format: if i.is_multiple_of(2) {
                 PixelFormat::Gray8
             } else {
                 PixelFormat::Rgb8
             },
-            pixels: (0..32 * 24 * if i % 2 == 0 { 1 } else { 3 })
+            pixels: (0..32 * 24 * if i.is_multiple_of(2) { 1 } else { 3 })
                 .map(|_| rng.random())
                 .collect(),
         };

@@ -344,7 +344,7 @@ impl LoneDrive {
             .stdout(Stdio::null())
             .spawn()
             .unwrap();
-        let node = vs_test_support::node(&prefix);
+        let node = vs_test_support::node(prefix);
         let commands = vs_test_support::publisher(open_velocity_commands(&node));
         let events = vs_test_support::notifier(open_command_events(&node));
         let states = vs_test_support::subscriber(open_drive_state(&node));

@@ -1,7 +1,7 @@
 //! The ROS 2 simulated robot's library: the project's own simulator (the actuator
 //! model and unicycle of `vs_geometry`) and renderer (`vs_imaging`) as a ROS 2
 //! robot, so that the whole loop runs through ROS 2 with no robot:
-//! - [`config`]: `[ros2_robot]`;
+//! - [`config`], the `[ros2_robot]` section;
 //! - [`base`]: the differential-drive base and its command timeout;
 //! - [`camera_out`]: the rendered frame as `Image` or `CompressedImage`, and
 //!   `CameraInfo`;

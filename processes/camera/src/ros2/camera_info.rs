@@ -173,7 +173,8 @@ mod tests {
 
     #[test]
     fn each_contradiction_is_named() {
-        let cases: [(fn(&mut CameraInfo), &str); 6] = [
+        type Contradiction = (fn(&mut CameraInfo), &'static str);
+        let cases: [Contradiction; 6] = [
             (|i| i.k = [0.0; 9], "singular"),
             (|i| i.k[0] = f64::NAN, "non-finite"),
             (|i| i.width = 1280, "1280x480"),

@@ -175,9 +175,9 @@ impl Ros2Camera {
     /// The newest image received since the last call, decoded; `None` if none came
     /// or it could not be used.
     fn take_image(&mut self) -> Option<(Result<Mat, Unusable>, Header)> {
-        fn newest<M: 'static>(sub: &Subscription<M>) -> (Option<M>, Option<String>)
+        fn newest<M>(sub: &Subscription<M>) -> (Option<M>, Option<String>)
         where
-            M: serde::de::DeserializeOwned,
+            M: serde::de::DeserializeOwned + 'static,
         {
             let mut last = None;
             loop {
