@@ -18,7 +18,9 @@ use vs_ipc_types::services::{
     config_with_prefix, open_command_events, open_drive_state, open_velocity_commands,
     remove_dead_nodes,
 };
-use vs_ipc_types::{monotonic_ns, DriveFault, DriveState, MessageHeader, VelocityCommand};
+use vs_ipc_types::{
+    monotonic_ns, DriveFault, DriveState, MeasurementStatus, MessageHeader, VelocityCommand,
+};
 use vs_test_support::*;
 
 /// `configs/hil-serial.toml`'s base.
@@ -510,12 +512,16 @@ fn a_drive_frozen_for_a_second_does_not_replay_the_commands_queued_meanwhile() {
     assert!(s.stale_commands_refused >= 30, "{s:?}");
 }
 
-/// Receives for `duration`, checking every command and drive state on the way: a
-/// command that moves the robot acts on a measurement at most 0.2 s old (plus one
-/// 5 ms control period), and the drive applies no command issued longer ago than its
-/// 100 ms deadline (plus 5 ms for its state to be published). Returns the count of
-/// moving commands seen.
-fn watch_freshness(probe: &Probe, duration: Duration) -> usize {
+/// Receives for `duration`, checking every command, drive state and measurement on
+/// the way: a command that moves the robot acts on a measurement at most 0.2 s old
+/// (plus one 5 ms control period), the drive applies no command issued longer ago
+/// than its 100 ms deadline (plus 5 ms for its state to be published), and no frame
+/// is rendered from a drive pose older than the camera's `pose_max_age_ms` (100 ms,
+/// plus 5 ms between the gate and the capture stamp): a frozen drive is a frozen
+/// pose, and frames of it stamped now would pass control's age check. Returns the
+/// count of moving commands seen. `newest_state_ns` carries the newest drive
+/// state's stamp from one call to the next (no state arrives during a freeze).
+fn watch_freshness(probe: &Probe, duration: Duration, newest_state_ns: &mut u64) -> usize {
     let until = Instant::now() + duration;
     let mut moving = 0;
     while Instant::now() < until {
@@ -530,11 +536,23 @@ fn watch_freshness(probe: &Probe, duration: Duration) -> usize {
             }
         }
         while let Some(s) = probe.states.receive().unwrap() {
+            *newest_state_ns = (*newest_state_ns).max(s.published_ns);
             if !stopped(&s) {
                 let age = s.published_ns - s.header.stamps.control_out_ns;
                 assert!(
                     age <= 105_000_000,
                     "the drive applied a command {age} ns old: {s:?}"
+                );
+            }
+        }
+        while let Some(m) = probe.measurements.receive().unwrap() {
+            let capture_ns = m.header.stamps.capture_ns;
+            if m.status != MeasurementStatus::NoFrame && *newest_state_ns > 0 {
+                assert!(
+                    capture_ns <= *newest_state_ns + 105_000_000,
+                    "a frame captured {} ms after the drive's newest pose ({:?})",
+                    (capture_ns - *newest_state_ns) as f64 * 1e-6,
+                    m.status
                 );
             }
         }
@@ -556,15 +574,16 @@ fn freezing_control_or_the_drive_moves_nothing_on_old_input_and_the_run_converge
     probe.until_state("step 2 under way", Duration::from_secs(60), |s| {
         moving(s) && s.true_pose.y_m > 1.5
     });
+    let mut newest_state_ns = 0;
     for name in ["vs-control", "vs-drive"] {
         let freeze = Duration::from_millis(400);
         let pids = pids_of(name, &run.prefix);
         assert_eq!(pids.len(), 1, "{name}: {pids:?}");
-        watch_freshness(&probe, Duration::from_millis(200));
+        watch_freshness(&probe, Duration::from_millis(200), &mut newest_state_ns);
         kill(pids[0], "-STOP");
-        watch_freshness(&probe, freeze);
+        watch_freshness(&probe, freeze, &mut newest_state_ns);
         kill(pids[0], "-CONT");
-        let moving = watch_freshness(&probe, Duration::from_millis(600));
+        let moving = watch_freshness(&probe, Duration::from_millis(600), &mut newest_state_ns);
         eprintln!("{name} frozen for {freeze:?}: {moving} moving commands in the 0.6 s after");
         assert_eq!(pids_of(name, &run.prefix), pids, "{name} was not replaced");
     }

@@ -110,6 +110,11 @@ pub struct CameraConfig {
     pub blur_sigma_px: f64,
     /// `sim`: seed of the noise.
     pub seed: u64,
+    /// `sim`: render only from a drive pose at most this old, ms (by its publish
+    /// stamp, on this host's clock); past it send nothing until a fresh one arrives
+    /// ([`crate::pose_age`]). Default 100: ten of the simulated drive's states (100
+    /// Hz), three frames at 30 Hz.
+    pub pose_max_age_ms: u64,
     /// `sim`: also write every rendered frame to this video with OpenCV's
     /// `VideoWriter` (Motion-JPEG in AVI), for the `file` backend to replay.
     pub video_out: Option<PathBuf>,
@@ -129,6 +134,7 @@ impl Default for CameraConfig {
             noise_std_gray: 1.0,
             blur_sigma_px: 0.0,
             seed: 1,
+            pose_max_age_ms: 100,
             video_out: None,
             device: DeviceConfig::default(),
             file: FileConfig::default(),
@@ -143,6 +149,12 @@ impl CameraConfig {
         check_range("camera.rate_hz", self.rate_hz, 0.1, 240.0)?;
         check_range("camera.noise_std_gray", self.noise_std_gray, 0.0, 50.0)?;
         check_range("camera.blur_sigma_px", self.blur_sigma_px, 0.0, 10.0)?;
+        check_range(
+            "camera.pose_max_age_ms",
+            self.pose_max_age_ms as f64,
+            1.0,
+            60_000.0,
+        )?;
         check_range(
             "camera.file.vision_timeout_ms",
             self.file.vision_timeout_ms as f64,

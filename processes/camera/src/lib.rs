@@ -10,6 +10,7 @@ pub mod capture;
 pub mod config;
 pub mod frame_fill;
 pub mod image_folder;
+pub mod pose_age;
 pub mod ros2;
 pub mod sim_camera;
 pub mod video_out;

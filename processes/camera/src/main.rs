@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use vs_camera::capture::Capture;
 use vs_camera::config::{CameraBackend, CameraConfig, FilePace};
 use vs_camera::frame_fill::fill_frame;
+use vs_camera::pose_age::PoseAgeGate;
 use vs_camera::ros2::Ros2Camera;
 use vs_camera::sim_camera::{FillTimes, SimCamera};
 use vs_camera::CameraFile;
@@ -169,7 +170,8 @@ fn run_sim(
         .map_err(|e| anyhow!("subscribe to drive state: {e:?}"))?;
     let mut camera = SimCamera::new(scene, cfg)?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
-    let mut pose: Option<Pose2> = None;
+    let mut pose: Option<(Pose2, u64)> = None;
+    let mut gate = PoseAgeGate::new(cfg.pose_max_age_ms);
     let mut next = Instant::now();
     announce_ready();
     tracing::info!(rate_hz = cfg.rate_hz, video_out = ?cfg.video_out, "simulated camera ready; waiting for the drive's pose");
@@ -180,9 +182,9 @@ fn run_sim(
             .map_err(|e| anyhow!("receive drive state: {e:?}"))?
         {
             let p = state.true_pose;
-            pose = Some(Pose2::new(p.x_m, p.y_m, p.theta_rad));
+            pose = Some((Pose2::new(p.x_m, p.y_m, p.theta_rad), state.published_ns));
         }
-        if let Some(pose) = pose {
+        if let Some((pose, _)) = pose.filter(|(_, at)| gate.admit(*at, monotonic_ns())) {
             let _span = tracing::debug_span!("frame", sequence = out.sequence).entered();
             let mut times = FillTimes::default();
             let capture_ns = out.publish(monotonic_ns(), |frame| {
@@ -205,6 +207,10 @@ fn run_sim(
             break;
         }
     }
+    tracing::info!(
+        frames_skipped = gate.skipped_total(),
+        "frames not rendered because the drive's pose was stale"
+    );
     camera.finish()
 }
 
