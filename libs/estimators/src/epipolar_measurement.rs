@@ -241,6 +241,17 @@ impl EpipolarMeasurer {
             .try_inverse()
             .ok_or_else(|| NoMeasurement::Degenerate("singular homography".into()))?;
         let rotation = rotation_only_fit(&self.k, &in1, &in2);
+        // The pure-rotation test above, again on the homography's inliers: descriptor
+        // mismatches (natural features) raise the RMS over all points past the
+        // threshold where the views show no baseline, and the homography's
+        // decomposition then finds no physically valid solution (measured: 1.7 cm from
+        // the goal on configs/sim-natural-facades.toml, most frames `Degenerate`, and
+        // step 3 never ended).
+        if let Some((r, rms_px)) = rotation {
+            if rms_px <= self.cfg.pure_rotation_rms_px {
+                return Ok(pure_rotation(r, h.inliers.clone(), rms_px));
+            }
+        }
         // The noise, from F's residuals where F fits (a plane and a pure rotation satisfy
         // every F of the family); else from the homography's transfer error, which
         // carries both images' noise (about 2 sigma).
@@ -461,6 +472,42 @@ mod tests {
         assert_eq!(out.model, EpipolarModel::PureRotation);
         assert!((out.heading_error_rad - 0.12).abs() < 2e-3, "{out:?}");
         assert!(out.e_au_m.is_none() && out.e_du_m.is_none());
+    }
+
+    /// Near the goal: 400 points 12-19 m away, 2 cm of forward motion (0.1-0.4 px of
+    /// zoom that a homography follows and a rotation does not), 0.2 px of noise and 4
+    /// descriptor mismatches. The mismatches fail the all-point rotation test (6 px);
+    /// on the homography's inliers the rotation leaves 0.43 px, under the threshold, so
+    /// the frame shows no measurable baseline. Without the second test the homography
+    /// won and was decomposed (on the photographs, 1.7 cm from the goal, most frames
+    /// found no physically valid decomposition: `Degenerate`, and step 3 never ended).
+    #[test]
+    fn a_baseline_under_the_noise_with_mismatches_is_still_a_pure_rotation() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let points: Vec<Vector3<f64>> = (0..400)
+            .map(|_| {
+                let z = rng.random_range(12.0..19.2);
+                let (x, y) = (rng.random_range(-0.9..0.9), rng.random_range(-0.6..0.6));
+                Vector3::new(x * z, y * z, z)
+            })
+            .collect();
+        let (x1, mut x2) = views(&points, 0.12, 0.0, 0.02, 0.2, 8);
+        for (i, q) in x2.iter_mut().enumerate().take(4) {
+            q.x += 40.0 + 10.0 * i as f64;
+            q.y -= 25.0;
+        }
+        let all = rotation_only_fit(&K, &x1, &x2).unwrap().1;
+        assert!(
+            all > 0.5,
+            "the mismatches' RMS {all} px must fail the first test"
+        );
+        let out = EpipolarMeasurer::new(K, EpipolarConfig::default())
+            .measure(&x1, &x2)
+            .unwrap();
+        assert_eq!(out.model, EpipolarModel::PureRotation, "{out:?}");
+        assert!((out.heading_error_rad - 0.12).abs() < 2e-3, "{out:?}");
+        assert!(out.e_au_m.is_none() && out.e_du_m.is_none());
+        assert_eq!(out.inliers, 396, "{out:?}");
     }
 
     #[test]
