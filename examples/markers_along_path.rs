@@ -3,8 +3,9 @@
 //! 30 Hz, with the camera's noise, and measures each frame as the vision process does
 //! (`[vision] target = "markers"`, or `"natural"` on photographs, its tracks carried
 //! from frame to frame): which model each frame gets, and how far its epipoles and
-//! heading are from the truth (a row per 10 frames). This is how the scene of
-//! `configs/sim-3d.toml` was chosen.
+//! heading are from the truth (a row per 10 frames), and which frames the vision
+//! process's heading-continuity check (`[vision.heading_continuity]`, on by default)
+//! flags. This is how the scene of `configs/sim-3d.toml` was chosen.
 //!
 //! `cargo run --release --example markers_along_path -- [CONFIG [X Y THETA_OVER_PI]]`
 
@@ -16,6 +17,7 @@ use vs_geometry::{epipoles, Pose2, DESIRED_POSE};
 use vs_imaging::calibration::CameraCalibration;
 use vs_imaging::sensor::PixelNoise;
 use vs_imaging::SimView;
+use vs_vision::heading_continuity::HeadingContinuity;
 
 fn image(v: &SimView, pose: &Pose2, noise: Option<&mut PixelNoise>) -> opencv::core::Mat {
     v.render_gray_mat(pose, noise).unwrap()
@@ -59,6 +61,10 @@ fn main() {
     }
     .expect("the desired image shows the target");
     let mut noise = PixelNoise::new(file.section.noise_std_gray, 1);
+    let vision: vs_vision::config::VisionFile =
+        vs_deployment::load(std::path::Path::new(config)).expect("a valid deployment file");
+    let mut gate = HeadingContinuity::new(vision.section.heading_continuity);
+    let (mut flagged_step2, mut worst_believed) = (0usize, [0f64; 3]);
     let bearing = |e: f64| (e / s.camera.focal_length_m).atan().to_degrees();
     println!("| t (s) | phase | pose | points | model | e_au err (deg) | e_du err (deg) | heading err (deg) |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -95,9 +101,26 @@ fn main() {
                 let ea = err(e.e_au_m, truth.map(|t| t.e_au_m));
                 let ed = err(e.e_du_m, truth.map(|t| t.e_du_m));
                 let eh = (e.heading_error_rad - p.heading_error_rad()).to_degrees();
+                let believed = gate.admit((sample.t_s * 1e9) as u64, e.heading_error_rad);
+                if !believed {
+                    flagged_step2 += usize::from(in_step2);
+                    eprintln!(
+                        "flagged: t {:.2} s, {:?}, {:?}, heading {:+.3} deg, truth {:+.3} deg",
+                        sample.t_s,
+                        sample.phase,
+                        e.model,
+                        e.heading_error_rad.to_degrees(),
+                        p.heading_error_rad().to_degrees()
+                    );
+                }
                 if in_step2 && e.model == EpipolarModel::Fundamental {
                     for (w, v) in worst.iter_mut().zip([ea, ed, Some(eh)]) {
                         *w = w.max(v.unwrap_or(0.0).abs());
+                    }
+                    if believed {
+                        for (w, v) in worst_believed.iter_mut().zip([ea, ed, Some(eh)]) {
+                            *w = w.max(v.unwrap_or(0.0).abs());
+                        }
                     }
                 }
                 let f = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:+.3}"));
@@ -138,5 +161,9 @@ fn main() {
         "step 2: {step2_f} of {step2} frames through F; worst there (e_au, e_du, heading) {worst:.3?} deg; per frame median {:.2} ms, max {:.2} ms",
         ms[ms.len() / 2],
         ms[ms.len() - 1]
+    );
+    println!(
+        "heading continuity: {} frames flagged in all, {flagged_step2} in step 2; worst over step 2's believed F frames {worst_believed:.3?} deg",
+        gate.flagged_total()
     );
 }

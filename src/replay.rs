@@ -257,7 +257,10 @@ fn replay_control(
             // A late subscriber gets the newest sample only (history 1): at the first
             // consumption, feed just that one.
             let from = fed.map_or(last, |f| f + 1);
-            for m in &measurements[from.min(last + 1)..=last] {
+            for m in measurements[from.min(last + 1)..=last]
+                .iter()
+                .filter(|m| !vs_control::is_flagged(m))
+            {
                 match vs_control::measurement_from_wire_in_view(m, &file.scene.camera) {
                     Some(x) => controller.on_measurement(x),
                     None => controller.on_invalid_measurement(),

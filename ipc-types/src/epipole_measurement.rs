@@ -29,6 +29,10 @@ pub enum MeasurementStatus {
     EstimationFailed,
     /// No camera frame arrived within vision's frame deadline (camera down).
     NoFrame,
+    /// Measured, but its heading jumped by more than the robot can turn since the
+    /// last believed frame: flagged rather than acted on (vision's
+    /// `heading_continuity`).
+    Inconsistent,
 }
 
 crate::wire_code!(
@@ -42,7 +46,8 @@ crate::wire_code!(
         Degenerate,
         BadFrame,
         EstimationFailed,
-        NoFrame
+        NoFrame,
+        Inconsistent
     ]
 );
 

@@ -142,6 +142,9 @@ pub struct RunSummary {
     pub valid_measurements: u64,
     /// Invalid measurements received (no target, bad frame, ...).
     pub invalid_measurements: u64,
+    /// Of those, frames flagged because their heading jumped faster than the robot
+    /// turns (vision's `heading_continuity`).
+    pub inconsistent_measurements: u64,
     /// Measurements by the model that produced them: `fundamental`, `homography`,
     /// `pure_rotation`, `none` (invalid).
     pub measurement_methods: method_counts::MethodCounts,
@@ -307,6 +310,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         realtime,
         valid_measurements: monitor.valid_measurements,
         invalid_measurements: monitor.invalid_measurements,
+        inconsistent_measurements: monitor.inconsistent_measurements,
         measurement_methods: monitor.methods.clone(),
         step2_measurement_methods: monitor.step2_methods.clone(),
         drive: monitor.drive_faults(),

@@ -77,6 +77,8 @@ pub struct Monitor {
     pub valid_measurements: u64,
     /// Measurements flagged invalid.
     pub invalid_measurements: u64,
+    /// Of those, the frames whose heading jumped (`Inconsistent`).
+    pub inconsistent_measurements: u64,
     /// Measurements by the model that produced them.
     pub methods: MethodCounts,
     /// The same, for measurements that arrived while control commanded step 2.
@@ -123,6 +125,7 @@ impl Monitor {
             step_started_s: [None; 5],
             valid_measurements: 0,
             invalid_measurements: 0,
+            inconsistent_measurements: 0,
             methods: MethodCounts::default(),
             step2_methods: MethodCounts::default(),
             latency: StageLatency::new(),
@@ -295,6 +298,8 @@ impl Monitor {
                 self.valid_measurements += 1;
             } else {
                 self.invalid_measurements += 1;
+                self.inconsistent_measurements +=
+                    u64::from(m.status == MeasurementStatus::Inconsistent);
             }
             self.methods.count(&m);
             if self.command.is_some_and(|c| c.step == 2) {

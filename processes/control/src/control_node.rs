@@ -14,7 +14,7 @@
 //! (frozen or gone), control holds: the laws' states must not integrate commands
 //! that move nothing.
 
-use crate::{measurement_from_wire_in_view, ControlProcessConfig};
+use crate::{is_flagged, measurement_from_wire_in_view, ControlProcessConfig};
 use vs_geometry::PinholeCamera;
 use vs_ipc_types::{
     DriveFault, DriveState, EpipoleMeasurement, HoldSource, MessageHeader, ServoCycleRequest,
@@ -106,9 +106,10 @@ impl ControlNode {
         Ok(())
     }
 
-    /// One measurement from vision, received at `now_ns`.
+    /// One measurement from vision, received at `now_ns`. A frame vision flagged as a
+    /// jump ([`is_flagged`]) is skipped: the last good one ages on.
     pub fn on_measurement(&mut self, m: &EpipoleMeasurement, now_ns: u64) {
-        if m.header.stamps.capture_ns < self.cycle_frames_from_ns {
+        if m.header.stamps.capture_ns < self.cycle_frames_from_ns || is_flagged(m) {
             return;
         }
         self.header.stamps = m.header.stamps;
@@ -201,5 +202,84 @@ impl ControlNode {
         };
         self.header.sequence += 1;
         cmd
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vs_geometry::{epipoles, Pose2};
+    use vs_ipc_types::{DriveState, MeasurementStatus};
+
+    const MS: u64 = 1_000_000;
+
+    fn node() -> ControlNode {
+        let camera = PinholeCamera::new(500.0, 500.0, 320.0, 240.0, 640, 480, 0.04).unwrap();
+        ControlNode::new(ControlProcessConfig::default(), camera, 7).unwrap()
+    }
+
+    fn measured(pose: &Pose2, capture_ns: u64, status: MeasurementStatus) -> EpipoleMeasurement {
+        let e = epipoles::by_projection(pose, 0.04).unwrap();
+        let mut m = EpipoleMeasurement {
+            status: status.into(),
+            epipoles_defined: true.into(),
+            e_au_m: e.e_au_m,
+            e_du_m: e.e_du_m,
+            desired_centre_behind: e.desired_centre_behind.into(),
+            rotation_defined: true.into(),
+            heading_error_rad: pose.heading_error_rad(),
+            ..Default::default()
+        };
+        m.header.stamps.capture_ns = capture_ns;
+        m
+    }
+
+    fn drive_state(published_ns: u64) -> DriveState {
+        DriveState {
+            published_ns,
+            ..Default::default()
+        }
+    }
+
+    /// A frame vision flagged as a heading jump neither moves the robot nor stops it:
+    /// control acts on the last good frame until that is 0.2 s old, exactly as with no
+    /// new frame at all; a frame with no target instead holds at once.
+    #[test]
+    fn a_flagged_frame_is_skipped_and_the_last_good_one_ages_on() {
+        let pose = Pose2::new(2.0, 1.0, 0.3 * std::f64::consts::PI);
+        let t0 = 1_000 * MS;
+        let run = |second: MeasurementStatus| {
+            let mut n = node();
+            n.on_drive_state(&drive_state(t0));
+            n.on_measurement(&measured(&pose, t0, MeasurementStatus::Valid), t0);
+            let first = n.command(t0 + 5 * MS);
+            let mut wild = measured(&pose, t0 + 33 * MS, second);
+            wild.heading_error_rad += 1.0;
+            n.on_measurement(&wild, t0 + 34 * MS);
+            n.on_drive_state(&drive_state(t0 + 35 * MS));
+            let after = n.command(t0 + 40 * MS);
+            n.on_drive_state(&drive_state(t0 + 205 * MS));
+            let stale = n.command(t0 + 210 * MS);
+            (first, after, stale)
+        };
+        let (first, after, stale) = run(MeasurementStatus::Inconsistent);
+        assert!(!first.holding.is_true(), "{first:?}");
+        assert!(
+            !after.holding.is_true(),
+            "acting on the good frame: {after:?}"
+        );
+        assert_eq!(
+            after.header.stamps.capture_ns, t0,
+            "the good frame's stamps"
+        );
+        assert!(
+            stale.holding.is_true(),
+            "the good frame is 0.21 s old: {stale:?}"
+        );
+        let (_, after, _) = run(MeasurementStatus::NoTarget);
+        assert!(
+            after.holding.is_true(),
+            "no target holds at once: {after:?}"
+        );
     }
 }

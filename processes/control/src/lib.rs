@@ -11,4 +11,4 @@ pub mod wire_measurement;
 
 pub use config::{ControlFile, ControlProcessConfig};
 pub use control_node::{strategy_law, ControlNode};
-pub use wire_measurement::{measurement_from_wire, measurement_from_wire_in_view};
+pub use wire_measurement::{is_flagged, measurement_from_wire, measurement_from_wire_in_view};

@@ -37,6 +37,15 @@ pub fn measurement_from_wire(m: &EpipoleMeasurement) -> Option<Measurement> {
     })
 }
 
+/// Whether vision flagged `m` as inconsistent with the frames before it (its heading
+/// jumped faster than the robot turns): control neither acts on it nor counts it as a
+/// lost target, so the last good measurement ages on and control holds at its
+/// staleness limit if no good frame follows. The control process and `vservo replay`
+/// both skip these.
+pub fn is_flagged(m: &EpipoleMeasurement) -> bool {
+    m.status == MeasurementStatus::Inconsistent
+}
+
 /// [`measurement_from_wire`], with the features' and the image's horizontal
 /// extents from the current feature pixels and `camera` (the scene's camera, whose
 /// `K` vision measures in). What the control process and `vservo replay` use.

@@ -8,6 +8,8 @@ use vs_estimators::epipolar_measurement::EpipolarConfig;
 use vs_features::board::frame_processor::FrameConfig;
 use vs_geometry::FeatureNorm;
 
+use crate::heading_continuity::HeadingContinuityConfig;
+
 /// What the vision process measures.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -64,6 +66,9 @@ pub struct VisionConfig {
     /// control holds the robot at once, not only at its own deadline), ms. Default
     /// 150: four and a half frames at 30 Hz.
     pub frame_deadline_ms: u64,
+    /// `[vision.heading_continuity]`: frames whose heading jumps faster than the robot
+    /// turns are flagged ([`crate::heading_continuity`]). Default on.
+    pub heading_continuity: HeadingContinuityConfig,
 }
 
 impl Default for VisionConfig {
@@ -80,6 +85,7 @@ impl Default for VisionConfig {
             direct_alignment: false,
             known_normal: false,
             frame_deadline_ms: 150,
+            heading_continuity: HeadingContinuityConfig::default(),
         }
     }
 }
@@ -91,6 +97,25 @@ impl VisionConfig {
             return Err(InvalidKey::new(
                 "vision.detection_downscale",
                 format!("must be 1 to 4, got {}", self.detection_downscale),
+            ));
+        }
+        let h = &self.heading_continuity;
+        check_range(
+            "vision.heading_continuity.max_turn_rate_rad_s",
+            h.max_turn_rate_rad_s,
+            0.01,
+            100.0,
+        )?;
+        check_range(
+            "vision.heading_continuity.tolerance_rad",
+            h.tolerance_rad,
+            0.0,
+            std::f64::consts::PI,
+        )?;
+        if !(1..=100).contains(&h.window_frames) {
+            return Err(InvalidKey::new(
+                "vision.heading_continuity.window_frames",
+                format!("must be 1 to 100, got {}", h.window_frames),
             ));
         }
         check_range(

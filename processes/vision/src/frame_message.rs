@@ -2,6 +2,7 @@
 //! process does to every frame, and what `vservo replay` does again to recorded ones.
 
 use crate::config::{VisionConfig, VisionTarget};
+use crate::heading_continuity::HeadingContinuity;
 use crate::measurement_message::{epipolar_to_wire, status_of, to_wire};
 use anyhow::{anyhow, Context, Result};
 use opencv::prelude::*;
@@ -34,6 +35,7 @@ pub struct FrameMeasurer {
     camera: PinholeCamera,
     k: nalgebra::Matrix3<f64>,
     feature_norm: FeatureNorm,
+    heading: HeadingContinuity,
 }
 
 impl FrameMeasurer {
@@ -96,6 +98,7 @@ impl FrameMeasurer {
             camera,
             k,
             feature_norm: cfg.feature_norm,
+            heading: HeadingContinuity::new(cfg.heading_continuity),
         })
     }
 
@@ -148,9 +151,25 @@ impl FrameMeasurer {
                 .and_then(|image| p.process(&image))
                 .map(|m| epipolar_to_wire(header, &m, &self.camera, self.feature_norm)),
         };
-        out.unwrap_or_else(|reason| {
+        let mut message = out.unwrap_or_else(|reason| {
             tracing::debug!(%reason, "no measurement");
             EpipoleMeasurement::invalid(header, status_of(&reason))
-        })
+        });
+        let jumped = message.status == MeasurementStatus::Valid
+            && message.rotation_defined.is_true()
+            && !self
+                .heading
+                .admit(header.stamps.capture_ns, message.heading_error_rad);
+        if jumped {
+            // What was measured stays in the message, for the recording and the
+            // report; control acts only on `Valid`.
+            message.status = MeasurementStatus::Inconsistent.into();
+        }
+        message
+    }
+
+    /// Frames flagged by the heading's continuity check since the start.
+    pub fn inconsistent_frames(&self) -> u64 {
+        self.heading.flagged_total()
     }
 }

@@ -1,7 +1,8 @@
 //! The vision process's adapter around [`vs_features`]: `[vision]` of the deployment
 //! file ([`config`]), the processor of the configured target run on a frame from shared
-//! memory ([`frame_message`]), its result as the message control reads ([`measurement_message`]), and
-//! the handlers of each input ([`vision_node`]).
+//! memory ([`frame_message`]), its result as the message control reads ([`measurement_message`]), the
+//! temporal consistency of its heading ([`heading_continuity`]), and the handlers of each input
+//! ([`vision_node`]).
 //! `src/main.rs` wires them to iceoryx2.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be rejected.
@@ -9,6 +10,7 @@
 
 pub mod config;
 pub mod frame_message;
+pub mod heading_continuity;
 pub mod measurement_message;
 pub mod vision_node;
 

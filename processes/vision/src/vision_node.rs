@@ -15,6 +15,8 @@ pub struct FrameCounts {
     pub superseded: u64,
     /// Sequence numbers never received (overwritten in the queue).
     pub lost: u64,
+    /// Measured but flagged: the heading jumped faster than the robot turns.
+    pub inconsistent: u64,
     last_sequence: Option<u64>,
 }
 
@@ -33,6 +35,7 @@ impl FrameCounts {
             processed = self.processed,
             superseded = self.superseded,
             lost = self.lost,
+            inconsistent = self.inconsistent,
             "{message}"
         );
     }
@@ -60,9 +63,13 @@ impl VisionNode {
         }
     }
 
-    /// The frame counts so far.
+    /// The frame counts so far, with the frames the heading's continuity check
+    /// flagged.
     pub fn counts(&self) -> FrameCounts {
-        self.counts
+        FrameCounts {
+            inconsistent: self.measurer.inconsistent_frames(),
+            ..self.counts
+        }
     }
 
     /// Counts a received frame; `superseded` when it replaces one not yet measured.
