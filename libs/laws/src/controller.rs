@@ -785,6 +785,14 @@ impl Controller {
         } else {
             (self.estimate, m.heading_error_rad)
         };
+        let hold = || hold_heading.map_or(0.0, |h| -c.heading_hold_gain_per_s * h);
+        // Where the epipoles cannot steer (either past `lateral_max_epipole_m`: step 2
+        // left the robot off the axis, or its heading off), the heading is held, not
+        // left as it is: with 0 here, a run on the photographs (configs/
+        // sim-natural-facades.toml from (2, 4, 0.7 pi)) left step 2 9.4 m out with the
+        // heading 15.6 deg off and drove on straight with it, although vision measured
+        // it 14-18 deg off (at (0.9, 6.3)), and ended 2.4 m to the side ("converged"
+        // 2.46 m off).
         let omega = if !c.lateral_correction {
             0.0
         } else if distance_m >= c.lateral_min_distance_m {
@@ -798,9 +806,9 @@ impl Controller {
                         c.lateral_max_epipole_m,
                     )
                 })
-                .unwrap_or(0.0)
+                .unwrap_or_else(hold)
         } else {
-            hold_heading.map_or(0.0, |h| -c.heading_hold_gain_per_s * h)
+            hold()
         };
         Ok(Twist::new(v, omega))
     }
@@ -913,5 +921,45 @@ impl Controller {
             self.settled_s = 0.0;
         }
         Some(laws::approach(d, self.integral_d_m2_s, c.g_t, c.g_i).v_m_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vs_geometry::{epipoles, FeatureError, Pose2};
+
+    /// Step 3, 6 m out, 0.9 m off the axis with the heading 15.6 deg off: the
+    /// epipoles (0.014 m) are past the steering's 5 degrees, so the heading is held
+    /// (turning back towards the axis's direction), not left as it is.
+    #[test]
+    fn where_the_epipoles_cannot_steer_step_3_holds_the_heading() {
+        let pose = Pose2::new(0.9, 6.3, 0.5867 * std::f64::consts::PI);
+        let e = epipoles::by_projection(&pose, 0.04).unwrap();
+        let cfg = ControlConfig::default();
+        assert!(e.e_au_m.abs() > cfg.step3.lateral_max_epipole_m, "{e:?}");
+        let mut c = Controller::new(cfg).unwrap();
+        c.enter_step3();
+        c.d_hat_m = 6.4;
+        let m = Measurement {
+            epipoles: Some(e),
+            heading_error_rad: Some(pose.heading_error_rad()),
+            features: Some(FeatureError {
+                d_m2: 0.9,
+                desired_norm_sq_m2: 1.0,
+            }),
+            feature_u_range_m: None,
+            image_u_range_m: None,
+        };
+        let mut omega = 0.0;
+        for _ in 0..40 {
+            c.on_measurement(m);
+            let out = c.tick(0.005);
+            assert_eq!(out.phase, Phase::Approach);
+            assert!(out.hold.is_none(), "{out:?}");
+            omega = out.intended.omega_rad_s;
+        }
+        assert!(pose.heading_error_rad() > 0.2);
+        assert!(omega < -0.05, "turning back: {omega} rad/s");
     }
 }
