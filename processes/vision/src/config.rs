@@ -22,9 +22,10 @@ pub enum VisionTarget {
     /// the planar-motion fundamental matrix.
     Markers,
     /// Any textured scene: ORB features matched by descriptor, through the
-    /// planar-motion fundamental matrix. Measured in the simulated loop on the marker
-    /// walls: it converged 45 cm off (docs/RESULTS.md); ORB's whole-pixel keypoints
-    /// are not yet accurate enough to drive the robot.
+    /// planar-motion fundamental matrix. Not yet fit to drive the robot: on walls of
+    /// real photographs (`configs/sim-natural-facades.toml`) 12 of 18 runs end within
+    /// 3 cm, the others 3.2 cm to 46 cm off (docs/RESULTS.md, "The natural path on
+    /// photographs").
     Natural,
 }
 
