@@ -138,6 +138,18 @@ fn vision_reports_the_method_and_reason_of_every_non_planar_frame() {
         gray(&one, &cam, &general),
         blank,
     ];
+    // Unrelated views, not a sequence: vision's heading-continuity check would flag
+    // the turned view's jump from the general one, so it is off here.
+    let unrelated = dir.path().join("sim-3d-stills.toml");
+    std::fs::write(
+        &unrelated,
+        format!(
+            "extends = {:?}\n\n[vision.heading_continuity]\nenabled = false\n",
+            config.display().to_string()
+        ),
+    )
+    .unwrap();
+    let config = unrelated;
     let m = measure(&config, &desired, &cam, &frames, "walls");
     // A baseline and two depths: F.
     assert_eq!(m[0].status, MeasurementStatus::Valid);

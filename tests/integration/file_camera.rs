@@ -153,7 +153,7 @@ fn the_real_images_go_through_the_file_backend_and_vision_measures_every_one() {
     std::fs::write(
         &config,
         format!(
-            "[iceoryx]\nprefix = {prefix:?}\n\n[scene]\ncamera = {{ fx_px = {}, fy_px = {}, cx_px = {}, cy_px = {}, width_px = 640, height_px = 512, focal_length_m = 0.004 }}\ncalibration_file = {:?}\ntarget = {{ inner_columns = 9, inner_rows = 6, square_m = 0.025, margin_squares = 0.5, centre_m = [0.0, 14.0, 0.0] }}\n\n[camera]\nbackend = \"file\"\n\n[camera.file]\npath = {:?}\npace = \"fastest\"\n\n[vision]\ndesired_image = {:?}\n",
+            "[iceoryx]\nprefix = {prefix:?}\n\n[scene]\ncamera = {{ fx_px = {}, fy_px = {}, cx_px = {}, cy_px = {}, width_px = 640, height_px = 512, focal_length_m = 0.004 }}\ncalibration_file = {:?}\ntarget = {{ inner_columns = 9, inner_rows = 6, square_m = 0.025, margin_squares = 0.5, centre_m = [0.0, 14.0, 0.0] }}\n\n[camera]\nbackend = \"file\"\n\n[camera.file]\npath = {:?}\npace = \"fastest\"\n\n[vision]\ndesired_image = {:?}\n\n# Stills of a board moved by hand, not a sequence: no heading continuity to check.\n[vision.heading_continuity]\nenabled = false\n",
             k[(0, 0)],
             k[(1, 1)],
             k[(0, 2)],

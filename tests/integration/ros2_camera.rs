@@ -31,7 +31,7 @@ fn deployment(dir: &Path, prefix: &str, camera: &str) -> PathBuf {
     std::fs::write(
         &path,
         format!(
-            "[iceoryx]\nprefix = {prefix:?}\n\n[scene]\ncamera = {{ fx_px = {}, fy_px = {}, cx_px = {}, cy_px = {}, width_px = 640, height_px = 512, focal_length_m = 0.004 }}\ncalibration_file = {:?}\ntarget = {{ inner_columns = 9, inner_rows = 6, square_m = 0.025, margin_squares = 0.5, centre_m = [0.0, 14.0, 0.0] }}\n\n{camera}\n\n[vision]\ndesired_image = {:?}\ntracking_rms_px = 0.0\n",
+            "[iceoryx]\nprefix = {prefix:?}\n\n[scene]\ncamera = {{ fx_px = {}, fy_px = {}, cx_px = {}, cy_px = {}, width_px = 640, height_px = 512, focal_length_m = 0.004 }}\ncalibration_file = {:?}\ntarget = {{ inner_columns = 9, inner_rows = 6, square_m = 0.025, margin_squares = 0.5, centre_m = [0.0, 14.0, 0.0] }}\n\n{camera}\n\n[vision]\ndesired_image = {:?}\ntracking_rms_px = 0.0\n\n# Stills of a board moved by hand, not a sequence: no heading continuity to check.\n[vision.heading_continuity]\nenabled = false\n",
             k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)],
             data.join("intrinsics.yml").display().to_string(),
             data.join("left01.jpg").display().to_string(),

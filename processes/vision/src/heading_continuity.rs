@@ -21,7 +21,9 @@
 //! near the singular configurations (Remark 1), so no bound holds for them close to
 //! the goal.
 
-/// The gate's tuning (`[vision.heading_continuity]`).
+/// The gate's tuning (`[vision.heading_continuity]`). Turn it off for frames that
+/// are not one camera's sequence (a folder of unrelated stills through the `file`
+/// backend): their headings jump by design.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HeadingContinuityConfig {
