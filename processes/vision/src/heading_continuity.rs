@@ -61,10 +61,6 @@ pub struct HeadingContinuity {
     flagged_total: u64,
 }
 
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
-}
-
 impl HeadingContinuity {
     /// A gate with no frame yet.
     pub fn new(cfg: HeadingContinuityConfig) -> Self {
@@ -77,7 +73,7 @@ impl HeadingContinuity {
 
     fn consistent(&self, (t0, h0): (u64, f64), (t1, h1): (u64, f64)) -> bool {
         let dt_s = t1.abs_diff(t0) as f64 * 1e-9;
-        wrap(h1 - h0).abs() <= self.cfg.max_turn_rate_rad_s * dt_s + self.cfg.tolerance_rad
+        vs_geometry::wrap_angle(h1 - h0).abs() <= self.cfg.max_turn_rate_rad_s * dt_s + self.cfg.tolerance_rad
     }
 
     /// Whether the heading `heading_rad` of the frame captured at `capture_ns` may be
